@@ -1,0 +1,4 @@
+"""`python -m cdpm_plan` is the `cdpm` command."""
+from .cli.main import main
+
+main()

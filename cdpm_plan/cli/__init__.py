@@ -1,0 +1,1 @@
+"""The `cdpm` command line: a thin layer over the library."""

@@ -1,0 +1,524 @@
+"""Load robot and trajectory YAML files into validated, immutable descriptions.
+
+Safe loading only. Every problem becomes one line ``FILE: KEY.PATH ...`` and all problems of a file are
+collected before raising, so that a user fixes a file in one pass.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import re
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import yaml
+
+from ..conventions import STANDARD_GRAVITY
+from ..errors import InputError, RobotFileError, TrajectoryFileError, ValidationError
+from .robot import Cable, Platform, Plc, Robot, Winch
+from .trajectory import GENERATORS, Limits, TrajectorySpec, Waypoint
+
+_MISSING = object()
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """SafeLoader that refuses a key given twice in one mapping (PyYAML keeps the last silently)."""
+
+
+def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    seen: dict[Any, Any] = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            mark = key_node.start_mark
+            raise yaml.constructor.ConstructorError(
+                None, None, f"duplicate key {key!r}", mark)
+        seen[key] = True
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+# YAML 1.2 floats such as 2.0e9 or 1e-6 (YAML 1.1, PyYAML's default, reads them as strings).
+_UniqueKeyLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."))
+
+
+def read_yaml(path: str | Path) -> tuple[Any, str]:
+    """Parse a YAML file safely; returns (document, sha256 of the bytes). Raises InputError with line:column."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except OSError as err:
+        raise ValidationError([f"{p}: cannot read: {err.strerror or err}"]) from err
+    digest = hashlib.sha256(raw).hexdigest()
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ValidationError([f"{p}: not UTF-8 text (byte {err.start})"]) from err
+    try:
+        doc = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.MarkedYAMLError as err:
+        mark = err.problem_mark or err.context_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown place"
+        what = err.problem or err.context or "syntax error"
+        raise ValidationError([f"{p}: YAML error at {where}: {what}"]) from err
+    except yaml.YAMLError as err:
+        raise ValidationError([f"{p}: YAML error: {err}"]) from err
+    return doc, digest
+
+
+class _Checker:
+    """Collects one-line problems for one file; each helper returns the value or _MISSING."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+        self.problems: list[str] = []
+
+    def bad(self, key: str, what: str) -> object:
+        self.problems.append(f"{self.path}: {key} {what}" if key else f"{self.path}: {what}")
+        return _MISSING
+
+    def mapping(self, node: Any, key: str, allowed: set[str], required: set[str] = frozenset()) -> dict | object:
+        if not isinstance(node, dict):
+            return self.bad(key or "document", f"must be a mapping, got {_kind(node)}")
+        for k in node:
+            if k not in allowed:
+                hint = _close_match(str(k), allowed)
+                self.bad(_join(key, str(k)), "is not a known key" + (f" (did you mean '{hint}'?)" if hint else ""))
+        for k in sorted(required):
+            if k not in node:
+                self.bad(_join(key, k), "is missing")
+        return node
+
+    def number(self, node: dict, key: str, name: str, *, positive: bool = False, nonneg: bool = False,
+               default: object = _MISSING, unit: str = "") -> float | object:
+        if name not in node:
+            return default
+        v = node[name]
+        k = _join(key, name)
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            return self.bad(k, f"must be a number, got {_kind(v)}")
+        v = float(v)
+        if not math.isfinite(v):
+            return self.bad(k, f"= {v} is not finite")
+        if positive and v <= 0:
+            return self.bad(k, f"= {_fmt(v)}{unit} must be positive")
+        if nonneg and v < 0:
+            return self.bad(k, f"= {_fmt(v)}{unit} must not be negative")
+        return v
+
+    def integer(self, node: dict, key: str, name: str, *, low: int | None = None, high: int | None = None,
+                default: object = _MISSING) -> int | object:
+        if name not in node:
+            return default
+        v = node[name]
+        k = _join(key, name)
+        if isinstance(v, bool) or not isinstance(v, int):
+            return self.bad(k, f"must be an integer, got {_kind(v)}")
+        if low is not None and v < low:
+            return self.bad(k, f"= {v} must be at least {low}")
+        if high is not None and v > high:
+            return self.bad(k, f"= {v} must be at most {high}")
+        return v
+
+    def string(self, node: dict, key: str, name: str, *, default: object = _MISSING,
+               choices: tuple[str, ...] | None = None) -> str | object:
+        if name not in node:
+            return default
+        v = node[name]
+        k = _join(key, name)
+        if not isinstance(v, str) or not v.strip():
+            return self.bad(k, f"must be a non-empty string, got {_kind(v)}")
+        if choices is not None and v not in choices:
+            return self.bad(k, f"= '{v}' is not one of {', '.join(choices)}")
+        return v
+
+    def boolean(self, node: dict, key: str, name: str, *, default: object = _MISSING) -> bool | object:
+        if name not in node:
+            return default
+        v = node[name]
+        if not isinstance(v, bool):
+            return self.bad(_join(key, name), f"must be true or false, got {_kind(v)}")
+        return v
+
+    def vector(self, node: dict, key: str, name: str, n: int, *, positive: bool = False, nonneg: bool = False,
+               default: object = _MISSING) -> tuple[float, ...] | object:
+        if name not in node:
+            return default
+        v = node[name]
+        k = _join(key, name)
+        if not isinstance(v, list):
+            return self.bad(k, f"must be a list of {n} numbers, got {_kind(v)}")
+        if len(v) != n:
+            return self.bad(k, f"must have {n} numbers, got {len(v)}")
+        out = []
+        ok = True
+        for i, x in enumerate(v):
+            if isinstance(x, bool) or not isinstance(x, (int, float)):
+                self.bad(f"{k}[{i}]", f"must be a number, got {_kind(x)}")
+                ok = False
+            elif not math.isfinite(float(x)):
+                self.bad(f"{k}[{i}]", f"= {x} is not finite")
+                ok = False
+            elif positive and x <= 0:
+                self.bad(f"{k}[{i}]", f"= {_fmt(float(x))} must be positive")
+                ok = False
+            elif nonneg and x < 0:
+                self.bad(f"{k}[{i}]", f"= {_fmt(float(x))} must not be negative")
+                ok = False
+            else:
+                out.append(float(x))
+        return tuple(out) if ok else _MISSING
+
+    def items(self, node: dict, key: str, name: str) -> list | object:
+        if name not in node:
+            return _MISSING
+        v = node[name]
+        if not isinstance(v, list):
+            return self.bad(_join(key, name), f"must be a list, got {_kind(v)}")
+        return v
+
+    def raise_if_any(self, cls: type) -> None:
+        if self.problems:
+            raise cls("\n".join(self.problems))
+
+
+def _join(key: str, name: str) -> str:
+    return f"{key}.{name}" if key else name
+
+
+def _kind(v: Any) -> str:
+    if v is None:
+        return "nothing"
+    if isinstance(v, bool):
+        return f"a boolean ({v})"
+    if isinstance(v, dict):
+        return "a mapping"
+    if isinstance(v, list):
+        return "a list"
+    if isinstance(v, str):
+        return f"the string '{v}'"
+    return f"{type(v).__name__} {v!r}"
+
+
+def _fmt(v: float) -> str:
+    return f"{v:g}"
+
+
+def _close_match(word: str, allowed: set[str]) -> str | None:
+    import difflib
+
+    m = difflib.get_close_matches(word, sorted(allowed), n=1, cutoff=0.6)
+    return m[0] if m else None
+
+
+def _ok(*values: object) -> bool:
+    return all(v is not _MISSING for v in values)
+
+
+# ---------------------------------------------------------------- robot
+
+_CABLE_PROPS = ("linear_density", "youngs_modulus", "area", "tension_min", "tension_max")
+_ROBOT_KEYS = {"name", "description", "gravity", "frame", "platform", "cable", "cables", "plcs"}
+_PLATFORM_KEYS = {"type", "mass", "size", "inertia", "com"}
+_WINCH_KEYS = {"drum_radius", "counts_per_rev", "gear_ratio", "plc", "axis", "max_speed", "max_acceleration"}
+_PLC_KEYS = {"name", "host", "port", "rack", "slot", "db"}
+
+
+def is_robot_document(doc: Any) -> bool:
+    return isinstance(doc, dict) and ("cables" in doc or "platform" in doc or "frame" in doc)
+
+
+def is_trajectory_document(doc: Any) -> bool:
+    return isinstance(doc, dict) and ("waypoints" in doc or "generator" in doc)
+
+
+def load_robot(path: str | Path) -> Robot:
+    """Read and validate a robot YAML file. Raises RobotFileError listing every problem, one per line."""
+    doc, digest = read_yaml(path)
+    return robot_from_document(doc, str(path), digest)
+
+
+def robot_from_document(doc: Any, path: str = "<robot>", sha256: str = "") -> Robot:
+    """Validate a parsed robot document (see load_robot)."""
+    c = _Checker(path)
+    if c.mapping(doc, "", _ROBOT_KEYS, {"name", "frame", "platform", "cables"}) is _MISSING:
+        c.raise_if_any(RobotFileError)
+    name = c.string(doc, "", "name")
+    if "description" in doc and not isinstance(doc["description"], str):
+        c.bad("description", "must be a string")
+    gravity = c.number(doc, "", "gravity", positive=True, default=STANDARD_GRAVITY, unit=" m/s^2")
+
+    fmin = fmax = _MISSING
+    frame = doc.get("frame", _MISSING)
+    if frame is not _MISSING and c.mapping(frame, "frame", {"min", "max"}, {"min", "max"}) is not _MISSING:
+        fmin = c.vector(frame, "frame", "min", 3)
+        fmax = c.vector(frame, "frame", "max", 3)
+        if _ok(fmin, fmax):
+            for i, ax in enumerate("xyz"):
+                if fmin[i] >= fmax[i]:
+                    c.bad("frame", f"is inverted or flat along {ax}: min {_fmt(fmin[i])} m >= max {_fmt(fmax[i])} m")
+
+    platform = _platform(c, doc.get("platform", _MISSING))
+    defaults = _cable_defaults(c, doc.get("cable", {}))
+    plcs = _plcs(c, doc)
+    cables = _cables(c, doc, defaults, plcs)
+
+    if platform is not _MISSING and cables is not _MISSING:
+        need = 6 if platform.type == "rigid" else 3
+        if len(cables) < need:
+            c.bad("cables", f"has {len(cables)} cables; a {platform.type} platform ({platform.dof} DOF) needs at least {need}")
+    c.raise_if_any(RobotFileError)
+    return Robot(name=name, gravity_mps2=gravity, frame_min_m=fmin, frame_max_m=fmax, platform=platform,
+                 cables=tuple(cables), plcs=tuple(plcs), source=path, sha256=sha256)
+
+
+def _platform(c: _Checker, node: Any) -> Platform | object:
+    if node is _MISSING:
+        return _MISSING
+    if c.mapping(node, "platform", _PLATFORM_KEYS, {"mass"}) is _MISSING:
+        return _MISSING
+    ptype = c.string(node, "platform", "type", default="rigid", choices=("rigid", "point"))
+    mass = c.number(node, "platform", "mass", positive=True, unit=" kg")
+    size = c.vector(node, "platform", "size", 3, nonneg=True, default=(0.0, 0.0, 0.0))
+    com = c.vector(node, "platform", "com", 3, default=(0.0, 0.0, 0.0))
+    inertia = _MISSING
+    if "inertia" in node:
+        inertia = _inertia(c, node["inertia"])
+    elif _ok(mass, size):
+        sx, sy, sz = size
+        inertia = ((mass * (sy * sy + sz * sz) / 12.0, 0.0, 0.0),
+                   (0.0, mass * (sx * sx + sz * sz) / 12.0, 0.0),
+                   (0.0, 0.0, mass * (sx * sx + sy * sy) / 12.0))
+    if ptype == "rigid" and _ok(size) and "inertia" not in node and min(size) <= 0:
+        c.bad("platform.size", "must be positive on every axis for a rigid platform without an inertia")
+    if not _ok(ptype, mass, size, com, inertia):
+        return _MISSING
+    return Platform(type=ptype, mass_kg=mass, size_m=size, inertia_kgm2=inertia, com_m=com)
+
+
+def _inertia(c: _Checker, v: Any) -> tuple | object:
+    key = "platform.inertia"
+    if not (isinstance(v, list) and len(v) == 3 and all(isinstance(r, list) and len(r) == 3 for r in v)):
+        return c.bad(key, "must be a 3 x 3 list of numbers")
+    rows = []
+    for i, r in enumerate(v):
+        row = c.vector({"r": r}, key, "r", 3)
+        if row is _MISSING:
+            return _MISSING
+        rows.append(row)
+    m = np.array(rows)
+    if not np.allclose(m, m.T, rtol=1e-9, atol=1e-12):
+        return c.bad(key, "must be symmetric")
+    if np.linalg.eigvalsh(m).min() <= 0:
+        return c.bad(key, "must be positive definite")
+    return tuple(tuple(r) for r in rows)
+
+
+def _cable_props(c: _Checker, node: dict, key: str, base: dict) -> dict:
+    out = dict(base)
+    for prop, kw, unit in (("linear_density", {"nonneg": True}, " kg/m"),
+                           ("youngs_modulus", {"positive": True}, " Pa"),
+                           ("area", {"positive": True}, " m^2"),
+                           ("tension_min", {"nonneg": True}, " N"),
+                           ("tension_max", {"positive": True}, " N")):
+        if prop in node:
+            out[prop] = c.number(node, key, prop, unit=unit, **kw)
+    return out
+
+
+def _cable_defaults(c: _Checker, node: Any) -> dict:
+    if c.mapping(node, "cable", set(_CABLE_PROPS)) is _MISSING:
+        return {}
+    return _cable_props(c, node, "cable", {})
+
+
+def _plcs(c: _Checker, doc: dict) -> list[Plc]:
+    items = c.items(doc, "", "plcs")
+    if items is _MISSING:
+        return []
+    out: list[Plc] = []
+    names: set[str] = set()
+    endpoints: set[tuple] = set()
+    for i, node in enumerate(items):
+        key = f"plcs[{i}]"
+        if c.mapping(node, key, _PLC_KEYS, {"name", "host"}) is _MISSING:
+            continue
+        name = c.string(node, key, "name")
+        host = c.string(node, key, "host")
+        port = c.integer(node, key, "port", low=1, high=65535, default=102)
+        rack = c.integer(node, key, "rack", low=0, high=7, default=0)
+        slot = c.integer(node, key, "slot", low=0, high=31, default=1)
+        db = c.integer(node, key, "db", low=1, high=65535, default=10)
+        if name is not _MISSING:
+            if name in names:
+                c.bad(f"{key}.name", f"= '{name}' is used twice")
+            names.add(name)
+        if _ok(host, port):
+            if (host, port) in endpoints:
+                c.bad(key, f"uses {host}:{port} like another PLC")
+            endpoints.add((host, port))
+        if _ok(name, host, port, rack, slot, db):
+            out.append(Plc(name=name, host=host, port=port, rack=rack, slot=slot, db=db))
+    return out
+
+
+def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc]) -> list[Cable] | object:
+    items = c.items(doc, "", "cables")
+    if items is _MISSING:
+        return _MISSING
+    plc_names = {p.name for p in plcs}
+    out: list[Cable] = []
+    names: set[str] = set()
+    axes: set[tuple[str, int]] = set()
+    ok_all = True
+    for i, node in enumerate(items):
+        key = f"cables[{i}]"
+        if c.mapping(node, key, {"name", "anchor", "attachment", "winch", *_CABLE_PROPS},
+                     {"name", "anchor", "attachment"}) is _MISSING:
+            ok_all = False
+            continue
+        name = c.string(node, key, "name")
+        if name is not _MISSING:
+            if name in names:
+                c.bad(f"{key}.name", f"= '{name}' is used twice")
+            names.add(name)
+        anchor = c.vector(node, key, "anchor", 3)
+        attach = c.vector(node, key, "attachment", 3)
+        props = _cable_props(c, node, key, defaults)
+        for prop in _CABLE_PROPS:
+            if prop not in props:
+                c.bad(_join(key, prop), "is missing (and no default in `cable:`)")
+        tmin, tmax = props.get("tension_min", _MISSING), props.get("tension_max", _MISSING)
+        if _ok(tmin, tmax) and tmin >= tmax:
+            c.bad(f"{key}.tension_min", f"= {_fmt(tmin)} N is not below tension_max = {_fmt(tmax)} N")
+        winch = None
+        if "winch" in node:
+            winch = _winch(c, node["winch"], f"{key}.winch", plc_names, axes)
+        values = [name, anchor, attach, winch, *(props.get(p, _MISSING) for p in _CABLE_PROPS)]
+        if not _ok(*values):
+            ok_all = False
+            continue
+        out.append(Cable(name=name, anchor_m=anchor, attachment_m=attach,
+                         linear_density_kgpm=props["linear_density"], youngs_modulus_Pa=props["youngs_modulus"],
+                         area_m2=props["area"], tension_min_N=props["tension_min"],
+                         tension_max_N=props["tension_max"], winch=winch))
+    if not items:
+        c.bad("cables", "is empty")
+    return out if ok_all else _MISSING
+
+
+def _winch(c: _Checker, node: Any, key: str, plc_names: set[str], axes: set) -> Winch | object:
+    if c.mapping(node, key, _WINCH_KEYS, {"drum_radius", "counts_per_rev", "gear_ratio", "plc", "axis"}) is _MISSING:
+        return _MISSING
+    r = c.number(node, key, "drum_radius", positive=True, unit=" m")
+    cpr = c.integer(node, key, "counts_per_rev", low=1)
+    gear = c.number(node, key, "gear_ratio", positive=True)
+    plc = c.string(node, key, "plc")
+    axis = c.integer(node, key, "axis", low=0, high=63)
+    vmax = c.number(node, key, "max_speed", positive=True, default=1.0, unit=" m/s")
+    amax = c.number(node, key, "max_acceleration", positive=True, default=5.0, unit=" m/s^2")
+    if plc is not _MISSING and plc not in plc_names:
+        c.bad(f"{key}.plc", f"= '{plc}' names no PLC in `plcs:`")
+        plc = _MISSING
+    if _ok(plc, axis):
+        if (plc, axis) in axes:
+            c.bad(f"{key}.axis", f"= {axis} on PLC '{plc}' is used by another cable")
+        axes.add((plc, axis))
+    if not _ok(r, cpr, gear, plc, axis, vmax, amax):
+        return _MISSING
+    return Winch(drum_radius_m=r, counts_per_rev=cpr, gear_ratio=gear, plc=plc, axis=axis,
+                 max_speed_mps=vmax, max_acceleration_mps2=amax)
+
+
+# ---------------------------------------------------------------- trajectory
+
+_TRAJ_KEYS = {"name", "description", "generator", "rate", "start", "limits", "waypoints", "stop_at_waypoints"}
+_LIMIT_KEYS = {"velocity", "acceleration", "jerk"}
+_WAYPOINT_KEYS = {"pose", "duration", "dwell"}
+_NEEDS: dict[str, tuple[str, ...]] = {"ruckig": ("velocity", "acceleration", "jerk"),
+                                      "toppra": ("velocity", "acceleration")}
+
+
+def load_trajectory(path: str | Path) -> TrajectorySpec:
+    """Read and validate a trajectory YAML file. Raises TrajectoryFileError listing every problem."""
+    doc, digest = read_yaml(path)
+    return trajectory_from_document(doc, str(path), digest)
+
+
+def trajectory_from_document(doc: Any, path: str = "<trajectory>", sha256: str = "") -> TrajectorySpec:
+    """Validate a parsed trajectory document (see load_trajectory)."""
+    c = _Checker(path)
+    if c.mapping(doc, "", _TRAJ_KEYS, {"name", "generator", "rate", "start", "waypoints"}) is _MISSING:
+        c.raise_if_any(TrajectoryFileError)
+    name = c.string(doc, "", "name")
+    if "description" in doc and not isinstance(doc["description"], str):
+        c.bad("description", "must be a string")
+    gen = c.string(doc, "", "generator", choices=GENERATORS)
+    rate = c.number(doc, "", "rate", positive=True, unit=" Hz")
+    start = c.vector(doc, "", "start", 6)
+    stop = c.boolean(doc, "", "stop_at_waypoints", default=True)
+
+    lim = {}
+    if "limits" in doc and c.mapping(doc["limits"], "limits", _LIMIT_KEYS) is not _MISSING:
+        for k in ("velocity", "acceleration", "jerk"):
+            lim[k] = c.vector(doc["limits"], "limits", k, 6, positive=True, default=None)
+    limits = Limits(**{k: (None if v is _MISSING else v) for k, v in lim.items()})
+    if gen in _NEEDS:
+        for k in _NEEDS[gen]:
+            if k not in lim:
+                c.bad(f"limits.{k}", f"is missing: generator '{gen}' needs {', '.join(_NEEDS[gen])} limits")
+
+    waypoints: list[Waypoint] = []
+    items = c.items(doc, "", "waypoints")
+    if items is not _MISSING and not items:
+        c.bad("waypoints", "is empty: a trajectory needs at least one waypoint")
+    prev = start
+    for i, node in enumerate(items if items is not _MISSING else []):
+        key = f"waypoints[{i}]"
+        if c.mapping(node, key, _WAYPOINT_KEYS, {"pose"}) is _MISSING:
+            prev = _MISSING
+            continue
+        pose = c.vector(node, key, "pose", 6)
+        dur = c.number(node, key, "duration", positive=True, default=None, unit=" s")
+        dwell = c.number(node, key, "dwell", nonneg=True, default=0.0, unit=" s")
+        if _ok(pose, prev) and prev is not None and np.allclose(pose, prev, rtol=0, atol=1e-12):
+            before = "the start pose" if i == 0 else f"waypoints[{i - 1}]"
+            c.bad(f"{key}.pose", f"is identical to {before}: a segment needs distinct poses (use dwell to hold)")
+        if gen == "quintic" and dur is None and _ok(dur) and not (lim.get("velocity") and lim.get("acceleration")):
+            c.bad(f"{key}.duration", "is missing and there are no velocity and acceleration limits to derive it")
+        if _ok(pose, dur, dwell):
+            waypoints.append(Waypoint(pose=pose, duration_s=dur, dwell_s=dwell))
+        prev = pose
+    c.raise_if_any(TrajectoryFileError)
+    return TrajectorySpec(name=name, generator=gen, rate_hz=rate, start=start, waypoints=tuple(waypoints),
+                          limits=limits, stop_at_waypoints=stop, source=path, sha256=sha256)
+
+
+def validate_files(paths: list[str]) -> tuple[list[str], list[str]]:
+    """Validate robot and trajectory files, telling them apart by their keys.
+
+    Returns (ok lines, problem lines); never raises for bad input.
+    """
+    ok: list[str] = []
+    problems: list[str] = []
+    loaders: list[tuple[Callable[[Any], bool], Callable[..., Any], str]] = [
+        (is_robot_document, robot_from_document, "robot"),
+        (is_trajectory_document, trajectory_from_document, "trajectory")]
+    for p in paths:
+        try:
+            doc, digest = read_yaml(p)
+            for test, build, kind in loaders:
+                if test(doc):
+                    obj = build(doc, str(p), digest)
+                    ok.append(f"{p}: valid {kind} '{obj.name}'")
+                    break
+            else:
+                problems.append(f"{p}: neither a robot file (needs `cables:`) nor a trajectory file "
+                                f"(needs `waypoints:`)")
+        except InputError as err:
+            problems.extend(err.problems)
+    return ok, problems
