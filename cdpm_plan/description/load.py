@@ -469,7 +469,8 @@ def trajectory_from_document(doc: Any, path: str = "<trajectory>", sha256: str =
     limits = Limits(**{k: (None if v is _MISSING else v) for k, v in lim.items()})
     if gen in _NEEDS:
         for k in _NEEDS[gen]:
-            if k not in lim:
+            given = isinstance(doc.get("limits"), dict) and k in doc["limits"]
+            if not given:
                 c.bad(f"limits.{k}", f"is missing: generator '{gen}' needs {', '.join(_NEEDS[gen])} limits")
 
     waypoints: list[Waypoint] = []
