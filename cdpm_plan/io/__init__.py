@@ -1,0 +1,1 @@
+"""Writing and reading plans: CSV tables, plan.json, plan.mcap, and the atomic output folder."""

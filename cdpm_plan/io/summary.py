@@ -1,0 +1,47 @@
+"""plan.json: the plan's summary and provenance."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..result import Plan
+
+
+def plan_summary(plan: Plan) -> dict:
+    """The content of plan.json (JSON-ready; no NaN)."""
+    tension = {c.name: {"min": float(np.min(plan.tension_anchor_N[:, i], initial=math.inf)),
+                        "max": float(np.max(plan.tension_anchor_N[:, i], initial=-math.inf)),
+                        "platform_min": float(np.min(plan.tension_platform_N[:, i], initial=math.inf)),
+                        "platform_max": float(np.max(plan.tension_platform_N[:, i], initial=-math.inf))}
+               for i, c in enumerate(plan.robot.cables)}
+    margin_low = plan.tension_platform_N - plan.robot.tension_min_N
+    margin_high = plan.robot.tension_max_N - np.maximum(plan.tension_anchor_N, plan.tension_platform_N)
+    return {
+        "robot": plan.robot.name,
+        "trajectory": plan.trajectory.name,
+        "model": plan.options.cable_model,
+        "objective": plan.options.objective,
+        "wrench": "dynamic" if plan.options.dynamic else "quasi-static",
+        "rate_hz": float(1.0 / np.median(np.diff(plan.t_s))) if plan.n_samples > 1 else None,
+        "samples": plan.n_samples,
+        "duration_s": plan.duration_s,
+        "cables": list(plan.robot.cable_names),
+        "inputs": [{"path": f.path, "sha256": f.sha256} for f in plan.inputs],
+        "positioning_error_mm": plan.error_stats_mm(),
+        "tension_N": tension,
+        "tension_margin_N": {"to_min": float(margin_low.min()) if margin_low.size else None,
+                             "to_max": float(margin_high.min()) if margin_high.size else None},
+        "waypoint_times_s": [float(t) for t in plan.waypoint_times_s],
+        "infeasible_samples": [],
+        "versions": dict(plan.versions),
+        "wall_s": float(plan.wall_s),
+    }
+
+
+def write_summary(plan: Plan, path: Path) -> dict:
+    s = plan_summary(plan)
+    Path(path).write_text(json.dumps(s, indent=2, allow_nan=False) + "\n")
+    return s

@@ -1,0 +1,59 @@
+"""Per-sample CSV tables: platform.csv and cable_<name>.csv (columns named with their units)."""
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+
+from ..result import Plan
+
+PLATFORM_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "alpha_rad", "beta_rad", "gamma_rad", "err_mm",
+                    "vx_mps", "vy_mps", "vz_mps", "valpha_radps", "vbeta_radps", "vgamma_radps")
+CABLE_COLUMNS = ("t_s", "L_m", "D_m", "d_m", "Tx_N", "Tz_N", "Tplat_N", "Tanchor_N")
+WINCH_COLUMNS = ("winch_rad", "winch_counts")
+
+
+def _write_csv(path: Path, header: tuple[str, ...], columns: list[np.ndarray], fmts: list[str]) -> None:
+    buf = io.StringIO()
+    np.savetxt(buf, np.column_stack(columns), fmt=fmts, delimiter=",", header=",".join(header), comments="")
+    text = buf.getvalue()
+    if "nan" in text:  # a value not computed (err_mm on samples not verified) is an empty field
+        text = text.replace(",nan\n", ",\n").replace(",nan,", ",,")
+    path.write_text(text)
+
+
+def write_platform_table(plan: Plan, path: Path) -> None:
+    """platform.csv: t_s, pose (m, rad), err_mm (empty where not verified), velocities (m/s, rad/s)."""
+    cols = [plan.t_s, *plan.pose.T, plan.err_mm, *plan.vel.T]
+    fmts = ["%.6f"] + ["%.9f"] * 6 + ["%.6f"] + ["%.9f"] * 6
+    _write_csv(path, PLATFORM_COLUMNS, cols, fmts)
+
+
+def write_cable_tables(plan: Plan, folder: Path) -> list[Path]:
+    """cable_<name>.csv for every cable; returns the paths written."""
+    paths = []
+    d = plan.adjusting_m
+    for i, cable in enumerate(plan.robot.cables):
+        cols = [plan.t_s, plan.length_m[:, i], plan.chord_m[:, i], d[:, i], plan.tx_N[:, i], plan.tz_N[:, i],
+                plan.tension_platform_N[:, i], plan.tension_anchor_N[:, i]]
+        fmts = ["%.6f"] + ["%.9f"] * 3 + ["%.6f"] * 4
+        header = CABLE_COLUMNS
+        if cable.winch is not None:
+            cols += [plan.winch_rad[:, i], plan.winch_counts[:, i]]
+            fmts += ["%.9f", "%d"]
+            header = CABLE_COLUMNS + WINCH_COLUMNS
+        p = folder / f"cable_{cable.name}.csv"
+        _write_csv(p, header, cols, fmts)
+        paths.append(p)
+    return paths
+
+
+def read_table(path: Path) -> dict[str, np.ndarray]:
+    """Read one of the tables back: column name -> array (empty fields become NaN)."""
+    text = Path(path).read_text()
+    header, _, body = text.partition("\n")
+    names = header.strip().split(",")
+    body = body.replace(",,", ",nan,").replace(",\n", ",nan\n")
+    data = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2) if body.strip() else np.zeros((0, len(names)))
+    return {n: data[:, k] for k, n in enumerate(names)}

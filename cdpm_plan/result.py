@@ -1,0 +1,110 @@
+"""The planner's options and its result, the `Plan`: what every writer, `execute` and `report` take.
+
+A Plan is immutable. Per-sample arrays are (n_samples,), per-cable ones (n_samples, n_cables), in SI units with the
+signs of docs/conventions.md.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .description.robot import Robot
+from .description.trajectory import TrajectorySpec
+
+CABLE_MODELS = ("exact", "paper", "parabolic", "straight")
+OBJECTIVES = ("smooth", "min-norm", "centroid")
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """How to plan: cable model, tension objective, quasi-static or dynamic wrench, sample rate, verification."""
+
+    cable_model: str = "exact"
+    objective: str = "smooth"
+    dynamic: bool = False
+    rate_hz: float | None = None        # None: the trajectory file's rate
+    verify_every: int | None = None     # None: enough to cover the path (at least 200 samples, or all)
+
+
+@dataclass(frozen=True)
+class InputFile:
+    """Provenance of an input file."""
+
+    path: str
+    sha256: str
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A complete plan.
+
+    t_s (N,) time from the start; pose, vel, acc (N, 6) the platform trajectory;
+    length_m (N, n) unstrained lengths L; chord_m (N, n) D; tx_N, tz_N (N, n) each cable's pull on the platform;
+    tension_platform_N, tension_anchor_N (N, n) tension magnitudes at both ends;
+    winch_rad, winch_counts (N, n) drum angle and encoder counts (NaN / 0 where a cable has no winch);
+    err_mm (N,) verified positioning error (NaN where a sample was not verified);
+    waypoint_times_s (n_waypoints,) arrival time at each waypoint.
+    """
+
+    robot: Robot
+    trajectory: TrajectorySpec
+    options: PlanOptions
+    t_s: np.ndarray
+    pose: np.ndarray
+    vel: np.ndarray
+    acc: np.ndarray
+    length_m: np.ndarray
+    chord_m: np.ndarray
+    tx_N: np.ndarray
+    tz_N: np.ndarray
+    tension_platform_N: np.ndarray
+    tension_anchor_N: np.ndarray
+    winch_rad: np.ndarray
+    winch_counts: np.ndarray
+    err_mm: np.ndarray
+    waypoint_times_s: np.ndarray
+    inputs: tuple[InputFile, ...] = ()
+    versions: dict = field(default_factory=dict)
+    wall_s: float = 0.0
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.t_s.shape[0])
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.t_s[-1] - self.t_s[0]) if self.n_samples else 0.0
+
+    @property
+    def adjusting_m(self) -> np.ndarray:
+        """d = L - D, the paper's adjusting length (N, n), m."""
+        return self.length_m - self.chord_m
+
+    @property
+    def has_winches(self) -> bool:
+        return any(c.winch is not None for c in self.robot.cables)
+
+    def error_stats_mm(self) -> dict:
+        """max, mean and 95th percentile of the verified positioning error (mm); None when nothing was verified."""
+        e = self.err_mm[np.isfinite(self.err_mm)]
+        if e.size == 0:
+            return {"max": None, "mean": None, "p95": None, "verified_samples": 0}
+        return {"max": float(e.max()), "mean": float(e.mean()), "p95": float(np.percentile(e, 95)),
+                "verified_samples": int(e.size)}
+
+
+def winch_setpoints(robot: Robot, length_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Drum angle (rad) and encoder counts (int64) for unstrained lengths (N, n).
+
+    The drum angle is L / r (0 rad at zero paid-out length); counts = round(angle / 2 pi * counts_per_rev * gear).
+    Cables without a winch get NaN and 0.
+    """
+    length_m = np.asarray(length_m, dtype=float)
+    rad = np.full(length_m.shape, np.nan)
+    counts = np.zeros(length_m.shape, dtype=np.int64)
+    for i, c in enumerate(robot.cables):
+        if c.winch is not None:
+            rad[:, i] = length_m[:, i] / c.winch.drum_radius_m
+            counts[:, i] = np.rint(length_m[:, i] * c.winch.counts_per_metre()).astype(np.int64)
+    return rad, counts

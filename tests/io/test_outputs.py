@@ -1,0 +1,133 @@
+"""Outputs of a plan: tables, plan.json and plan.mcap, written atomically and read back."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cdpm_plan.description import load_robot, load_trajectory
+from cdpm_plan.errors import InputError
+from cdpm_plan.io.mcap_log import read_plan_mcap
+from cdpm_plan.io.outdir import atomic_folder
+from cdpm_plan.io.tables import read_table
+from cdpm_plan.io.write import write_plan_outputs
+from cdpm_plan.result import InputFile, Plan, PlanOptions, winch_setpoints
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def synthetic_plan(n: int = 50) -> Plan:
+    """A plan with arbitrary but self-consistent numbers (the writers do no physics)."""
+    robot = load_robot(ROOT / "robots" / "paper_prototype.yaml")
+    traj = load_trajectory(ROOT / "trajectories" / "paper_static_poses.yaml")
+    rng = np.random.default_rng(3)
+    t = np.arange(n) / 100.0
+    pose = np.column_stack([0.1 * np.sin(t), 0.1 * np.cos(t), 1.5 + 0.01 * t, np.zeros((n, 3))])
+    vel = np.gradient(pose, t, axis=0)
+    length = 2.0 + rng.uniform(0, 0.1, (n, 8))
+    chord = length - rng.uniform(0, 0.01, (n, 8))
+    tx, tz = rng.uniform(20, 80, (n, 8)), rng.uniform(20, 80, (n, 8))
+    w = robot.weight_per_length_Npm
+    rad, counts = winch_setpoints(robot, length)
+    err = np.full(n, np.nan)
+    err[::7] = rng.uniform(0, 1e-3, err[::7].shape)
+    return Plan(robot=robot, trajectory=traj, options=PlanOptions(), t_s=t, pose=pose, vel=vel, acc=vel * 0,
+                length_m=length, chord_m=chord, tx_N=tx, tz_N=tz, tension_platform_N=np.hypot(tx, tz),
+                tension_anchor_N=np.hypot(tx, tz + w * length), winch_rad=rad, winch_counts=counts, err_mm=err,
+                waypoint_times_s=np.array([0.1, 0.3]),
+                inputs=(InputFile(robot.source, robot.sha256), InputFile(traj.source, traj.sha256)),
+                versions={"cdpm": "0.1.0"}, wall_s=0.5)
+
+
+def test_tables_plan_json_and_mcap_round_trip(tmp_path):
+    plan = synthetic_plan()
+    out = tmp_path / "run"
+    summary = write_plan_outputs(plan, out)
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["platform.csv", "plan.mcap", "plan.json"] + [f"cable_c{i}.csv" for i in range(1, 9)])
+    assert not list(tmp_path.glob(".run.tmp-*"))
+
+    plat = read_table(out / "platform.csv")
+    assert list(plat)[:8] == ["t_s", "x_m", "y_m", "z_m", "alpha_rad", "beta_rad", "gamma_rad", "err_mm"]
+    np.testing.assert_allclose(plat["x_m"], plan.pose[:, 0], atol=1e-9)
+    assert np.isnan(plat["err_mm"][1]) and plat["err_mm"][0] == pytest.approx(plan.err_mm[0], abs=1e-6)
+    lines = (out / "platform.csv").read_text().splitlines()
+    assert lines[2].split(",")[7] == ""   # not verified: empty, never "nan"
+
+    c3 = read_table(out / "cable_c3.csv")
+    assert list(c3) == ["t_s", "L_m", "D_m", "d_m", "Tx_N", "Tz_N", "Tplat_N", "Tanchor_N", "winch_rad",
+                        "winch_counts"]
+    np.testing.assert_allclose(c3["d_m"], c3["L_m"] - c3["D_m"], atol=2e-9)
+    np.testing.assert_allclose(c3["Tplat_N"], np.hypot(c3["Tx_N"], c3["Tz_N"]), atol=2e-6)
+    np.testing.assert_array_equal(c3["t_s"], plat["t_s"])
+    cpm = plan.robot.cables[2].winch.counts_per_metre()
+    np.testing.assert_allclose(c3["winch_counts"], np.rint(c3["L_m"] * cpm), atol=1.0)
+
+    js = json.loads((out / "plan.json").read_text())
+    assert js == summary
+    for key in ("model", "objective", "samples", "duration_s", "inputs", "positioning_error_mm", "tension_N",
+                "infeasible_samples", "versions", "wall_s"):
+        assert key in js
+    assert js["samples"] == 50 and js["inputs"][0]["sha256"] == plan.robot.sha256
+    assert js["positioning_error_mm"]["max"] == pytest.approx(np.nanmax(plan.err_mm))
+
+    back = read_plan_mcap(out / "plan.mcap")
+    assert back.robot.cable_names == plan.robot.cable_names and back.robot.sha256 == plan.robot.sha256
+    assert back.trajectory.name == plan.trajectory.name
+    for name in ("t_s", "pose", "length_m", "tx_N", "tz_N", "tension_anchor_N", "winch_counts"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(plan, name), err_msg=name)
+    np.testing.assert_array_equal(np.isnan(back.err_mm), np.isnan(plan.err_mm))
+
+
+def test_mcap_is_readable_with_the_mcap_library(tmp_path):
+    from mcap.reader import make_reader
+
+    plan = synthetic_plan(30)
+    write_plan_outputs(plan, tmp_path / "r")
+    with open(tmp_path / "r" / "plan.mcap", "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        topics = {c.topic for c in summary.channels.values()}
+        schemas = {s.name for s in summary.schemas.values()}
+        counts = {summary.channels[k].topic: v for k, v in summary.statistics.channel_message_counts.items()}
+        names = {a.name for a in reader.iter_attachments()}
+        scene = [json.loads(m.data) for _, _, m in reader.iter_messages(topics=["/scene"])]
+    assert topics == {"/plan/platform", "/plan/cables", "/scene"}
+    assert "foxglove.SceneUpdate" in schemas
+    assert counts["/plan/platform"] == 30 and counts["/plan/cables"] == 30
+    assert names == {"robot.yaml", "trajectory.yaml"}
+    assert len(scene) >= 2
+    cube = scene[0]["entities"][1]["cubes"][0]
+    assert cube["pose"]["position"]["z"] == pytest.approx(1.5)
+    q = cube["pose"]["orientation"]
+    assert q["w"] == pytest.approx(1.0)
+
+
+def test_existing_result_needs_force(tmp_path):
+    plan = synthetic_plan(10)
+    write_plan_outputs(plan, tmp_path / "r")
+    with pytest.raises(InputError, match="already exists; use --force"):
+        write_plan_outputs(plan, tmp_path / "r")
+    write_plan_outputs(plan, tmp_path / "r", force=True)
+    assert (tmp_path / "r" / "plan.json").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r"]
+
+
+@pytest.mark.parametrize("exc", [RuntimeError("boom"), KeyboardInterrupt()])
+def test_interrupted_write_leaves_nothing(tmp_path, exc):
+    with pytest.raises(type(exc)):
+        with atomic_folder(tmp_path / "out") as tmp:
+            (tmp / "platform.csv").write_text("partial")
+            raise exc
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_corrupt_mcap_is_input_error(tmp_path):
+    bad = tmp_path / "plan.mcap"
+    bad.write_bytes(b"not an mcap file at all")
+    with pytest.raises(InputError, match="plan.mcap: not a"):
+        read_plan_mcap(bad)
+    with pytest.raises(InputError, match="no such file"):
+        read_plan_mcap(tmp_path / "missing.mcap")
