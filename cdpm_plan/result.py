@@ -43,7 +43,8 @@ class Plan:
     length_m (N, n) unstrained lengths L; chord_m (N, n) D; tx_N, tz_N (N, n) each cable's pull on the platform;
     tension_platform_N, tension_anchor_N (N, n) tension magnitudes at both ends;
     winch_rad, winch_counts (N, n) drum angle and encoder counts (NaN / 0 where a cable has no winch);
-    err_mm (N,) verified positioning error (NaN where a sample was not verified);
+    err_mm (N,) verified positioning error |simulated - desired position| (NaN where a sample was not verified);
+    sim_pose (N, 6) the simulated equilibrium pose of the verified samples (NaN elsewhere);
     waypoint_times_s (n_waypoints,) arrival time at each waypoint.
     """
 
@@ -67,6 +68,7 @@ class Plan:
     inputs: tuple[InputFile, ...] = ()
     versions: dict = field(default_factory=dict)
     wall_s: float = 0.0
+    sim_pose: np.ndarray | None = None   # (N, 6) simulated equilibrium pose, NaN where not verified
 
     @property
     def n_samples(self) -> int:

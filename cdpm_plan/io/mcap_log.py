@@ -28,6 +28,7 @@ PLATFORM_SCHEMA = {
         "pose": {"type": "array", "items": {"type": "number"}, "minItems": 6, "maxItems": 6},
         "vel": {"type": "array", "items": {"type": "number"}, "minItems": 6, "maxItems": 6},
         "err_mm": {"type": ["number", "null"]},
+        "sim_pose": {"type": ["array", "null"], "items": {"type": "number"}},
     },
 }
 _ARR = {"type": "array", "items": {"type": "number"}}
@@ -78,13 +79,15 @@ def _num(x: float) -> str:
 
 
 def _platform_messages(plan: Plan) -> list[bytes]:
-    err = plan.err_mm
     rows = np.column_stack([plan.t_s, plan.pose, plan.vel]).tolist()
+    sim = plan.sim_pose.tolist() if plan.sim_pose is not None else [None] * plan.n_samples
     out = []
-    for row, e in zip(rows, err.tolist()):
-        e_txt = "null" if e != e else repr(e)
-        out.append(('{"t_s":%r,"pose":[%r,%r,%r,%r,%r,%r],"vel":[%r,%r,%r,%r,%r,%r],"err_mm":%s}'
-                    % (*row, e_txt)).encode())
+    for row, e, s in zip(rows, plan.err_mm.tolist(), sim):
+        verified = e == e
+        e_txt = repr(e) if verified else "null"
+        s_txt = "[%r,%r,%r,%r,%r,%r]" % tuple(s) if verified and s is not None else "null"
+        out.append(('{"t_s":%r,"pose":[%r,%r,%r,%r,%r,%r],"vel":[%r,%r,%r,%r,%r,%r],"err_mm":%s,"sim_pose":%s}'
+                    % (*row, e_txt, s_txt)).encode())
     return out
 
 
@@ -257,6 +260,8 @@ def read_plan_mcap(path: str | Path) -> Plan:
         return a.reshape(len(c), n)
 
     err_mm = np.array([np.nan if m["err_mm"] is None else m["err_mm"] for m in p], dtype=float)
+    sim_pose = np.array([[np.nan] * 6 if m.get("sim_pose") is None else m["sim_pose"] for m in p],
+                        dtype=float).reshape(len(p), 6)
     options = PlanOptions(cable_model=meta["model"], objective=meta["objective"],
                           dynamic=meta.get("wrench") == "dynamic",
                           rate_hz=float(meta["rate_hz"]) if meta.get("rate_hz") else None,
@@ -277,4 +282,4 @@ def read_plan_mcap(path: str | Path) -> Plan:
                 waypoint_times_s=np.array(json.loads(meta.get("waypoint_times_s", "[]")), dtype=float),
                 inputs=tuple(InputFile(**d) for d in json.loads(meta.get("inputs", "[]"))),
                 versions={k[len("version."):]: v for k, v in meta.items() if k.startswith("version.")},
-                wall_s=float(meta.get("wall_s", "0") or 0))
+                wall_s=float(meta.get("wall_s", "0") or 0), sim_pose=sim_pose)

@@ -10,6 +10,7 @@ from ..result import Plan
 
 PLATFORM_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "alpha_rad", "beta_rad", "gamma_rad", "err_mm",
                     "vx_mps", "vy_mps", "vz_mps", "valpha_radps", "vbeta_radps", "vgamma_radps")
+SIMULATED_COLUMNS = ("xs_m", "ys_m", "zs_m", "alphas_rad", "betas_rad", "gammas_rad")
 CABLE_COLUMNS = ("t_s", "L_m", "D_m", "d_m", "Tx_N", "Tz_N", "Tplat_N", "Tanchor_N")
 WINCH_COLUMNS = ("winch_rad", "winch_counts")
 
@@ -19,15 +20,23 @@ def _write_csv(path: Path, header: tuple[str, ...], columns: list[np.ndarray], f
     np.savetxt(buf, np.column_stack(columns), fmt=fmts, delimiter=",", header=",".join(header), comments="")
     text = buf.getvalue()
     if "nan" in text:  # a value not computed (err_mm on samples not verified) is an empty field
-        text = text.replace(",nan\n", ",\n").replace(",nan,", ",,")
+        while ",nan," in text:  # overlapping matches need a second pass
+            text = text.replace(",nan,", ",,")
+        text = text.replace(",nan\n", ",\n")
     path.write_text(text)
 
 
 def write_platform_table(plan: Plan, path: Path) -> None:
-    """platform.csv: t_s, pose (m, rad), err_mm (empty where not verified), velocities (m/s, rad/s)."""
+    """platform.csv: t_s, pose (m, rad), err_mm (empty where not verified), velocities (m/s, rad/s) and,
+    when verified, the simulated equilibrium pose (xs_m ... gammas_rad, empty where not verified)."""
     cols = [plan.t_s, *plan.pose.T, plan.err_mm, *plan.vel.T]
     fmts = ["%.6f"] + ["%.9f"] * 6 + ["%.6f"] + ["%.9f"] * 6
-    _write_csv(path, PLATFORM_COLUMNS, cols, fmts)
+    header = PLATFORM_COLUMNS
+    if plan.sim_pose is not None:
+        cols += list(plan.sim_pose.T)
+        fmts += ["%.9f"] * 6
+        header = PLATFORM_COLUMNS + SIMULATED_COLUMNS
+    _write_csv(path, header, cols, fmts)
 
 
 def write_cable_tables(plan: Plan, folder: Path) -> list[Path]:
@@ -54,6 +63,8 @@ def read_table(path: Path) -> dict[str, np.ndarray]:
     text = Path(path).read_text()
     header, _, body = text.partition("\n")
     names = header.strip().split(",")
-    body = body.replace(",,", ",nan,").replace(",\n", ",nan\n")
+    while ",," in body:
+        body = body.replace(",,", ",nan,")
+    body = body.replace(",\n", ",nan\n")
     data = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2) if body.strip() else np.zeros((0, len(names)))
     return {n: data[:, k] for k, n in enumerate(names)}
