@@ -1,0 +1,58 @@
+"""Independent checks of a sampled trajectory, shared by every generator's tests.
+
+Limits are checked on the samples' own vel/acc arrays and, independently of them, by finite differences of the
+sampled pose and velocity (mean-value theorem: |p(t + dt) - p(t)| <= v_max dt whenever |v| <= v_max in between).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from cdpm_plan.trajectory.samples import steps
+
+REL = 1e-9   # relative slack for float rounding
+
+
+def assert_trajectory_ok(spec, s, check_jerk=True, acc_continuous=True):
+    poses = spec.poses()
+    dt = 1.0 / s.rate_hz
+    n = s.n_samples
+    assert s.t_s.shape == (n,) and s.pose.shape == s.vel.shape == s.acc.shape == (n, 6)
+    for a in (s.t_s, s.pose, s.vel, s.acc):
+        assert np.isfinite(a).all()
+    np.testing.assert_allclose(np.diff(s.t_s), dt, rtol=1e-9)
+    # Start, waypoints and end exact (bitwise), at rest at the start and at the end.
+    assert np.array_equal(s.pose[0], poses[0])
+    assert np.array_equal(s.pose[-1], poses[-1])
+    assert np.array_equal(s.pose[s.waypoint_index], poses[1:])
+    np.testing.assert_allclose(s.t_s[s.waypoint_index], s.waypoint_times_s, rtol=0, atol=1e-9)
+    assert s.waypoint_index[-1] == n - 1 - steps(spec.waypoints[-1].dwell_s, s.rate_hz)
+    np.testing.assert_allclose(s.vel[[0, -1]], 0.0, atol=1e-9)
+    # Every dwell holds its waypoint, at rest.
+    for i, w in enumerate(spec.waypoints):
+        k0 = s.waypoint_index[i]
+        m = steps(w.dwell_s, s.rate_hz)
+        if m:
+            np.testing.assert_allclose(s.pose[k0:k0 + m + 1], np.broadcast_to(poses[i + 1], (m + 1, 6)),
+                                       rtol=0, atol=1e-12)
+            np.testing.assert_allclose(s.vel[k0:k0 + m + 1], 0.0, atol=1e-9)
+    lim = spec.limits
+    amax_seen = np.abs(s.acc).max(axis=0)
+    if lim.velocity is not None:
+        v = np.asarray(lim.velocity)
+        assert (np.abs(s.vel) <= v * (1 + REL) + 1e-12).all(), np.abs(s.vel).max(axis=0) / v
+        assert (np.abs(np.diff(s.pose, axis=0)) <= v * dt * (1 + REL) + 1e-12).all()
+    if lim.acceleration is not None:
+        a = np.asarray(lim.acceleration)
+        assert (np.abs(s.acc) <= a * (1 + REL) + 1e-12).all(), amax_seen / a
+        # Velocity continuity and the acceleration limit between samples, from the velocities alone.
+        assert (np.abs(np.diff(s.vel, axis=0)) <= a * dt * (1 + 1e-6) + 1e-12).all()
+    if check_jerk and lim.jerk is not None:
+        j = np.asarray(lim.jerk)
+        assert (np.abs(np.diff(s.acc, axis=0)) <= j * dt * (1 + 1e-6) + 1e-12).all()
+    # Consistency of pose, vel, acc: trapezoid rule, error <= L dt^2 / 4 for an L-Lipschitz integrand.
+    err_p = np.abs(np.diff(s.pose, axis=0) - 0.5 * dt * (s.vel[1:] + s.vel[:-1]))
+    assert (err_p <= amax_seen * dt * dt / 4 * (1 + 1e-6) + 1e-11).all(), err_p.max()
+    if acc_continuous:
+        jmax_seen = np.abs(np.diff(s.acc, axis=0)).max(axis=0) / dt
+        err_v = np.abs(np.diff(s.vel, axis=0) - 0.5 * dt * (s.acc[1:] + s.acc[:-1]))
+        assert (err_v <= jmax_seen * dt * dt / 4 * (1 + 1e-6) + 1e-11).all(), err_v.max()
