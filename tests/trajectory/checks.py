@@ -50,9 +50,11 @@ def assert_trajectory_ok(spec, s, check_jerk=True, acc_continuous=True):
         j = np.asarray(lim.jerk)
         assert (np.abs(np.diff(s.acc, axis=0)) <= j * dt * (1 + 1e-6) + 1e-12).all()
     # Consistency of pose, vel, acc: trapezoid rule, error <= L dt^2 / 4 for an L-Lipschitz integrand.
+    # The samples may miss the peaks between them: bound with the limits where given.
+    a_bound = np.maximum(amax_seen, lim.acceleration or 0.0)
     err_p = np.abs(np.diff(s.pose, axis=0) - 0.5 * dt * (s.vel[1:] + s.vel[:-1]))
-    assert (err_p <= amax_seen * dt * dt / 4 * (1 + 1e-6) + 1e-11).all(), err_p.max()
+    assert (err_p <= a_bound * dt * dt / 4 * (1 + 1e-6) + 1e-11).all(), err_p.max()
     if acc_continuous:
-        jmax_seen = np.abs(np.diff(s.acc, axis=0)).max(axis=0) / dt
+        jmax_seen = np.maximum(np.abs(np.diff(s.acc, axis=0)).max(axis=0) / dt, lim.jerk or 0.0)
         err_v = np.abs(np.diff(s.vel, axis=0) - 0.5 * dt * (s.acc[1:] + s.acc[:-1]))
         assert (err_v <= jmax_seen * dt * dt / 4 * (1 + 1e-6) + 1e-11).all(), err_v.max()
