@@ -24,7 +24,9 @@ class Samples:
     vel               (n_samples, 6)      pose rates, m/s and rad/s
     acc               (n_samples, 6)      pose accelerations, m/s^2 and rad/s^2
     waypoint_times_s  (n_waypoints,)      arrival time at each waypoint (before its dwell), s
-    waypoint_index    (n_waypoints,)      sample index of each arrival: t_s[waypoint_index] == waypoint_times_s
+    waypoint_index    (n_waypoints,)      sample index of each arrival: t_s[waypoint_index] == waypoint_times_s,
+                                          except for toppra's pass-through waypoints (nearest sample, see
+                                          docs/trajectories.md)
     segment           (n_samples,)        index of the waypoint the platform moves toward or dwells at
     generator         name of the generator that produced the samples
     rate_hz           sample rate, Hz
@@ -64,18 +66,23 @@ def steps(duration_s: float, rate_hz: float) -> int:
 
 
 def build_samples(generator: str, rate_hz: float, waypoint_poses: np.ndarray, arrival_steps: np.ndarray,
-                  end_steps: np.ndarray, pose: np.ndarray, vel: np.ndarray, acc: np.ndarray) -> Samples:
+                  end_steps: np.ndarray, pose: np.ndarray, vel: np.ndarray, acc: np.ndarray,
+                  waypoint_times_s: np.ndarray | None = None, on_grid: np.ndarray | None = None) -> Samples:
     """Assemble Samples; snaps the arrival samples to the exact waypoint poses.
 
     waypoint_poses (n_waypoints, 6); arrival_steps, end_steps (n_waypoints,) sample index of each arrival and of
-    the end of its dwell; pose, vel, acc (n_samples, 6), modified in place.
+    the end of its dwell; pose, vel, acc (n_samples, 6), modified in place. waypoint_times_s, on_grid
+    (n_waypoints,): exact arrival times when some fall between samples (those with on_grid False are not snapped;
+    arrival_steps then holds the nearest sample).
     """
     n = pose.shape[0]
     k = np.arange(n)
     t = k / rate_hz
     arrival_steps = np.asarray(arrival_steps, dtype=np.int64)
-    pose[arrival_steps] = waypoint_poses
+    snap = np.ones(arrival_steps.shape, dtype=bool) if on_grid is None else np.asarray(on_grid, dtype=bool)
+    pose[arrival_steps[snap]] = waypoint_poses[snap]
+    times = arrival_steps / rate_hz if waypoint_times_s is None else np.asarray(waypoint_times_s, dtype=float)
     segment = np.minimum(np.searchsorted(np.asarray(end_steps), k, side="left"), len(arrival_steps) - 1)
-    return Samples(t_s=t, pose=pose, vel=vel, acc=acc, waypoint_times_s=arrival_steps / rate_hz,
+    return Samples(t_s=t, pose=pose, vel=vel, acc=acc, waypoint_times_s=times,
                    waypoint_index=arrival_steps, segment=segment.astype(np.int64), generator=generator,
                    rate_hz=float(rate_hz))

@@ -23,8 +23,19 @@ def assert_trajectory_ok(spec, s, check_jerk=True, acc_continuous=True):
     # Start, waypoints and end exact (bitwise), at rest at the start and at the end.
     assert np.array_equal(s.pose[0], poses[0])
     assert np.array_equal(s.pose[-1], poses[-1])
-    assert np.array_equal(s.pose[s.waypoint_index], poses[1:])
-    np.testing.assert_allclose(s.t_s[s.waypoint_index], s.waypoint_times_s, rtol=0, atol=1e-9)
+    on = np.abs(s.t_s[s.waypoint_index] - s.waypoint_times_s) <= 1e-9
+    assert np.array_equal(s.pose[s.waypoint_index[on]], poses[1:][on])
+    # Waypoints passed between two samples (toppra, stop_at_waypoints false): cubic Hermite interpolation of the
+    # bracketing samples at the arrival time, error <= a_max dt^2 for a bounded acceleration.
+    for i in np.flatnonzero(~on):
+        assert spec.generator == "toppra" and not spec.stop_at_waypoints
+        assert abs(s.t_s[s.waypoint_index[i]] - s.waypoint_times_s[i]) <= 0.5 * dt + 1e-9
+        k = int(np.searchsorted(s.t_s, s.waypoint_times_s[i])) - 1
+        h = (s.waypoint_times_s[i] - s.t_s[k]) / dt
+        h00, h10, h01, h11 = 2 * h**3 - 3 * h**2 + 1, h**3 - 2 * h**2 + h, -2 * h**3 + 3 * h**2, h**3 - h**2
+        interp = h00 * s.pose[k] + h10 * dt * s.vel[k] + h01 * s.pose[k + 1] + h11 * dt * s.vel[k + 1]
+        a_lim = np.asarray(spec.limits.acceleration)
+        assert (np.abs(interp - poses[i + 1]) <= a_lim * dt * dt + 1e-9).all(), (interp - poses[i + 1])
     assert s.waypoint_index[-1] == n - 1 - steps(spec.waypoints[-1].dwell_s, s.rate_hz)
     np.testing.assert_allclose(s.vel[[0, -1]], 0.0, atol=1e-9)
     # Every dwell holds its waypoint, at rest.

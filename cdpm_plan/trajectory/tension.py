@@ -1,0 +1,126 @@
+"""Wrenches the cables can produce, as half-spaces (the H-representation of a zonotope), and a straight-cable
+structure for it.
+
+A cable structure at a pose gives the wrenches w = H tx + offset, with tx_lo <= tx <= tx_hi per cable (H is
+(dof, n)). That set is a zonotope: centre c = offset + H (tx_lo + tx_hi) / 2 and generators g_j = H_j (tx_hi - tx_lo)_j / 2.
+Its facets are normal to every (dof - 1)-subset S of the generators: w is producible iff for every such S with
+normal nu (nu . g_j = 0 for j in S), |nu . (w - c)| <= sum_j |nu . g_j|.
+
+Normals without a determinant per subset: with B a basis of dof generators and G^ = B^-1 G = [I | R], a normal
+nu = B^-T z satisfies nu . g_j = z_j on the basis and z . r on the other columns. For a subset made of dof-1-c basis
+columns and c columns C of R, z is zero on the chosen basis indices and, on the c+1 others M, the generalized cross
+product of the columns R[M, C] (c x c minors). With n cables that is C(n, dof-1) facet pairs; with 8 cables and 6 DOF,
+56 pairs, each found with 2 x 2 determinants at most after one 6 x 6 inverse per pose.
+Degenerate subsets (parallel generators) give no facet; the representation assumes H has full rank dof.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+from itertools import combinations
+
+import numpy as np
+
+from ..description.robot import Robot
+from ..errors import InfeasiblePlanError
+from ..statics.geometry import cable_geometry
+
+# A basis whose |det| relative to the product of its column norms is below this is not used.
+_BASIS_TOL = 1e-6
+
+
+@lru_cache(maxsize=16)
+def _subsets(n: int, dof: int) -> list[tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]]]:
+    """For each facet subset: (support M of z among basis indices, columns C of R, -) grouped as (M, C)."""
+    r = n - dof
+    out = []
+    for c in range(0, min(r, dof - 1) + 1):
+        for cols in combinations(range(r), c):
+            for ident in combinations(range(dof), dof - 1 - c):
+                support = tuple(i for i in range(dof) if i not in ident)
+                out.append((support, cols, ident))
+    return out
+
+
+def _basis(gen: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per pose, a column order putting a well-conditioned basis first. gen (N, dof, n) -> order (N, n), B^-1."""
+    n_pose, dof, n = gen.shape
+    norms = np.linalg.norm(gen, axis=1) + 1e-300                       # (N, n)
+    order = np.tile(np.arange(n), (n_pose, 1))
+    quality = np.full(n_pose, -1.0)
+    for cand in combinations(range(n), dof):
+        todo = quality < _BASIS_TOL
+        if not todo.any():
+            break
+        idx = np.flatnonzero(todo)
+        cand = list(cand)
+        q = np.abs(np.linalg.det(gen[idx][:, :, cand])) / np.prod(norms[idx][:, cand], axis=1)
+        better = q > quality[idx]
+        rest = [j for j in range(n) if j not in cand]
+        order[idx[better]] = cand + rest
+        quality[idx[better]] = q[better]
+    if (quality < 1e-12).any():
+        k = int(np.flatnonzero(quality < 1e-12)[0])
+        raise InfeasiblePlanError(f"the cable structure has rank below {dof} at path point {k}: the cables cannot "
+                                  f"control every axis there")
+    basis = np.take_along_axis(gen, order[:, None, :dof], axis=2)
+    return order, np.linalg.inv(basis)
+
+
+def zonotope_halfspaces(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Half-spaces F w <= g of the producible wrenches {H tx + offset : tx_lo <= tx <= tx_hi}.
+
+    H (N, dof, n), offset (N, dof), tx_lo, tx_hi (N, n). Returns F (N, 2 m, dof) with unit rows and g (N, 2 m),
+    m = C(n, dof - 1); rows of degenerate subsets are zero with g = 1.
+    """
+    H = np.asarray(H, dtype=float)
+    n_pose, dof, n = H.shape
+    half = 0.5 * (np.asarray(tx_hi, float) - np.asarray(tx_lo, float))
+    centre = np.asarray(offset, float) + np.einsum("pdn,pn->pd", H, 0.5 * (np.asarray(tx_hi, float) +
+                                                                           np.asarray(tx_lo, float)))
+    gen = H * half[:, None, :]
+    order, binv = _basis(gen)
+    gen_sorted = np.take_along_axis(gen, order[:, None, :], axis=2)
+    R = np.einsum("pij,pjk->pik", binv, gen_sorted[:, :, dof:])          # (N, dof, n - dof)
+    subsets = _subsets(n, dof)
+    z = np.zeros((n_pose, len(subsets), dof))
+    for s, (support, cols, _) in enumerate(subsets):
+        c = len(cols)
+        if c == 0:
+            z[:, s, support[0]] = 1.0
+            continue
+        sub = R[:, list(support)][:, :, list(cols)]                       # (N, c + 1, c)
+        for i, m in enumerate(support):
+            keep = [a for a in range(c + 1) if a != i]
+            z[:, s, m] = (-1) ** i * np.linalg.det(sub[:, keep, :])
+    bound = np.abs(z).sum(axis=2) + np.abs(np.einsum("psd,pdk->psk", z, R)).sum(axis=2)
+    normal = np.einsum("psd,pdk->psk", z, binv)                           # rows z^T B^-1, (N, m, dof)
+    length = np.linalg.norm(normal, axis=2)
+    ok = length > 1e-12 * np.maximum(bound, 1e-300) / np.maximum(np.abs(gen).max(axis=(1, 2)), 1e-300)[:, None]
+    scale = np.where(ok, 1.0 / np.where(ok, length, 1.0), 0.0)
+    normal = normal * scale[..., None]
+    bound = bound * scale
+    nc = np.einsum("psd,pd->ps", normal, centre)
+    F = np.concatenate([normal, -normal], axis=1)
+    g = np.concatenate([bound + nc, bound - nc], axis=1)
+    g = np.where(np.concatenate([ok, ok], axis=1), g, 1.0)
+    return F, g
+
+
+def straight_structure(robot: Robot):
+    """structure_fn for straight, massless cables: columns [u; r x u] (dof rows), tensions in
+    [tension_min, tension_max], offset 0. u: unit vector from the attachment toward the anchor, r = R b."""
+    dof = robot.dof
+
+    def structure(poses: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        geo = cable_geometry(robot, poses)
+        to_anchor = robot.anchor_world_m[None] - geo.attach_world_m
+        u = to_anchor / np.linalg.norm(to_anchor, axis=2, keepdims=True)          # (N, n, 3)
+        cols = np.concatenate([u, np.cross(geo.arm_world_m, u)], axis=2)          # (N, n, 6)
+        H = np.swapaxes(cols, 1, 2)[:, :dof, :]
+        n_pose = H.shape[0]
+        lo = np.broadcast_to(robot.tension_min_N, (n_pose, robot.n_cables)).copy()
+        hi = np.broadcast_to(robot.tension_max_N, (n_pose, robot.n_cables)).copy()
+        return H, np.zeros((n_pose, dof)), lo, hi
+
+    return structure

@@ -1,0 +1,298 @@
+"""Time-optimal motion along a smooth path with toppra, under velocity, acceleration and tension limits.
+
+Path. The platform stops at the start, at the last waypoint, at every dwell and, with ``stop_at_waypoints: true``
+(the default), at every waypoint: the waypoints are cut into pieces between stops. Each piece is a cubic spline
+q(s) (scipy, not-a-knot; a straight line for two points) through its waypoints, with s the chord length of the pose
+steps scaled by the velocity limits (s_i - s_{i-1} = |(q_i - q_{i-1}) / v_max|, in seconds at full speed).
+
+Constraints at every grid point of s (toppra's canonical linear form a u + b x + c = v, F v <= g, u = s_ddot,
+x = s_dot^2):
+- velocity |q' s_dot| <= v_max and acceleration |q' s_ddot + q'' s_dot^2| <= a_max per axis;
+- tensions (with a robot): the required wrench, inertia included, is A s_ddot + B s_dot^2 + C exactly
+  (statics.wrench.path_wrench_coefficients) and must lie in the zonotope of producible wrenches given by
+  structure_fn (tension.zonotope_halfspaces), so that a tension distribution within the box exists.
+
+toppra enforces these only at its grid points. Two measures keep them on the output samples: a margin (limits
+and tension box half-widths shrunk by MARGIN on the grid) and a check of every output sample (velocity,
+acceleration, and the required wrench recomputed from the sampled pose, velocity and acceleration against the
+half-spaces at the sampled pose). A violation is fixed by slowing the piece uniformly by k >= 1: velocities scale
+by 1/k, accelerations by 1/k^2, and the dynamic part of the wrench by 1/k^2 (W_k = C + (W - C) / k^2), which is
+exact at the same path point and gives k in closed form; then the piece is resampled and checked again.
+Each piece's duration is also rounded up to whole sample periods, by the same uniform slow-down.
+"""
+from __future__ import annotations
+
+import contextlib
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..conventions import POSE_AXES
+from ..description.robot import Robot
+from ..description.trajectory import TrajectorySpec
+from ..errors import InfeasiblePlanError, InputError, TrajectoryFileError
+from ..statics.wrench import path_wrench_coefficients, required_wrench
+from .checks import check_poses, limit_arrays, where
+from .samples import Samples, build_samples, steps
+from .tension import straight_structure, zonotope_halfspaces
+
+MARGIN = 0.005          # relative margin on limits and tension half-widths at toppra's grid points
+GRID_STEP = 0.02        # path-parameter step (s at full speed) of toppra's grid
+MIN_GRID = 100          # grid points per piece, at least
+MAX_GRID = 40000
+MAX_REFINE = 4          # resample-and-check rounds per piece
+_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class _Piece:
+    first: int            # index in poses (0 = start) of the piece's first pose
+    last: int             # index in poses of the piece's last pose (a stop)
+    spline: object        # scipy CubicSpline q(s)
+    knots: np.ndarray     # s of the piece's poses
+    grid: np.ndarray      # toppra grid s_i
+    sd: np.ndarray        # s_dot at the grid
+    t_grid: np.ndarray    # time at the grid points, s
+    knot_index: np.ndarray  # grid index of every knot
+
+
+@contextlib.contextmanager
+def _quiet_toppra():
+    """toppra logs warnings on infeasible instances; cdpm reports them as errors instead."""
+    logger = logging.getLogger("toppra")
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
+
+
+def generate_toppra(spec: TrajectorySpec, rate_hz: float, robot: Robot | None = None,
+                    structure_fn=None) -> Samples:
+    """Sample the toppra trajectory of spec at rate_hz (see the module docstring).
+
+    With a robot, the tension limits apply (structure_fn, or straight cables within the robot's tension limits when
+    structure_fn is None); without, only the velocity and acceleration limits.
+    """
+    poses = check_poses(spec)
+    limits = limit_arrays(spec, "toppra")
+    src = where(spec)
+    if structure_fn is not None and robot is None:
+        raise InputError(f"{src}: toppra's tension limits need the robot (mass and inertia) besides the structure")
+    if robot is not None and structure_fn is None:
+        structure_fn = straight_structure(robot)
+    n_wp = len(spec.waypoints)
+    stops = np.ones(n_wp + 1, dtype=bool)
+    if not spec.stop_at_waypoints:
+        stops[1:-1] = [w.dwell_s > 0 for w in spec.waypoints[:-1]]
+    stop_idx = np.flatnonzero(stops)
+
+    arrival_t = np.empty(n_wp)
+    on_grid = np.ones(n_wp, dtype=bool)
+    chunks_p, chunks_v, chunks_a = [], [], []
+    k0 = 0                                   # sample index of the current piece's start
+    arrival_steps = np.empty(n_wp, dtype=np.int64)
+    end_steps = np.empty(n_wp, dtype=np.int64)
+    with _quiet_toppra():
+        for first, last in zip(stop_idx[:-1], stop_idx[1:]):
+            piece = _solve_piece(spec, poses, int(first), int(last), limits, robot, structure_fn)
+            target = _piece_target_duration(spec, piece)
+            p, v, a, scale = _sample_piece(spec, piece, rate_hz, limits, robot, structure_fn, target)
+            n_steps = p.shape[0] - 1
+            chunks_p.append(p[:-1])
+            chunks_v.append(v[:-1])
+            chunks_a.append(a[:-1])
+            for j in range(first + 1, last + 1):
+                t_arr = k0 / rate_hz + piece.t_grid[piece.knot_index[j - first]] * scale
+                arrival_t[j - 1] = t_arr
+                arrival_steps[j - 1] = int(np.rint(t_arr * rate_hz))
+                on_grid[j - 1] = j == last
+                end_steps[j - 1] = arrival_steps[j - 1]
+            arrival_steps[last - 1] = k0 + n_steps
+            arrival_t[last - 1] = (k0 + n_steps) / rate_hz
+            k0 += n_steps
+            dwell = steps(spec.waypoints[last - 1].dwell_s, rate_hz)
+            if dwell:
+                chunks_p.append(np.broadcast_to(poses[last], (dwell, 6)))
+                chunks_v.append(np.zeros((dwell, 6)))
+                chunks_a.append(np.zeros((dwell, 6)))
+            k0 += dwell
+            end_steps[last - 1] = k0
+    chunks_p.append(poses[-1][None])
+    chunks_v.append(np.zeros((1, 6)))
+    chunks_a.append(np.zeros((1, 6)))
+    pose = np.concatenate(chunks_p)
+    vel = np.concatenate(chunks_v)
+    acc = np.concatenate(chunks_a)
+    return build_samples("toppra", rate_hz, poses[1:], arrival_steps, end_steps, pose, vel, acc,
+                         waypoint_times_s=arrival_t, on_grid=on_grid)
+
+
+def _piece_target_duration(spec: TrajectorySpec, piece: _Piece) -> float | None:
+    """The file's duration for a piece (sum over its segments), None when it gives none."""
+    durations = [spec.waypoints[j - 1].duration_s for j in range(piece.first + 1, piece.last + 1)]
+    if all(d is None for d in durations):
+        return None
+    if any(d is None for d in durations):
+        j = piece.first + 1 + [d is None for d in durations].index(True)
+        raise TrajectoryFileError(f"{where(spec)}: waypoints[{j - 1}].duration is missing: toppra needs a duration "
+                                  f"on every waypoint between two stops, or on none")
+    return float(sum(durations))
+
+
+def _solve_piece(spec, poses, first, last, limits, robot, structure_fn) -> _Piece:
+    import toppra as ta  # heavy: imported only here
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+    from scipy.interpolate import CubicSpline
+
+    q = poses[first:last + 1]
+    step = np.linalg.norm(np.diff(q, axis=0) / limits["velocity"], axis=1)
+    knots = np.concatenate([[0.0], np.cumsum(step)])
+    spline = CubicSpline(knots, q, bc_type="not-a-knot", axis=0)
+    n_grid = int(np.clip(np.ceil(knots[-1] / GRID_STEP), MIN_GRID, MAX_GRID))
+    grid = np.unique(np.concatenate([np.linspace(0.0, knots[-1], n_grid + 1), knots]))
+    knot_index = np.searchsorted(grid, knots)
+    path = ta.SplineInterpolator(knots, q, bc_type="not-a-knot")
+    shrink = 1.0 - MARGIN
+    cons = [constraint.JointVelocityConstraint(np.column_stack([-limits["velocity"], limits["velocity"]]) * shrink),
+            constraint.JointAccelerationConstraint(
+                np.column_stack([-limits["acceleration"], limits["acceleration"]]) * shrink,
+                discretization_scheme=constraint.DiscretizationType.Interpolation)]
+    if structure_fn is not None:
+        cons.append(_wrench_constraint(constraint, robot, structure_fn, shrink))
+    instance = algo.TOPPRA(cons, path, gridpoints=grid, solver_wrapper="seidel")
+    sdd, sd, _ = instance.compute_parameterization(0.0, 0.0)
+    if sd is None or not np.isfinite(sd).all():
+        _raise_infeasible(spec, poses, first, knots, grid, spline, instance)
+    sd = np.maximum(np.asarray(sd, dtype=float), 0.0)
+    sd[0] = sd[-1] = 0.0
+    ds = np.diff(grid)
+    mean = sd[:-1] + sd[1:]
+    if (mean <= 0).any():
+        i = int(np.flatnonzero(mean <= 0)[0])
+        _raise_at(spec, poses, first, knots, grid[i], spline, "the platform cannot move there within the limits")
+    t_grid = np.concatenate([[0.0], np.cumsum(2.0 * ds / mean)])
+    return _Piece(first=first, last=last, spline=spline, knots=knots, grid=grid, sd=sd, t_grid=t_grid,
+                  knot_index=knot_index)
+
+
+def _wrench_constraint(constraint, robot: Robot, structure_fn, shrink: float):
+    """toppra constraint: the required wrench A u + B x + C lies in the (shrunk) zonotope of producible wrenches."""
+    dof = robot.dof
+
+    class WrenchConstraint(constraint.LinearConstraint):
+        def __init__(self) -> None:
+            super().__init__()
+            self.identical = False
+            self.set_discretization_type(constraint.DiscretizationType.Collocation)
+            self._format_string = "    Cable tension limits (zonotope of producible wrenches)\n"
+
+        def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
+            q = path(gridpoints)
+            a, b, c = path_wrench_coefficients(robot, q, path(gridpoints, 1), path(gridpoints, 2))
+            F, g = _halfspaces(structure_fn, q, dof, shrink)
+            return a[:, :dof], b[:, :dof], c[:, :dof], F, g, None, None
+
+    return WrenchConstraint()
+
+
+def _halfspaces(structure_fn, q: np.ndarray, dof: int, shrink: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Half-spaces (F (N, m, dof), g (N, m)) of the producible wrenches at poses q, box half-widths times shrink."""
+    H, offset, lo, hi = structure_fn(q)
+    mid, half = 0.5 * (hi + lo), 0.5 * (hi - lo) * shrink
+    return zonotope_halfspaces(H[:, :dof], offset[:, :dof], mid - half, mid + half)
+
+
+def _sample_piece(spec, piece: _Piece, rate_hz: float, limits, robot, structure_fn, target: float | None):
+    """Samples of one piece on the rate grid, checked and slowed until every sample keeps the limits.
+
+    Returns pose, vel, acc (n_steps + 1, 6) and the time scale k (piece time = k * toppra time).
+    """
+    T = float(piece.t_grid[-1])
+    k = 1.0
+    if target is not None:
+        if target < T * (1.0 - 1e-9):
+            names = (f"waypoints[{piece.last - 1}].duration" if piece.last - piece.first == 1 else
+                     f"the durations of waypoints[{piece.first}..{piece.last - 1}]")
+            raise TrajectoryFileError(f"{where(spec)}: {names} = {target:g} s is too short: the time-optimal motion "
+                                      f"within the limits needs {T:.6g} s")
+        k = target / T
+    for _ in range(MAX_REFINE):
+        n_steps = steps(k * T, rate_hz)
+        k = n_steps / (rate_hz * T)
+        p, v, a = _evaluate(piece, np.arange(n_steps + 1) / (rate_hz * k))
+        v /= k
+        a /= k * k
+        need = _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k)
+        if need <= 1.0 + _TOL:
+            return p, v, a, k
+        k *= need * (1.0 + 1e-6)
+    raise InfeasiblePlanError(f"{where(spec)}: toppra's motion to waypoints[{piece.last - 1}] keeps exceeding the "
+                              f"limits between grid points after {MAX_REFINE} slow-downs")
+
+
+def _evaluate(piece: _Piece, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pose and its first two time derivatives at toppra times tau, with constant s_ddot between grid points."""
+    grid, sd, tg = piece.grid, piece.sd, piece.t_grid
+    ds = np.diff(grid)
+    sdd = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * ds)          # consistent with the grid's s_dot
+    i = np.clip(np.searchsorted(tg, tau, side="right") - 1, 0, len(ds) - 1)
+    dt = tau - tg[i]
+    s = np.minimum(grid[i] + dt * (sd[i] + 0.5 * sdd[i] * dt), grid[i + 1])
+    s[-1] = grid[-1]
+    sdot = np.maximum(sd[i] + sdd[i] * dt, 0.0)
+    sdot[[0, -1]] = 0.0
+    q = piece.spline(s)
+    q1 = piece.spline(s, 1)
+    q2 = piece.spline(s, 2)
+    vel = q1 * sdot[:, None]
+    acc = q2 * (sdot * sdot)[:, None] + q1 * sdd[i][:, None]
+    return q, vel, acc
+
+
+def _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k) -> float:
+    """Smallest uniform slow-down making every sample keep the limits (1 when they already do)."""
+    need = max(1.0, float((np.abs(v) / limits["velocity"]).max()),
+               float(np.sqrt((np.abs(a) / limits["acceleration"]).max())))
+    if structure_fn is None:
+        return need
+    dof = robot.dof
+    F, g = _halfspaces(structure_fn, p, dof)
+    w = required_wrench(robot, p, v, a, dynamic=True)[:, :dof]
+    c = required_wrench(robot, p)[:, :dof]
+    slack = g - np.einsum("nmd,nd->nm", F, c)                 # room left at rest
+    push = np.einsum("nmd,nd->nm", F, w - c)                   # what the motion takes of it
+    if (slack < -1e-9 * np.maximum(np.abs(g), 1.0)).any():
+        n = int(np.flatnonzero((slack < -1e-9 * np.maximum(np.abs(g), 1.0)).any(axis=1))[0])
+        raise InfeasiblePlanError(
+            f"{where(spec)}: the tension limits cannot hold the platform at rest on the way to "
+            f"waypoints[{piece.last - 1}], at {n / rate_hz:.3f} s into that motion, pose "
+            f"[{', '.join(f'{x:.4g}' for x in p[n])}]")
+    ratio = np.where(push > 0, push / np.maximum(slack, 1e-300), 0.0)
+    return max(need, float(np.sqrt(ratio.max())))
+
+
+def _raise_infeasible(spec, poses, first, knots, grid, spline, instance) -> None:
+    """Locate where toppra failed and raise InfeasiblePlanError."""
+    X = instance.compute_feasible_sets()
+    bad = np.flatnonzero(~np.isfinite(X).all(axis=1) | (X[:, 1] < X[:, 0] - 1e-9))
+    if bad.size:
+        _raise_at(spec, poses, first, knots, grid[bad[0]], spline,
+                  "the limits cannot hold the platform there even at rest")
+    K = instance.compute_controllable_sets(0.0, 0.0)
+    bad = np.flatnonzero(~np.isfinite(K).all(axis=1))
+    s = grid[bad[-1]] if bad.size else grid[0]
+    _raise_at(spec, poses, first, knots, s, spline, "no motion along the path there keeps the limits")
+
+
+def _raise_at(spec, poses, first, knots, s, spline, why: str) -> None:
+    seg = int(np.clip(np.searchsorted(knots, s, side="right") - 1, 0, len(knots) - 2))
+    frac = (s - knots[seg]) / (knots[seg + 1] - knots[seg])
+    frm = "the start" if first + seg == 0 else f"waypoints[{first + seg - 1}]"
+    pose = spline(s)
+    raise InfeasiblePlanError(
+        f"{where(spec)}: toppra finds no feasible time law {frac:.0%} of the way from {frm} to "
+        f"waypoints[{first + seg}], pose [{', '.join(f'{x:.4g}' for x in pose)}] ({', '.join(POSE_AXES)}): {why}")
