@@ -29,16 +29,39 @@ _BASIS_TOL = 1e-6
 
 
 @lru_cache(maxsize=16)
-def _subsets(n: int, dof: int) -> list[tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]]]:
-    """For each facet subset: (support M of z among basis indices, columns C of R, -) grouped as (M, C)."""
+def _subsets(n: int, dof: int) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    """Facet subsets grouped by c, the number of non-basis columns: (c, support (S_c, c + 1), cols (S_c, c)).
+
+    support: basis indices where z may be non-zero; cols: columns of R in the subset."""
     r = n - dof
     out = []
     for c in range(0, min(r, dof - 1) + 1):
+        sup, cls = [], []
         for cols in combinations(range(r), c):
             for ident in combinations(range(dof), dof - 1 - c):
-                support = tuple(i for i in range(dof) if i not in ident)
-                out.append((support, cols, ident))
+                sup.append([i for i in range(dof) if i not in ident])
+                cls.append(list(cols))
+        out.append((c, np.array(sup, dtype=np.intp).reshape(len(sup), c + 1),
+                    np.array(cls, dtype=np.intp).reshape(len(cls), c)))
     return out
+
+
+def _sparse_dot(zs: np.ndarray, support: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """sum_i zs[p, s, i] x[p, support[s, i], :]: rows of z (sparse) times x (N, dof, k) -> (N, m, k)."""
+    out = zs[:, :, 0, None] * x[:, support[:, 0], :]
+    for i in range(1, zs.shape[2]):
+        out += zs[:, :, i, None] * x[:, support[:, i], :]
+    return out
+
+
+def _det(m: np.ndarray) -> np.ndarray:
+    """Determinants of (..., c, c) arrays, explicit for c <= 2."""
+    c = m.shape[-1]
+    if c == 1:
+        return m[..., 0, 0]
+    if c == 2:
+        return m[..., 0, 0] * m[..., 1, 1] - m[..., 0, 1] * m[..., 1, 0]
+    return np.linalg.det(m)
 
 
 def _basis(gen: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -66,13 +89,11 @@ def _basis(gen: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return order, np.linalg.inv(basis)
 
 
-def zonotope_halfspaces(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray
-                        ) -> tuple[np.ndarray, np.ndarray]:
-    """Half-spaces F w <= g of the producible wrenches {H tx + offset : tx_lo <= tx <= tx_hi}.
+def _facets(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray):
+    """Facets in basis coordinates: z values (N, m, width) at basis indices support (m, width), bound (N, m),
+    B^-1 (N, dof, dof), centre (N, dof), generator scale (N,).
 
-    H (N, dof, n), offset (N, dof), tx_lo, tx_hi (N, n). Returns F (N, 2 m, dof) with unit rows and g (N, 2 m),
-    m = C(n, dof - 1); rows of degenerate subsets are zero with g = 1.
-    """
+    w is producible iff |z . B^-1 (w - centre)| <= bound for every facet row."""
     H = np.asarray(H, dtype=float)
     n_pose, dof, n = H.shape
     half = 0.5 * (np.asarray(tx_hi, float) - np.asarray(tx_lo, float))
@@ -81,22 +102,41 @@ def zonotope_halfspaces(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx
     gen = H * half[:, None, :]
     order, binv = _basis(gen)
     gen_sorted = np.take_along_axis(gen, order[:, None, :], axis=2)
-    R = np.einsum("pij,pjk->pik", binv, gen_sorted[:, :, dof:])          # (N, dof, n - dof)
-    subsets = _subsets(n, dof)
-    z = np.zeros((n_pose, len(subsets), dof))
-    for s, (support, cols, _) in enumerate(subsets):
-        c = len(cols)
+    R = binv @ gen_sorted[:, :, dof:]                                      # (N, dof, n - dof)
+    groups = _subsets(n, dof)
+    width = groups[-1][0] + 1                                              # largest support
+    m = sum(g[1].shape[0] for g in groups)
+    # z is sparse: at most `width` non-zeros per row, at basis indices `support` (padding: index 0, value 0).
+    zs = np.zeros((n_pose, m, width))
+    support = np.zeros((m, width), dtype=np.intp)
+    first = 0
+    for c, sup, cols in groups:
+        rows = slice(first, first + sup.shape[0])
+        first += sup.shape[0]
+        support[rows, :c + 1] = sup
         if c == 0:
-            z[:, s, support[0]] = 1.0
+            zs[:, rows, 0] = 1.0
             continue
-        sub = R[:, list(support)][:, :, list(cols)]                       # (N, c + 1, c)
-        for i, m in enumerate(support):
+        sub = R[:, sup[:, :, None], cols[:, None, :]]                      # (N, S_c, c + 1, c)
+        for i in range(c + 1):
             keep = [a for a in range(c + 1) if a != i]
-            z[:, s, m] = (-1) ** i * np.linalg.det(sub[:, keep, :])
-    bound = np.abs(z).sum(axis=2) + np.abs(np.einsum("psd,pdk->psk", z, R)).sum(axis=2)
-    normal = np.einsum("psd,pdk->psk", z, binv)                           # rows z^T B^-1, (N, m, dof)
+            zs[:, rows, i] = (-1) ** i * _det(sub[:, :, keep, :])
+    zR = _sparse_dot(zs, support, R)                                       # z . r for every non-basis column
+    bound = np.abs(zs).sum(axis=2) + np.abs(zR).sum(axis=2)
+    return zs, support, bound, binv, centre, np.abs(gen).max(axis=(1, 2))
+
+
+def zonotope_halfspaces(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Half-spaces F w <= g of the producible wrenches {H tx + offset : tx_lo <= tx <= tx_hi}.
+
+    H (N, dof, n), offset (N, dof), tx_lo, tx_hi (N, n). Returns F (N, 2 m, dof) with unit rows and g (N, 2 m),
+    m = C(n, dof - 1); rows of degenerate subsets are zero with g = 1.
+    """
+    zs, support, bound, binv, centre, gen_scale = _facets(H, offset, tx_lo, tx_hi)
+    normal = _sparse_dot(zs, support, binv)                                                     # rows z^T B^-1, (N, m, dof)
     length = np.linalg.norm(normal, axis=2)
-    ok = length > 1e-12 * np.maximum(bound, 1e-300) / np.maximum(np.abs(gen).max(axis=(1, 2)), 1e-300)[:, None]
+    ok = length > 1e-12 * np.maximum(bound, 1e-300) / np.maximum(gen_scale, 1e-300)[:, None]
     scale = np.where(ok, 1.0 / np.where(ok, length, 1.0), 0.0)
     normal = normal * scale[..., None]
     bound = bound * scale
@@ -105,6 +145,30 @@ def zonotope_halfspaces(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx
     g = np.concatenate([bound + nc, bound - nc], axis=1)
     g = np.where(np.concatenate([ok, ok], axis=1), g, 1.0)
     return F, g
+
+
+def time_scale_needed(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray,
+                      w_static: np.ndarray, w_motion: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest k^2 >= 0 per pose such that w_static + w_motion / k^2 is producible (0 when k = 1 is not needed
+    below 1), and a mask of poses where even w_static is not producible.
+
+    Slowing a motion uniformly by k divides the motion part of the required wrench (A s_ddot + B s_dot^2) by k^2.
+    H (N, dof, n), offset (N, dof), tx_lo, tx_hi (N, n), w_static, w_motion (N, dof). Returns (N,), (N,) bool.
+    """
+    zs, support, bound, binv, centre, _ = _facets(H, offset, tx_lo, tx_hi)
+    xs = np.einsum("pij,pj->pi", binv, np.asarray(w_static, float) - centre)
+    xm = np.einsum("pij,pj->pi", binv, np.asarray(w_motion, float))
+    ps = _sparse_dot(zs, support, xs[:, :, None])[..., 0]
+    pm = _sparse_dot(zs, support, xm[:, :, None])[..., 0]
+    k2 = np.zeros(zs.shape[0])
+    bad = np.zeros(zs.shape[0], dtype=bool)
+    for sign in (1.0, -1.0):
+        slack = bound - sign * ps
+        push = sign * pm
+        bad |= (slack < -1e-9 * (bound + np.abs(ps))).any(axis=1)
+        ratio = np.where(push > 0, push / np.where(slack > 0, slack, 1e-300), 0.0)
+        k2 = np.maximum(k2, ratio.max(axis=1))
+    return k2, bad
 
 
 def straight_structure(robot: Robot):

@@ -35,7 +35,7 @@ from ..errors import InfeasiblePlanError, InputError, TrajectoryFileError
 from ..statics.wrench import path_wrench_coefficients, required_wrench
 from .checks import check_poses, limit_arrays, where
 from .samples import Samples, build_samples, steps
-from .tension import straight_structure, zonotope_halfspaces
+from .tension import straight_structure, time_scale_needed, zonotope_halfspaces
 
 MARGIN = 0.005          # relative margin on limits and tension half-widths at toppra's grid points
 GRID_STEP = 0.02        # path-parameter step (s at full speed) of toppra's grid
@@ -43,6 +43,7 @@ MIN_GRID = 100          # grid points per piece, at least
 MAX_GRID = 40000
 MAX_REFINE = 4          # resample-and-check rounds per piece
 _TOL = 1e-9
+_CHUNK = 2000          # samples per tension check (cache-sized: 2.5x faster than 20000)
 
 
 @dataclass(frozen=True)
@@ -260,19 +261,20 @@ def _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz,
     if structure_fn is None:
         return need
     dof = robot.dof
-    F, g = _halfspaces(structure_fn, p, dof)
-    w = required_wrench(robot, p, v, a, dynamic=True)[:, :dof]
-    c = required_wrench(robot, p)[:, :dof]
-    slack = g - np.einsum("nmd,nd->nm", F, c)                 # room left at rest
-    push = np.einsum("nmd,nd->nm", F, w - c)                   # what the motion takes of it
-    if (slack < -1e-9 * np.maximum(np.abs(g), 1.0)).any():
-        n = int(np.flatnonzero((slack < -1e-9 * np.maximum(np.abs(g), 1.0)).any(axis=1))[0])
-        raise InfeasiblePlanError(
-            f"{where(spec)}: the tension limits cannot hold the platform at rest on the way to "
-            f"waypoints[{piece.last - 1}], at {n / rate_hz:.3f} s into that motion, pose "
-            f"[{', '.join(f'{x:.4g}' for x in p[n])}]")
-    ratio = np.where(push > 0, push / np.maximum(slack, 1e-300), 0.0)
-    return max(need, float(np.sqrt(ratio.max())))
+    for lo_k in range(0, p.shape[0], _CHUNK):     # chunks bound the memory of the facet arrays
+        sl = slice(lo_k, lo_k + _CHUNK)
+        H, offset, lo, hi = structure_fn(p[sl])
+        w = required_wrench(robot, p[sl], v[sl], a[sl], dynamic=True)[:, :dof]
+        c = required_wrench(robot, p[sl])[:, :dof]
+        k2, bad = time_scale_needed(H[:, :dof], offset[:, :dof], lo, hi, c, w - c)
+        if bad.any():
+            n = lo_k + int(np.flatnonzero(bad)[0])
+            raise InfeasiblePlanError(
+                f"{where(spec)}: the tension limits cannot hold the platform at rest on the way to "
+                f"waypoints[{piece.last - 1}], {n / rate_hz:.3f} s into that motion, pose "
+                f"[{', '.join(f'{x:.4g}' for x in p[n])}]")
+        need = max(need, float(np.sqrt(k2.max())))
+    return need
 
 
 def _raise_infeasible(spec, poses, first, knots, grid, spline, instance) -> None:

@@ -190,3 +190,24 @@ def test_heavy_libraries_load_only_with_their_generator(root):
             "print('toppra' in sys.modules, 'ruckig' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False", "False"]
+
+
+def test_time_scale_needed_against_linprog():
+    from cdpm_plan.trajectory.tension import time_scale_needed
+    rng = np.random.default_rng(5)
+    N, n, dof = 10, 8, 6
+    H = rng.normal(size=(N, dof, n))
+    off = np.zeros((N, dof))
+    lo = rng.uniform(0, 1, (N, n))
+    hi = lo + rng.uniform(0.5, 2, (N, n))
+    w_static = np.einsum("pdn,pn->pd", H, rng.uniform(lo + 0.2 * (hi - lo), hi - 0.2 * (hi - lo)))
+    w_motion = rng.normal(size=(N, dof)) * 3.0
+    k2, bad = time_scale_needed(H, off, lo, hi, w_static, w_motion)
+    assert not bad.any() and (k2 > 1).any()
+    for p in range(N):
+        if k2[p] > 1e-6:
+            assert _member_lp(H[p], off[p], lo[p], hi[p], w_static[p] + w_motion[p] / (k2[p] * 1.001))
+            assert not _member_lp(H[p], off[p], lo[p], hi[p], w_static[p] + w_motion[p] / (k2[p] * 0.999))
+    # A static wrench outside the zonotope is flagged.
+    _, bad = time_scale_needed(H, off, lo, hi, w_static + 100.0, w_motion)
+    assert bad.all()

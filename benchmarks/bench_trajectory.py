@@ -1,0 +1,110 @@
+"""Trajectory generators: durations on the bundled paths and generation time of a 10-minute path at 1 kHz.
+
+Run: .venv/bin/python benchmarks/bench_trajectory.py   (prints two tables; numbers go to docs/performance.md)
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+
+import numpy as np
+
+from cdpm_plan.description import load_robot, load_trajectory
+from cdpm_plan.description.trajectory import Limits, TrajectorySpec, Waypoint
+from cdpm_plan.trajectory import generate
+
+ROOT = Path(__file__).resolve().parents[1]
+BUNDLED = {"paper_sim.yaml": "cogiro_sim.yaml", "paper_static_poses.yaml": "paper_prototype.yaml"}
+
+
+def _variants(spec: TrajectorySpec):
+    free = tuple(dataclasses.replace(w, duration_s=None) for w in spec.waypoints)
+    yield "quintic, file durations", dataclasses.replace(spec, generator="quintic"), False
+    yield "quintic, shortest", dataclasses.replace(spec, generator="quintic", waypoints=free), False
+    for stop in (True, False):
+        tag = "stop" if stop else "pass"
+        yield f"ruckig, {tag}", dataclasses.replace(spec, generator="ruckig", waypoints=free,
+                                                    stop_at_waypoints=stop), False
+        for tension in (False, True):
+            yield (f"toppra, {tag}, {'tension' if tension else 'no tension'}",
+                   dataclasses.replace(spec, generator="toppra", waypoints=free, stop_at_waypoints=stop), tension)
+
+
+def durations_table() -> None:
+    print("Durations of the bundled paths (s); 'fast' = acceleration and jerk limits x 60, velocity x 3")
+    print(f"{'path':<34} {'variant':<32} {'duration_s':>10} {'gen_s':>7}")
+    for name, robot_file in BUNDLED.items():
+        robot = load_robot(ROOT / "robots" / robot_file)
+        spec = load_trajectory(ROOT / "trajectories" / name)
+        fast = dataclasses.replace(spec, limits=Limits(
+            velocity=tuple(3 * np.asarray(spec.limits.velocity)),
+            acceleration=tuple(60 * np.asarray(spec.limits.acceleration)),
+            jerk=tuple(60 * np.asarray(spec.limits.jerk))))
+        for label, base in ((name, spec), (name + " fast", fast)):
+            for variant, sp, tension in _variants(base):
+                t0 = time.perf_counter()
+                try:
+                    s = generate(sp, robot=robot if tension else None)
+                    out = f"{s.duration_s:10.2f}"
+                except Exception as err:  # noqa: BLE001 - a benchmark reports, e.g. the infeasible rounded rectangle
+                    out = f"{type(err).__name__:>10}"
+                print(f"{label:<34} {variant:<32} {out} {time.perf_counter() - t0:7.3f}")
+
+
+def long_path(minutes: float = 10.0, seed: int = 0) -> TrajectorySpec:
+    """Random waypoints in cogiro_sim's central workspace, enough for `minutes` of quintic motion."""
+    rng = np.random.default_rng(seed)
+    centre = np.array([0.0, 0.0, 2.0, 0.0, 0.0, 0.0])
+    half = np.array([4.0, 3.0, 1.0, 0.1, 0.1, 0.1])
+    limits = Limits(velocity=(0.5, 0.5, 0.5, 0.2, 0.2, 0.2), acceleration=(0.5, 0.5, 0.5, 0.2, 0.2, 0.2),
+                    jerk=(2.0, 2.0, 2.0, 1.0, 1.0, 1.0))
+    wps, total = [], 0.0
+    prev = centre
+    while total < minutes * 60.0:
+        p = centre + half * rng.uniform(-1, 1, 6)
+        d = np.abs(p - prev)
+        T = max(float(np.max(15 * d / (8 * np.asarray(limits.velocity)))),
+                float(np.max(np.sqrt(10 * d / (np.sqrt(3) * np.asarray(limits.acceleration))))), 1.0) * 1.05
+        wps.append(Waypoint(pose=tuple(p), duration_s=T))
+        total += T
+        prev = p
+    return TrajectorySpec(name="long", generator="quintic", rate_hz=1000.0, start=tuple(centre),
+                          waypoints=tuple(wps), limits=limits)
+
+
+def _ten_minutes(spec: TrajectorySpec, minutes: float) -> TrajectorySpec:
+    """The first waypoints of spec whose motion lasts at least `minutes` at 1 kHz."""
+    s = generate(spec, rate_hz=1000.0)
+    n = int(np.searchsorted(s.waypoint_times_s, minutes * 60.0)) + 1
+    return dataclasses.replace(spec, waypoints=spec.waypoints[:n])
+
+
+def timing_table(minutes: float = 10.0, repeat: int = 3) -> None:
+    spec = long_path(2 * minutes)
+    robot = load_robot(ROOT / "robots" / "cogiro_sim.yaml")
+    free = tuple(dataclasses.replace(w, duration_s=None) for w in spec.waypoints)
+    toppra_spec = _ten_minutes(dataclasses.replace(spec, generator="toppra", waypoints=free), minutes)
+    cases = [("quintic, file durations", _ten_minutes(spec, minutes), None),
+             ("ruckig, stop", _ten_minutes(dataclasses.replace(spec, generator="ruckig", waypoints=free), minutes),
+              None),
+             ("ruckig, pass", _ten_minutes(dataclasses.replace(spec, generator="ruckig", waypoints=free,
+                                                               stop_at_waypoints=False), minutes), None),
+             ("toppra, stop, no tension", toppra_spec, None),
+             ("toppra, stop, tension", toppra_spec, robot)]
+    print(f"\n{minutes:g}-minute paths at 1 kHz: random waypoints in cogiro_sim's workspace (best of {repeat}; "
+          f"toppra with tension: 1 run)")
+    print(f"{'generator':<28} {'waypoints':>9} {'samples':>9} {'duration_s':>10} {'gen_s':>7} {'Msamples/s':>10}")
+    for label, sp, rb in cases:
+        best, s = np.inf, None
+        for _ in range(repeat if rb is None else 1):
+            t0 = time.perf_counter()
+            s = generate(sp, robot=rb)
+            best = min(best, time.perf_counter() - t0)
+        print(f"{label:<28} {len(sp.waypoints):>9} {s.n_samples:>9} {s.duration_s:>10.1f} {best:>7.2f} "
+              f"{s.n_samples / best / 1e6:>10.2f}")
+
+
+if __name__ == "__main__":
+    durations_table()
+    timing_table()
