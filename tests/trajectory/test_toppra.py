@@ -211,3 +211,22 @@ def test_time_scale_needed_against_linprog():
     # A static wrench outside the zonotope is flagged.
     _, bad = time_scale_needed(H, off, lo, hi, w_static + 100.0, w_motion)
     assert bad.all()
+
+
+def test_point_mass_platform(root):
+    from cdpm_plan.description.load import read_yaml, robot_from_document
+    doc, _ = read_yaml(root / "robots" / "cogiro_sim.yaml")
+    doc["platform"] = {"type": "point", "mass": 50.0}
+    doc["cables"] = doc["cables"][::2]
+    for c in doc["cables"]:
+        c["attachment"] = [0.0, 0.0, 0.0]
+    point = robot_from_document(doc)
+    spec = _vertical(FAST, rate=200.0)
+    spec = dataclasses.replace(spec, waypoints=(spec.waypoints[0], Waypoint(pose=(1.0, 0.5, 3.0, 0, 0, 0))))
+    s = generate(spec, robot=point)
+    assert_trajectory_ok(spec, s, check_jerk=False, acc_continuous=False)
+    assert -point.gravity_mps2 < s.acc[:, 2].min() < -8.0
+    w = required_wrench(point, s.pose, s.vel, s.acc, dynamic=True)[:, :3]
+    H, off, lo, hi = straight_structure(point)(s.pose)
+    for k in range(0, s.n_samples, 5):
+        assert _member_lp(H[k], off[k], lo[k], hi[k], w[k])
