@@ -230,3 +230,28 @@ def test_point_mass_platform(root):
     H, off, lo, hi = straight_structure(point)(s.pose)
     for k in range(0, s.n_samples, 5):
         assert _member_lp(H[k], off[k], lo[k], hi[k], w[k])
+
+
+def test_slowdown_repairs_violations_between_grid_points(robot, monkeypatch):
+    """Without the margin and on a coarse grid, toppra's solution exceeds the limits between grid points; the
+    check of every sample must find it and slow the piece until every sample keeps them."""
+    import cdpm_plan.trajectory.time_optimal as to
+    monkeypatch.setattr(to, "MARGIN", 0.0)
+    monkeypatch.setattr(to, "GRID_STEP", 0.5)
+    monkeypatch.setattr(to, "MIN_GRID", 4)
+    needs = []
+    orig = to._needed_slowdown
+
+    def spy(*args, **kwargs):
+        needs.append(orig(*args, **kwargs))
+        return needs[-1]
+
+    monkeypatch.setattr(to, "_needed_slowdown", spy)
+    spec = dataclasses.replace(_vertical(FAST), stop_at_waypoints=False)
+    s = generate(spec, robot=robot)
+    assert max(needs) > 1.0 + 1e-6 and needs[-1] <= 1.0 + 1e-9
+    assert_trajectory_ok(spec, s, check_jerk=False, acc_continuous=False)
+    w = required_wrench(robot, s.pose, s.vel, s.acc, dynamic=True)
+    H, off, lo, hi = straight_structure(robot)(s.pose)
+    for k in range(0, s.n_samples, 11):
+        assert _member_lp(H[k], off[k], lo[k], hi[k], w[k])
