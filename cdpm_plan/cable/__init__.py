@@ -1,0 +1,1 @@
+"""Cable models (exact elastic catenary and approximations); see docs/cable-models.md."""
