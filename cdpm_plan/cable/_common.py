@@ -170,6 +170,11 @@ def raise_for_status(status: np.ndarray, what: str, values: dict[str, np.ndarray
                           status=STATUS[code][0], **where)
 
 
+def quiet() -> np.errstate:
+    """A fresh errstate silencing numpy's warnings: invalid entries are masked by status codes instead."""
+    return np.errstate(divide="ignore", invalid="ignore", over="ignore")
+
+
 def sinhc(x: np.ndarray) -> np.ndarray:
     """sinh(x)/x, equal to 1 at x = 0 (accurate everywhere: sinh is accurate for small arguments)."""
     safe = np.where(x == 0.0, 1.0, x)

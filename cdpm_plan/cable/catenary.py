@@ -34,13 +34,12 @@ from typing import NamedTuple
 import numpy as np
 
 from ._common import (BAD_SPAN, BAD_TX, NAN_INPUT, NO_CONVERGENCE, OK, SLACK, UNREACHABLE, VERTICAL, CableState,
-                      as_arrays, as_float, asinhc, dsinhc, newton_bracketed, parameter_conditions, raise_for_status,
+                      as_float, asinhc, dsinhc, newton_bracketed, parameter_conditions, quiet, raise_for_status,
                       run_selected, sinhc, status_from)
 
 __all__ = ["CableState", "Sag", "anchor_tension", "curve", "end_position", "end_position_jacobian", "forces",
-           "forces_status", "platform_tension", "sag", "tx_from_length", "tz_and_length", "tz_and_length_status"]
+           "forces_status", "platform_tension", "sag", "sag_m", "tx_from_length", "tz_and_length", "tz_and_length_status"]
 
-_quiet = np.errstate(divide="ignore", invalid="ignore", over="ignore")  # bad entries are masked by status
 
 LAMBDA_MAX = 700.0  # cosh/sinh overflow beyond ~710: a cable that slack is out of any robot's range
 RTOL = 1e-13
@@ -86,7 +85,7 @@ def _forward_status(tx, tz, L, w, ea) -> np.ndarray:
     return status_from(shape, conds + [(BAD_TX, tx < 0), (SLACK, folded)])
 
 
-@_quiet
+@quiet()
 def end_position(tx_N, tz_N, length_m, w_Npm, ea_N) -> tuple[np.ndarray, np.ndarray]:
     """End position of B relative to A from the force on the platform and the unstrained length.
 
@@ -99,7 +98,7 @@ def end_position(tx_N, tz_N, length_m, w_Npm, ea_N) -> tuple[np.ndarray, np.ndar
     return _position(tx, tz, L, w, _inv(ea))
 
 
-@_quiet
+@quiet()
 def end_position_jacobian(tx_N, tz_N, length_m, w_Npm, ea_N) -> tuple[np.ndarray, np.ndarray]:
     """Analytic derivatives of the end position: J (..., 2, 2) = d(span, dz)/d(tx, tz) and dpos_dL (..., 2).
 
@@ -255,7 +254,7 @@ def _forces_block(span, dz, L, w, inv, tx0):
     return tx, tz, status
 
 
-@_quiet
+@quiet()
 def forces_status(span_m, dz_m, length_m, w_Npm, ea_N, tx0_N=None,
                   tz0_N=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Like ``forces`` but never raises: returns (tx_N, tz_N, status) with status an int8 array of codes
@@ -375,7 +374,7 @@ def _tz_length_block(tx, span, dz, w, inv):
     return tz, L, dtz, dl, status
 
 
-@_quiet
+@quiet()
 def tz_and_length_status(tx_N, span_m, dz_m, w_Npm, ea_N) -> tuple[CableState, np.ndarray]:
     """Like ``tz_and_length`` but never raises: returns (CableState, status); NaN where status != 0."""
     shape, (tx, span, dz, w, ea) = as_float(tx_N, span_m, dz_m, w_Npm, ea_N)
@@ -441,7 +440,7 @@ def _point(tx, tz, s, w, inv):
     return np.where(s > 0, span, 0.0), np.where(s > 0, -dz, 0.0)
 
 
-@_quiet
+@quiet()
 def sag(tx_N, tz_N, length_m, w_Npm, ea_N) -> Sag:
     """Sag and lowest point of the cable with force (tx, tz) on the platform and unstrained length L.
 
@@ -464,7 +463,7 @@ def sag(tx_N, tz_N, length_m, w_Npm, ea_N) -> Sag:
     return Sag(sag_m, h_star, h_low, z_low)
 
 
-@_quiet
+@quiet()
 def curve(tx_N, tz_N, length_m, w_Npm, ea_N, n_points: int = 50) -> np.ndarray:
     """Points of the cable for drawing: array (..., n_points, 2) of (h, z) in its plane, origin at B, h toward A,
     z up, equally spaced in unstrained length from B (first point) to A (last point)."""
@@ -475,3 +474,8 @@ def curve(tx_N, tz_N, length_m, w_Npm, ea_N, n_points: int = 50) -> np.ndarray:
     s = L[..., None] * frac
     h, z = _point(tx[..., None], tz[..., None], s, w[..., None], _inv(ea)[..., None])
     return np.stack([h, z], axis=-1)
+
+
+def sag_m(tx_N, tz_N, length_m, span_m, dz_m, w_Npm, ea_N) -> np.ndarray:
+    """Model interface: the largest vertical distance below the chord (m); span and dz are implied by the force."""
+    return sag(tx_N, tz_N, length_m, w_Npm, ea_N).sag_m
