@@ -439,15 +439,17 @@ def conflicting_cables(h: np.ndarray, rhs: np.ndarray, tx_lo: np.ndarray, tx_hi:
 def distribute(h: np.ndarray, offset: np.ndarray, wrench: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray,
                objective: str = "smooth", tx_start_N: np.ndarray | None = None,
                faces_guess: np.ndarray | None = None, ref_basis: np.ndarray | None = None,
-               on_infeasible: Callable[[int, str], None] | None = None) -> Distribution:
+               on_infeasible: Callable[[int, str], None] | None = None,
+               target_N: np.ndarray | None = None) -> Distribution:
     """Feasible t_x (N, n) with H t_x + offset = wrench and tx_lo <= t_x <= tx_hi, chosen by ``objective``.
 
     h (N, dof, n), offset and wrench (N, dof), tx_lo and tx_hi (N, n) in N. ``tx_start_N`` (n,) is the solution
     before the first sample (smooth); ``faces_guess`` (N, 2) a previous call's faces (speeds the smoother up).
     An empty feasible set calls on_infeasible(sample, reason), which must raise; without it
     InfeasiblePlanError is raised naming the sample and the conflicting cables.
+    objective ``nearest`` (internal) takes the feasible point nearest to target_N (N, n) at every sample.
     """
-    if objective not in OBJECTIVES:
+    if objective not in OBJECTIVES and not (objective == "nearest" and target_N is not None):
         raise InputError(f"objective {objective!r} is not one of {', '.join(OBJECTIVES)}")
     n_s, dof, n = h.shape
     r = n - dof
@@ -483,12 +485,15 @@ def distribute(h: np.ndarray, offset: np.ndarray, wrench: np.ndarray, tx_lo: np.
             q0 = np.zeros(r) if tx_start_N is None else basis[0].T @ (np.asarray(tx_start_N, float) - tx0[0])
             lam, faces = smooth_chain(c, d, g_mat, g_vec, q0, faces_guess,
                                       lambda k: fail(k, "the feasible tension set is empty"))
-        elif objective == "min-norm":
-            lam = np.zeros((n_s, r))
-            out = ~np.all(d >= -_TOL_N, axis=1)       # lam = 0 feasible iff d >= 0
+        elif objective in ("min-norm", "nearest"):
+            if objective == "nearest":
+                lam = np.einsum("kir,ki->kr", basis, np.asarray(target_N, float) - tx0)
+            else:
+                lam = np.zeros((n_s, r))
+            out = np.any(np.einsum("kjr,kr->kj", c, lam) - d > _TOL_N, axis=1)
             if out.any():
                 idx = np.flatnonzero(out)
-                pl, pf, feas = project(c[idx], d[idx], np.zeros((idx.size, r)))
+                pl, pf, feas = project(c[idx], d[idx], lam[idx])
                 if not feas.all():
                     fail(int(idx[np.argmin(feas)]), "the feasible tension set is empty")
                 lam[idx], faces[idx] = pl, pf
@@ -512,6 +517,8 @@ def distribute(h: np.ndarray, offset: np.ndarray, wrench: np.ndarray, tx_lo: np.
             if objective == "centroid":
                 x, feas = _chebyshev_centre(c[k], d[k])
             else:
+                if objective == "nearest":
+                    prev = np.asarray(target_N[k], float)
                 q = np.zeros(r) if (objective == "min-norm" or prev is None) else basis[k].T @ (prev - tx0[k])
                 x, feas = _project_nd(c[k], d[k], q)
             if not feas:

@@ -1,0 +1,168 @@
+"""Sag-aware tension distribution and inverse kinematics for a whole trajectory (the paper's Fig. 16).
+
+For every sample: geometry -> tangent lines of each cable's Tz(Tx) -> affine structure (``structure.py``) ->
+tension distribution (``distribution.py``) -> the model's Tz and unstrained length L at the chosen Tx. For the
+exact catenary the tangent lines are re-taken at the new Tx until the exact equilibrium holds: the fixed point
+balances the wrench with the exact Tz(Tx), and an active tension limit is exact because its tangent is taken at the
+bound itself.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..description.robot import Robot
+from ..errors import InfeasiblePlanError, InputError
+from .distribution import OBJECTIVES, conflicting_cables, distribute
+from .geometry import cable_geometry, cable_wrench
+from .structure import (evaluate_model, exact_limits, first_order_tangent, structure_matrix,
+                        tangent_limits)
+
+MODELS = ("exact", "paper", "parabolic", "straight")
+WRENCH_TOL = 1e-7        # N and N m: the exact equilibrium (issue goal 1e-6)
+LIMIT_TOL_N = 1e-6       # tension limits, N
+POLISH_AFTER = 2         # objective iterations before the nearest-point polish
+
+
+@dataclass(frozen=True)
+class StaticsResult:
+    """Tensions and unstrained lengths along a trajectory; arrays (N, n) unless stated, SI units.
+
+    tx_N, tz_N                 each cable's pull on the platform (horizontal toward the anchor, vertical up)
+    length_m                   unstrained cable length L (the sag-aware IK)
+    chord_m                    chord D = |AB|
+    tension_platform_N         |(Tx, Tz)|
+    tension_anchor_N           |(Tx, Tz + w L)| (what a load cell at the winch reads)
+    tx_lo_N, tx_hi_N           each cable's admissible Tx interval at the solution
+    iterations                 tangent-line iterations (distribution solves)
+    wrench_residual            (N,) max |w(t_x, exact Tz) - w_required| over the dof components (N, N m)
+    closure_m                  (N,) max over cables of |exact catenary end position - actual end| for (Tx, Tz, L)
+                               (round-off for ``exact``; the model's own error otherwise)
+    lam, faces                 null-space coordinates and active limits of the distribution
+    """
+
+    model: str
+    objective: str
+    tx_N: np.ndarray
+    tz_N: np.ndarray
+    length_m: np.ndarray
+    chord_m: np.ndarray
+    tension_platform_N: np.ndarray
+    tension_anchor_N: np.ndarray
+    tx_lo_N: np.ndarray
+    tx_hi_N: np.ndarray
+    iterations: int
+    wrench_residual: np.ndarray
+    closure_m: np.ndarray
+    lam: np.ndarray
+    faces: np.ndarray
+
+
+def _describe(robot: Robot, poses: np.ndarray, t_s: np.ndarray | None, k: int) -> str:
+    when = f"t = {t_s[k]:.6g} s (sample {k})" if t_s is not None else f"sample {k}"
+    pose = ", ".join(f"{v:.4g}" for v in poses[k])
+    return f"{when}, pose [{pose}]"
+
+
+def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_name: str = "exact",
+                  objective: str = "smooth", t_s: np.ndarray | None = None, tx_start_N: np.ndarray | None = None,
+                  max_iterations: int = 8, eq54_margin_N: float = 0.0) -> StaticsResult:
+    """Feasible, balanced tensions and unstrained lengths for every pose.
+
+    poses (N, 6) [x, y, z, alpha, beta, gamma] (m, rad); wrenches (N, 6) the required wrench about P (N, N m,
+    ``wrench.required_wrench``); t_s (N,) times for messages; tx_start_N (n,) the solution before the first
+    sample (to continue a smooth series). Eq. 54 (Tx >= -b/|a| + eq54_margin_N) applies to the ``paper`` model.
+    Raises InfeasiblePlanError naming the time, pose and conflicting cables of the first infeasible sample.
+    """
+    from ..cable import catenary, get_model
+
+    if model_name not in MODELS:
+        raise InputError(f"cable model {model_name!r} is not one of {', '.join(MODELS)}")
+    if objective not in OBJECTIVES:
+        raise InputError(f"objective {objective!r} is not one of {', '.join(OBJECTIVES)}")
+    poses = np.atleast_2d(np.asarray(poses, float))
+    wrenches = np.atleast_2d(np.asarray(wrenches, float))
+    dof = robot.dof
+    model = get_model(model_name)
+    geo = cable_geometry(robot, poses)
+    w_req = wrenches[:, :dof]
+    margin = eq54_margin_N if model_name == "paper" else None
+    names = robot.cable_names
+
+    def infeasible(h, offset, lo, hi):
+        def report(k: int, reason: str) -> None:
+            # tangent bounds are exact only at their tangent point: confirm with the model's exact bounds
+            lo_k, hi_k = exact_limits(model, _sample(geo, k), robot, margin)
+            from scipy.optimize import linprog
+            lp = linprog(np.zeros(h.shape[2]), A_eq=h[k], b_eq=w_req[k] - offset[k],
+                         bounds=list(zip(lo_k[0], np.where(np.isfinite(hi_k[0]), hi_k[0], None))), method="highs")
+            if lp.status == 0 and np.all(lo_k[0] <= hi_k[0]):
+                raise _Retry(k, lo_k[0], hi_k[0])
+            conflicts = conflicting_cables(h[k], w_req[k] - offset[k], lo_k[0], hi_k[0])
+            which = ", ".join(f"{names[i]} {side} limit (short by {s:.3g} N)" for i, side, s in conflicts)
+            raise InfeasiblePlanError(f"{_describe(robot, poses, t_s, k)}: {reason}"
+                                      + (f"; conflicting cables: {which}" if which else ""),
+                                      sample=k, t_s=None if t_s is None else float(t_s[k]),
+                                      cables=[names[i] for i, _, _ in conflicts])
+        return report
+
+    tangent = first_order_tangent(geo, robot)
+    fixed_lo: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    faces = ref = None
+    dist = None
+    iterations = 0
+    for it in range(max_iterations + 1):
+        h, offset = structure_matrix(geo, tangent.slope, tangent.intercept_N, dof)
+        lo, hi = tangent_limits(tangent, robot, margin)
+        for k, (lk, hk) in fixed_lo.items():
+            lo[k], hi[k] = lk, hk
+        # Two iterations place the objective on the tangent structure; the next ones only move each sample to the
+        # nearest point of the updated structure (Newton on the exact balance: quadratic, no objective drift).
+        polish = iterations >= POLISH_AFTER
+        try:
+            dist = distribute(h, offset, w_req, lo, hi, "nearest" if polish else objective, tx_start_N, faces, ref,
+                              infeasible(h, offset, lo, hi), target_N=tx if polish else None)
+        except _Retry as retry:
+            if len(fixed_lo) > 50 or retry.k in fixed_lo:
+                raise InfeasiblePlanError(f"{_describe(robot, poses, t_s, retry.k)}: the tension limits are "
+                                          f"met only within round-off", sample=retry.k) from None
+            fixed_lo[retry.k] = (retry.lo, retry.hi)
+            continue
+        iterations += 1
+        faces = dist.faces
+        if ref is None and dist.null_basis.shape[2] > 0:
+            ref = dist.null_basis[0]
+        tx = np.maximum(dist.tx_N, 1e-9)
+        tangent = evaluate_model(model, geo, robot, tx)
+        resid = np.abs(cable_wrench(geo, tx, tangent.tz_N)[:, :dof] - w_req).max(axis=1)
+        lo_t, hi_t = tangent_limits(tangent, robot, margin)
+        limits_ok = np.all((tx >= lo_t - LIMIT_TOL_N) & (tx <= hi_t + LIMIT_TOL_N))
+        if resid.max() <= WRENCH_TOL and limits_ok:
+            break
+    else:
+        k = int(np.argmax(resid))
+        raise InfeasiblePlanError(f"{_describe(robot, poses, t_s, k)}: the {model_name} tension distribution did "
+                                  f"not converge in {max_iterations} iterations (wrench residual "
+                                  f"{resid[k]:.3g})", sample=k)
+    tz, length = tangent.tz_N, tangent.length_m
+    w = robot.weight_per_length_Npm[None, :]
+    ea = robot.stiffness_N[None, :]
+    span, dz = catenary.end_position(tx, tz, length, w, ea)
+    closure = np.maximum(np.abs(span - geo.span_m), np.abs(dz - geo.dz_m)).max(axis=1)
+    return StaticsResult(model=model_name, objective=objective, tx_N=tx, tz_N=tz, length_m=length,
+                         chord_m=geo.chord_m, tension_platform_N=np.hypot(tx, tz),
+                         tension_anchor_N=np.hypot(tx, tz + w * length), tx_lo_N=lo_t, tx_hi_N=hi_t,
+                         iterations=iterations, wrench_residual=resid, closure_m=closure, lam=dist.lam,
+                         faces=dist.faces)
+
+
+class _Retry(Exception):
+    def __init__(self, k: int, lo: np.ndarray, hi: np.ndarray) -> None:
+        super().__init__(k)
+        self.k, self.lo, self.hi = k, lo, hi
+
+
+def _sample(geo, k: int):
+    from dataclasses import fields, replace
+    return replace(geo, **{f.name: getattr(geo, f.name)[k:k + 1] for f in fields(geo)})
