@@ -75,7 +75,8 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
     sample (to continue a smooth series). Eq. 54 (Tx >= -b/|a| + eq54_margin_N) applies to the ``paper`` model.
     Raises InfeasiblePlanError naming the time, pose and conflicting cables of the first infeasible sample.
     """
-    from ..cable import catenary, get_model
+    from ..cable import catenary
+    from ._models import get_model
 
     if model_name not in MODELS:
         raise InputError(f"cable model {model_name!r} is not one of {', '.join(MODELS)}")
