@@ -269,3 +269,21 @@ def test_unreachable_and_slack():
     # an elastic cable shorter than its chord is simply stretched
     tx, tz = cat.forces(3.0, -4.0, 4.9, W_EXP, EA_EXP)
     assert tx > 0 and np.isfinite(tz)
+
+
+def test_force_signs_anchor_above_and_below():
+    # platform below the anchor: pulled up; platform above an anchor: pulled down (Tz < 0), more than the weight
+    tx_a, tz_a = cat.forces(2.0, -3.0, 3.7, W_EXP, EA_EXP)
+    tx_b, tz_b = cat.forces(2.0, 3.0, 3.7, W_EXP, EA_EXP)
+    assert tx_a > 0 and tz_a > 0 and tx_b > 0 and tz_b < -W_EXP * 3.7 / 2
+    # the anchor end carries the weight: its vertical force exceeds the platform's by exactly w L
+    np.testing.assert_allclose(np.hypot(tx_a, tz_a + W_EXP * 3.7), cat.anchor_tension(tx_a, tz_a, 3.7, W_EXP))
+
+
+def test_near_vertical_tz_and_length():
+    length = 4.0
+    tz = 80.0
+    for tx in (1e-3, 1e-6):
+        span, dz = cat.end_position(tx, tz, length, W_EXP, EA_EXP)
+        state = cat.tz_and_length(tx, span, dz, W_EXP, EA_EXP)
+        np.testing.assert_allclose([state.tz_N, state.length_m], [tz, length], rtol=1e-9)
