@@ -1,0 +1,71 @@
+"""`cdpm plan ROBOT PATH`"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ..result import CABLE_MODELS, OBJECTIVES
+
+
+@click.command()
+@click.argument("robot_file", metavar="ROBOT.yaml", type=click.Path(dir_okay=False))
+@click.argument("path_file", metavar="PATH.yaml", type=click.Path(dir_okay=False))
+@click.option("-o", "--outdir", type=click.Path(file_okay=False), default=None,
+              help="Output folder [default: outputs/<trajectory name>].")
+@click.option("--model", "cable_model", type=click.Choice(CABLE_MODELS), default="exact", show_default=True,
+              help="Cable model for the tensions and lengths.")
+@click.option("--objective", type=click.Choice(OBJECTIVES), default="smooth", show_default=True,
+              help="Which feasible tension distribution to choose.")
+@click.option("--quasi-static/--dynamic", "quasi_static", default=True, show_default=True,
+              help="Drop (quasi-static, the paper's choice) or keep the platform's inertial terms.")
+@click.option("--rate", "rate_hz", type=float, default=None, help="Sample rate, Hz [default: the file's].")
+@click.option("--verify-every", type=int, default=None,
+              help="Verify every N-th sample with the exact simulator [default: >= 200 samples, or all].")
+@click.option("--force", is_flag=True, help="Replace an existing output folder.")
+def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, objective: str,
+         quasi_static: bool, rate_hz: float | None, verify_every: int | None, force: bool) -> None:
+    """Plan PATH.yaml on ROBOT.yaml: tensions, unstrained lengths and winch setpoints, verified.
+
+    Writes platform.csv, cable_<name>.csv, plan.mcap and plan.json into the output folder, atomically.
+    Exit status 2 for invalid input, 3 for an infeasible plan (no result is written).
+    """
+    from ..description import load_robot, load_trajectory
+    from ..io.outdir import check_target
+    from ..io.write import write_plan_outputs
+    from ..plan import plan as run_plan
+    from ..result import PlanOptions
+    from .progress import Progress
+    from ..io.scene import cable_curves
+
+    robot = load_robot(robot_file)
+    spec = load_trajectory(path_file)
+    target = Path(outdir) if outdir else Path("outputs") / spec.name
+    check_target(target, force)
+    options = PlanOptions(cable_model=cable_model, objective=objective, dynamic=not quasi_static,
+                          rate_hz=rate_hz, verify_every=verify_every)
+    bar = Progress()
+    try:
+        result = run_plan(robot, spec, options, progress=bar)
+        bar("writing outputs", 0.5)
+        summary = write_plan_outputs(result, target, force=force, curves=cable_curves)
+    finally:
+        bar.close()
+    click.echo(format_summary(summary, target))
+
+
+def format_summary(s: dict, target: Path) -> str:
+    """A short table for the terminal."""
+    e = s["positioning_error_mm"]
+    err = "not verified" if e["max"] is None else \
+        f"max {e['max']:.4g} mm, mean {e['mean']:.4g} mm, p95 {e['p95']:.4g} mm ({e['verified_samples']} samples)"
+    lines = [f"plan {s['trajectory']} on {s['robot']}: {s['samples']} samples, {s['duration_s']:.2f} s, "
+             f"model {s['model']}, objective {s['objective']}, {s['wrench']}",
+             f"positioning error: {err}",
+             f"{'cable':<8}{'Tanchor min N':>14}{'Tanchor max N':>14}"]
+    for name, t in s["tension_N"].items():
+        lines.append(f"{name:<8}{t['min']:>14.2f}{t['max']:>14.2f}")
+    lines.append(f"tension margin: {s['tension_margin_N']['to_min']:.2f} N to min, "
+                 f"{s['tension_margin_N']['to_max']:.2f} N to max; planned in {s['wall_s']:.2f} s")
+    lines.append(f"wrote {target}")
+    return "\n".join(lines)

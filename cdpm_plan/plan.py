@@ -1,0 +1,134 @@
+"""The planner: trajectory -> required wrench -> sag-aware tension distribution -> unstrained lengths ->
+winch setpoints -> verification with the exact forward-statics simulator. No file I/O, no printing."""
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+import numpy as np
+
+from .description.robot import Robot
+from .description.trajectory import TrajectorySpec
+from .errors import InfeasiblePlanError, InputError
+from .result import CABLE_MODELS, OBJECTIVES, InputFile, Plan, PlanOptions, winch_setpoints
+
+ProgressFn = Callable[[str, float], None]
+
+CHUNK_SAMPLES = 20_000       # statics are solved in chunks: bounded memory, progress, smooth continuation
+MIN_VERIFIED = 200           # default verification covers the path with at least this many samples
+
+
+def _check_options(robot: Robot, spec: TrajectorySpec, o: PlanOptions) -> None:
+    if o.cable_model not in CABLE_MODELS:
+        raise InputError(f"--model {o.cable_model!r} is not one of {', '.join(CABLE_MODELS)}")
+    if o.objective not in OBJECTIVES:
+        raise InputError(f"--objective {o.objective!r} is not one of {', '.join(OBJECTIVES)}")
+    if o.rate_hz is not None and not (np.isfinite(o.rate_hz) and o.rate_hz > 0):
+        raise InputError(f"--rate {o.rate_hz:g} Hz must be positive")
+    if o.verify_every is not None and o.verify_every < 1:
+        raise InputError(f"--verify-every {o.verify_every} must be at least 1")
+    if robot.platform.type == "point":
+        poses = spec.poses()
+        bad = np.flatnonzero(np.any(poses[:, 3:] != 0.0, axis=1))
+        if bad.size:
+            where = "start" if bad[0] == 0 else f"waypoints[{bad[0] - 1}].pose"
+            raise InputError(f"{spec.source}: {where} has a non-zero orientation, but robot '{robot.name}' has a "
+                             f"point-mass platform (3 DOF)")
+
+
+def verification_indices(n_samples: int, every: int | None, must: np.ndarray) -> np.ndarray:
+    """Samples to verify: every `every`-th (default: enough for >= MIN_VERIFIED samples, or all), the last one
+    and the `must` ones (waypoint arrivals)."""
+    if n_samples == 0:
+        return np.zeros(0, dtype=np.int64)
+    step = every if every is not None else max(1, n_samples // MIN_VERIFIED)
+    idx = np.arange(0, n_samples, step)
+    extra = np.asarray(must, dtype=np.int64)
+    extra = extra[(extra >= 0) & (extra < n_samples)]
+    return np.unique(np.concatenate([idx, extra, [n_samples - 1]]))
+
+
+def _versions() -> dict:
+    from importlib import metadata
+
+    out = {}
+    for pkg in ("cdpm", "numpy", "scipy", "ruckig", "toppra", "mcap"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            pass
+    return out
+
+
+def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(),
+         progress: ProgressFn | None = None) -> Plan:
+    """Plan spec on robot. Raises InputError (exit 2) or InfeasiblePlanError (exit 3)."""
+    from .statics.simulate import simulate_equilibrium
+    from .statics.solve import solve_statics
+    from .statics.structure import linear_structure
+    from .statics.wrench import required_wrench
+    from .trajectory import generate
+
+    t0 = time.perf_counter()
+    report = progress or (lambda stage, fraction: None)
+    _check_options(robot, spec, options)
+
+    def structure(poses: np.ndarray):
+        return linear_structure(robot, poses, options.cable_model)
+
+    report("trajectory", 0.0)
+    samples = generate(spec, robot, structure_fn=structure, rate_hz=options.rate_hz)
+    n = samples.n_samples
+    report("trajectory", 1.0)
+
+    shape = (n, robot.n_cables)
+    out = {k: np.empty(shape) for k in ("tx_N", "tz_N", "length_m", "chord_m", "tension_platform_N",
+                                        "tension_anchor_N")}
+    tx_prev = None
+    for start in range(0, n, CHUNK_SAMPLES):
+        sl = slice(start, min(n, start + CHUNK_SAMPLES))
+        pose, vel, acc = samples.pose[sl], samples.vel[sl], samples.acc[sl]
+        wrench = required_wrench(robot, pose, vel, acc, dynamic=options.dynamic)
+        res = solve_statics(robot, pose, wrench, options.cable_model, options.objective,
+                            t_s=samples.t_s[sl], tx_start_N=tx_prev)
+        for k in out:
+            out[k][sl] = getattr(res, k)
+        tx_prev = res.tx_N[-1]
+        report("tensions and lengths", sl.stop / n)
+
+    idx = verification_indices(n, options.verify_every, samples.waypoint_index)
+    err_mm = np.full(n, np.nan)
+    sim_pose = np.full((n, 6), np.nan)
+    if idx.size:
+        extra = None
+        if options.dynamic:
+            extra = (required_wrench(robot, samples.pose[idx], samples.vel[idx], samples.acc[idx], dynamic=True)
+                     - required_wrench(robot, samples.pose[idx]))
+        done = 0
+        for part in np.array_split(idx, max(1, idx.size // 2000)):
+            sel = np.searchsorted(idx, part)
+            sim = simulate_equilibrium(robot, out["length_m"][part], samples.pose[part],
+                                       tx0_N=out["tx_N"][part], tz0_N=out["tz_N"][part],
+                                       desired_poses=samples.pose[part],
+                                       extra_wrench=None if extra is None else extra[sel])
+            bad = np.flatnonzero(~(sim.converged & sim.stable))
+            if bad.size:
+                k = int(part[bad[0]])
+                why = "did not converge" if not sim.converged[bad[0]] else "is not stable (not an energy minimum)"
+                raise InfeasiblePlanError(
+                    f"t = {samples.t_s[k]:.6g} s (sample {k}): the platform's equilibrium for the planned lengths "
+                    f"{why}", sample=k, t_s=float(samples.t_s[k]))
+            err_mm[part] = sim.error_mm
+            sim_pose[part] = sim.poses
+            done += part.size
+            report("verification", done / idx.size)
+
+    rad, counts = winch_setpoints(robot, out["length_m"])
+    inputs = (InputFile(robot.source, robot.sha256), InputFile(spec.source, spec.sha256))
+    return Plan(robot=robot, trajectory=spec, options=options, t_s=np.asarray(samples.t_s),
+                pose=np.asarray(samples.pose), vel=np.asarray(samples.vel), acc=np.asarray(samples.acc),
+                length_m=out["length_m"], chord_m=out["chord_m"], tx_N=out["tx_N"], tz_N=out["tz_N"],
+                tension_platform_N=out["tension_platform_N"], tension_anchor_N=out["tension_anchor_N"],
+                winch_rad=rad, winch_counts=counts, err_mm=err_mm, sim_pose=sim_pose,
+                waypoint_times_s=np.asarray(samples.waypoint_times_s), inputs=inputs, versions=_versions(),
+                wall_s=time.perf_counter() - t0)

@@ -1,0 +1,69 @@
+"""`make paper`: reproduce Luan & Thinh 2020's simulation (Section 7.1) and static-pose test (Table 2).
+
+Plans paper_sim on both simulation robots with the paper's model and the exact one, and paper_static_poses on the
+prototype, all verified with the exact forward-statics simulator; writes each plan into outputs/paper/ and prints
+the positioning errors beside the paper's as a Markdown table (also saved as outputs/paper/summary.md).
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from cdpm_plan.description import load_robot, load_trajectory  # noqa: E402
+from cdpm_plan.errors import CdpmError  # noqa: E402
+from cdpm_plan.io.scene import cable_curves  # noqa: E402
+from cdpm_plan.io.write import write_plan_outputs  # noqa: E402
+from cdpm_plan.plan import plan  # noqa: E402
+from cdpm_plan.result import PlanOptions  # noqa: E402
+
+# Table 2 of the paper: desired position and the measured positioning error (mm) on the prototype.
+TABLE2_MM = [17.1464, 44.7884, 14.1774, 5.0990, 6.0828, 27.1477, 1.7321, 42.3438, 17.4642, 8.0623]
+
+
+def run(robot: str, path: str, model: str, out: Path):
+    r = load_robot(ROOT / "robots" / f"{robot}.yaml")
+    s = load_trajectory(ROOT / "trajectories" / f"{path}.yaml")
+    p = plan(r, s, PlanOptions(cable_model=model, verify_every=10))
+    write_plan_outputs(p, out / f"{robot}-{path}-{model}", force=True, curves=cable_curves)
+    return p
+
+
+def main() -> None:
+    out = ROOT / "outputs" / "paper"
+    lines = ["| robot | path | model | max error (mm) | mean (mm) | paper |", "| --- | --- | --- | --- | --- | --- |"]
+    for robot in ("cogiro_sim", "ipanema_sim"):
+        for model in ("paper", "exact"):
+            p = run(robot, "paper_sim", model, out)
+            e = p.error_stats_mm()
+            paper = "within about ±6 mm (Fig. 22)" if model == "paper" else "(not in the paper)"
+            lines.append(f"| {robot} | paper_sim | {model} | {e['max']:.4g} | {e['mean']:.4g} | {paper} |")
+    table2 = ["", "Table 2 (prototype, static poses): error at each test position (mm)", "",
+              "| point | desired (m) | paper's measured error | paper model (simulated) | exact model (simulated) |",
+              "| --- | --- | --- | --- | --- |"]
+    plans = {m: run("paper_prototype", "paper_static_poses", m, out) for m in ("paper", "exact")}
+    for model, p in plans.items():
+        e = p.error_stats_mm()
+        lines.append(f"| paper_prototype | paper_static_poses | {model} | {e['max']:.4g} | {e['mean']:.4g} | "
+                     f"Table 2: 1.7 to 44.8 mm measured |")
+    idx = {m: np.searchsorted(p.t_s, p.waypoint_times_s - 1e-9) for m, p in plans.items()}
+    for i in range(10):
+        pos = plans["exact"].pose[idx["exact"][i], :3]
+        cells = [f"{plans[m].err_mm[idx[m][i]]:.4g}" for m in ("paper", "exact")]
+        table2.append(f"| P{i + 1} | ({pos[0]:.2f}, {pos[1]:.2f}, {pos[2]:.2f}) | {TABLE2_MM[i]:.4g} | "
+                      f"{cells[0]} | {cells[1]} |")
+    text = "\n".join(lines + table2) + "\n"
+    (out / "summary.md").write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    try:
+        main()
+    except CdpmError as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(err.exit_code)
