@@ -16,6 +16,9 @@ ProgressFn = Callable[[str, float], None]
 
 CHUNK_SAMPLES = 20_000       # statics are solved in chunks: bounded memory, progress, smooth continuation
 MIN_VERIFIED = 200           # default verification covers the path with at least this many samples
+# The truth simulator starts away from the desired pose and from no planned force, so that a verified error is a
+# real forward solve, not the plan read back: 5 mm and 2 mrad off on every axis.
+VERIFY_START_OFFSET = np.array([0.005, -0.005, 0.005, 0.002, -0.002, 0.002])
 
 
 def _check_options(robot: Robot, spec: TrajectorySpec, o: PlanOptions) -> None:
@@ -107,8 +110,10 @@ def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(
         done = 0
         for part in np.array_split(idx, max(1, idx.size // 2000)):
             sel = np.searchsorted(idx, part)
-            sim = simulate_equilibrium(robot, out["length_m"][part], samples.pose[part],
-                                       tx0_N=out["tx_N"][part], tz0_N=out["tz_N"][part],
+            start_pose = samples.pose[part] + VERIFY_START_OFFSET[None, :]
+            if robot.platform.type == "point":
+                start_pose[:, 3:] = 0.0
+            sim = simulate_equilibrium(robot, out["length_m"][part], start_pose,
                                        desired_poses=samples.pose[part],
                                        extra_wrench=None if extra is None else extra[sel])
             bad = np.flatnonzero(~(sim.converged & sim.stable))
