@@ -78,29 +78,45 @@ def _num(x: float) -> str:
     return repr(float(x))
 
 
+_SEP = "\x1e"   # record separator: never appears in the JSON text of numbers
+
+
+def _split(text: str) -> list[bytes]:
+    return [m.encode() for m in text.split(_SEP)[:-1]]
+
+
 def _platform_messages(plan: Plan) -> list[bytes]:
-    rows = np.column_stack([plan.t_s, plan.pose, plan.vel]).tolist()
-    sim = plan.sim_pose.tolist() if plan.sim_pose is not None else [None] * plan.n_samples
-    out = []
-    for row, e, s in zip(rows, plan.err_mm.tolist(), sim):
-        verified = e == e
-        e_txt = repr(e) if verified else "null"
-        s_txt = "[%r,%r,%r,%r,%r,%r]" % tuple(s) if verified and s is not None else "null"
-        out.append(('{"t_s":%r,"pose":[%r,%r,%r,%r,%r,%r],"vel":[%r,%r,%r,%r,%r,%r],"err_mm":%s,"sim_pose":%s}'
-                    % (*row, e_txt, s_txt)).encode())
-    return out
+    n = plan.n_samples
+    sim = plan.sim_pose if plan.sim_pose is not None else np.full((n, 6), np.nan)
+    verified = np.isfinite(plan.err_mm)
+    with_pose = verified & np.all(np.isfinite(sim), axis=1)
+    head = '{"t_s":%.9f,"pose":[%.12g,%.12g,%.12g,%.12g,%.12g,%.12g],"vel":[%.9g,%.9g,%.9g,%.9g,%.9g,%.9g],'
+    rows = np.column_stack([plan.t_s, plan.pose, plan.vel])
+    out = np.empty(n, dtype=object)
+    for sel, tail, extra in (
+            (~verified, '"err_mm":null,"sim_pose":null}', None),
+            (verified & ~with_pose, '"err_mm":%.6g,"sim_pose":null}', [plan.err_mm]),
+            (with_pose, '"err_mm":%.6g,"sim_pose":[%.12g,%.12g,%.12g,%.12g,%.12g,%.12g]}', [plan.err_mm, *sim.T])):
+        idx = np.flatnonzero(sel)
+        if idx.size:
+            cols = rows[idx] if extra is None else np.column_stack([rows[idx], *(e[idx] for e in extra)])
+            out[idx] = _split((head + tail + _SEP) * idx.size % tuple(cols.ravel().tolist()))
+    return list(out)
 
 
 def _cable_messages(plan: Plan) -> list[bytes]:
     n = plan.robot.n_cables
-    arr = "[" + ",".join(["%r"] * n) + "]"
-    ints = "[" + ",".join(["%d"] * n) + "]"
-    template = ('{"t_s":%r,"L_m":' + arr + ',"D_m":' + arr + ',"Tx_N":' + arr + ',"Tz_N":' + arr
-                + ',"Tplat_N":' + arr + ',"Tanchor_N":' + arr + ',"winch_counts":' + ints + '}')
-    floats = np.column_stack([plan.t_s, plan.length_m, plan.chord_m, plan.tx_N, plan.tz_N,
-                              plan.tension_platform_N, plan.tension_anchor_N]).tolist()
-    counts = plan.winch_counts.tolist()
-    return [(template % (*f, *c)).encode() for f, c in zip(floats, counts)]
+
+    def arr(fmt: str) -> str:
+        return "[" + ",".join([fmt] * n) + "]"
+
+    # lengths to 1e-9 m (0.001 um), forces to 1e-6 N: far below any winch's or load cell's resolution
+    template = ('{"t_s":%.9f,"L_m":' + arr("%.9f") + ',"D_m":' + arr("%.9f") + ',"Tx_N":' + arr("%.6f")
+                + ',"Tz_N":' + arr("%.6f") + ',"Tplat_N":' + arr("%.6f") + ',"Tanchor_N":' + arr("%.6f")
+                + ',"winch_counts":' + arr("%d") + '}' + _SEP)
+    values = np.column_stack([plan.t_s, plan.length_m, plan.chord_m, plan.tx_N, plan.tz_N,
+                              plan.tension_platform_N, plan.tension_anchor_N, plan.winch_counts])
+    return _split(template * plan.n_samples % tuple(values.ravel().tolist()))
 
 
 def _quaternion(angles: np.ndarray) -> dict:

@@ -15,10 +15,17 @@ CABLE_COLUMNS = ("t_s", "L_m", "D_m", "d_m", "Tx_N", "Tz_N", "Tplat_N", "Tanchor
 WINCH_COLUMNS = ("winch_rad", "winch_counts")
 
 
+def format_rows(columns: list[np.ndarray], fmts: list[str], sep: str = ",", end: str = "\n") -> str:
+    """Rows of printf-formatted columns as one string: one %-formatting call for the whole table (C speed)."""
+    data = np.column_stack(columns)
+    if data.shape[0] == 0:
+        return ""
+    row = sep.join(fmts) + end
+    return (row * data.shape[0]) % tuple(data.ravel().tolist())
+
+
 def _write_csv(path: Path, header: tuple[str, ...], columns: list[np.ndarray], fmts: list[str]) -> None:
-    buf = io.StringIO()
-    np.savetxt(buf, np.column_stack(columns), fmt=fmts, delimiter=",", header=",".join(header), comments="")
-    text = buf.getvalue()
+    text = ",".join(header) + "\n" + format_rows(columns, fmts)
     if "nan" in text:  # a value not computed (err_mm on samples not verified) is an empty field
         while ",nan," in text:  # overlapping matches need a second pass
             text = text.replace(",nan,", ",,")

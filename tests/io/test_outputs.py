@@ -76,8 +76,10 @@ def test_tables_plan_json_and_mcap_round_trip(tmp_path):
     back = read_plan_mcap(out / "plan.mcap")
     assert back.robot.cable_names == plan.robot.cable_names and back.robot.sha256 == plan.robot.sha256
     assert back.trajectory.name == plan.trajectory.name
-    for name in ("t_s", "pose", "length_m", "tx_N", "tz_N", "tension_anchor_N", "winch_counts"):
-        np.testing.assert_array_equal(getattr(back, name), getattr(plan, name), err_msg=name)
+    np.testing.assert_array_equal(back.winch_counts, plan.winch_counts)
+    for name, tol in (("t_s", 1e-9), ("pose", 1e-12), ("length_m", 1e-9), ("tx_N", 1e-6), ("tz_N", 1e-6),
+                      ("tension_anchor_N", 1e-6)):
+        np.testing.assert_allclose(getattr(back, name), getattr(plan, name), rtol=0, atol=tol, err_msg=name)
     np.testing.assert_array_equal(np.isnan(back.err_mm), np.isnan(plan.err_mm))
 
 

@@ -1,0 +1,75 @@
+"""Benchmark the whole `cdpm plan` on a 10-minute path at 1 kHz (about 600,000 samples, 8 cables).
+
+Runs `cdpm plan` in a fresh process per model (exact, then paper) with the default options (smooth objective,
+default verification) and prints wall time, peak memory (max RSS) and samples/s. Usage:
+    python benchmarks/bench_plan.py [--minutes 10] [--rate 1000] [--robot robots/cogiro_sim.yaml]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def long_path(minutes: float, rate: float, seed: int = 1) -> dict:
+    """Waypoints on a 3-D tour of the central workspace, quintic segments of 6-12 s, totalling `minutes`."""
+    rng = np.random.default_rng(seed)
+    waypoints, total, prev = [], 0.0, np.array([0.0, 0.0, 1.5])
+    while total < minutes * 60.0:
+        p = np.array([rng.uniform(-4, 4), rng.uniform(-3, 3), rng.uniform(1.0, 3.0)])
+        if np.linalg.norm(p - prev) < 0.5:
+            continue
+        d = float(rng.uniform(6.0, 12.0))
+        total += d
+        waypoints.append({"pose": [*map(float, p), 0.0, 0.0, 0.0], "duration": d})
+        prev = p
+    return {"name": "bench-10min", "generator": "quintic", "rate": rate, "start": [0, 0, 1.5, 0, 0, 0],
+            "waypoints": waypoints}
+
+
+def run(robot: str, path: Path, model: str, out: Path) -> dict:
+    cmd = [sys.executable, "-m", "cdpm_plan", "plan", robot, str(path), "-o", str(out), "--model", model, "--force"]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    t0 = time.perf_counter()
+    subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    summary = json.loads((out / "plan.json").read_text())
+    return {"model": model, "wall_s": wall, "plan_wall_s": summary["wall_s"], "samples": summary["samples"],
+            "max_rss_MB": max(rss, before) / 1024.0, "err_max_mm": summary["positioning_error_mm"]["max"],
+            "verified": summary["positioning_error_mm"]["verified_samples"]}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--minutes", type=float, default=10.0)
+    ap.add_argument("--rate", type=float, default=1000.0)
+    ap.add_argument("--robot", default=str(ROOT / "robots" / "cogiro_sim.yaml"))
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.yaml"
+        path.write_text(yaml.safe_dump(long_path(args.minutes, args.rate)))
+        rows = [run(args.robot, path, m, Path(tmp) / m) for m in ("exact", "paper")]
+    print(f"cdpm plan, {args.minutes:g} min at {args.rate:g} Hz on {Path(args.robot).name}, "
+          f"{os.cpu_count()} CPUs, one process per model")
+    print(f"{'model':<8}{'samples':>10}{'wall s':>9}{'in plan s':>11}{'samples/s':>12}{'max RSS MB':>12}"
+          f"{'verified':>10}{'max err mm':>12}")
+    for r in rows:
+        print(f"{r['model']:<8}{r['samples']:>10}{r['wall_s']:>9.1f}{r['plan_wall_s']:>11.1f}"
+              f"{r['samples'] / r['wall_s']:>12.0f}{r['max_rss_MB']:>12.0f}{r['verified']:>10}{r['err_max_mm']:>12.3g}")
+    print(f"exact / paper wall time: {rows[0]['wall_s'] / rows[1]['wall_s']:.2f}")
+
+
+if __name__ == "__main__":
+    main()
