@@ -95,24 +95,38 @@ def particular_and_null(h: np.ndarray, rhs: np.ndarray, ref_basis: np.ndarray | 
         hs = np.where(ok[:, None, None], h, np.eye(dof)[None])
         t0 = np.linalg.solve(hs, rhs[..., None])[..., 0]
         return t0, basis, ok
-    # Reference basis: the exact null space of the first sample with a well-scaled H.
+    # Reference basis: a previous basis per sample, or the exact null space of every 256th sample (any basis is
+    # correct: the smoother maps lam between consecutive samples' frames).
     if ref_basis is None:
-        first = int(np.argmax(ok)) if ok.any() else 0
-        ref_basis = np.linalg.svd(h[first])[2][dof:].T                      # (n, r)
-    he = h @ ref_basis                                                      # (N, dof, r)
+        picks = np.arange(0, n_s, 256)
+        ref_basis = np.repeat(np.swapaxes(np.linalg.svd(h[picks])[2][:, dof:, :], 1, 2), 256, axis=0)[:n_s]
+    ref = np.broadcast_to(ref_basis, (n_s, n, r))
+    he = h @ ref                                                            # (N, dof, r)
     rhs_all = np.concatenate([he, rhs[..., None]], axis=2)
     try:
         sol = np.linalg.solve(np.where(ok[:, None, None], s, np.eye(dof)[None]), rhs_all)
     except np.linalg.LinAlgError:
         ok &= np.linalg.cond(np.where(ok[:, None, None], s, np.eye(dof)[None])) < 1e14
         sol = np.linalg.solve(np.where(ok[:, None, None], s, np.eye(dof)[None]), rhs_all)
-    pe = ref_basis[None] - np.swapaxes(h, 1, 2) @ sol[..., :r]              # (N, n, r)
+    pe = ref - np.swapaxes(h, 1, 2) @ sol[..., :r]                          # (N, n, r)
     t0 = np.einsum("kdi,kd->ki", h, sol[..., r])
-    gram = np.swapaxes(pe, 1, 2) @ pe
-    eig = np.linalg.eigvalsh(gram)
-    good = ok & (eig[:, 0] > 0.05)
-    chol = np.linalg.cholesky(np.where(good[:, None, None], gram, np.eye(r)[None]))
-    basis = np.swapaxes(np.linalg.solve(chol, np.swapaxes(pe, 1, 2)), 1, 2)   # pe L^-T
+    if r == 2:     # Gram-Schmidt in closed form
+        g11 = (pe[..., 0] ** 2).sum(-1)
+        g12 = (pe[..., 0] * pe[..., 1]).sum(-1)
+        g22 = (pe[..., 1] ** 2).sum(-1)
+        half = 0.5 * (g11 + g22)
+        eig_min = half - np.sqrt(np.maximum(half * half - (g11 * g22 - g12 * g12), 0.0))
+        good = ok & (eig_min > 0.05)
+        e1 = pe[..., 0] / np.sqrt(np.where(good, g11, 1.0))[:, None]
+        v2 = pe[..., 1] - e1 * (e1 * pe[..., 1]).sum(-1)[:, None]
+        e2 = v2 / np.sqrt(np.maximum((v2 * v2).sum(-1), 1e-300))[:, None]
+        basis = np.stack([e1, e2], axis=2)
+    else:
+        gram = np.swapaxes(pe, 1, 2) @ pe
+        eig = np.linalg.eigvalsh(gram)
+        good = ok & (eig[:, 0] > 0.05)
+        chol = np.linalg.cholesky(np.where(good[:, None, None], gram, np.eye(r)[None]))
+        basis = np.swapaxes(np.linalg.solve(chol, np.swapaxes(pe, 1, 2)), 1, 2)   # pe L^-T
     bad = np.flatnonzero(~good & ok)
     if bad.size:
         vt = np.linalg.svd(h[bad])[2]
@@ -165,8 +179,10 @@ def _candidates_2d(c: np.ndarray, d: np.ndarray, q: np.ndarray | None
 
 def _feasible(c: np.ndarray, d: np.ndarray, pts: np.ndarray, tol: float = _TOL_N) -> np.ndarray:
     """(M, K) True where candidate points satisfy every constraint (NaN points are infeasible)."""
-    viol = np.einsum("mjr,mkr->mkj", c, pts) - d[:, None, :]
-    return np.all(viol <= tol, axis=2) & np.all(np.isfinite(pts), axis=2)
+    viol = c[:, None, :, 0] * pts[:, :, None, 0] - d[:, None, :]
+    for j in range(1, c.shape[2]):
+        viol += c[:, None, :, j] * pts[:, :, None, j]
+    return (viol.max(axis=2) <= tol) & np.isfinite(pts).all(axis=2)
 
 
 def project(c: np.ndarray, d: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

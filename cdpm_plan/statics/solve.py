@@ -109,13 +109,14 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
         return report
 
     tangent = first_order_tangent(geo, robot)
+    lo_t, hi_t = tangent_limits(tangent, robot, margin)
     fixed_lo: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     faces = ref = None
     dist = None
     iterations = 0
     for it in range(max_iterations + 1):
         h, offset = structure_matrix(geo, tangent.slope, tangent.intercept_N, dof)
-        lo, hi = tangent_limits(tangent, robot, margin)
+        lo, hi = lo_t.copy(), hi_t.copy()
         for k, (lk, hk) in fixed_lo.items():
             lo[k], hi[k] = lk, hk
         # Two iterations place the objective on the tangent structure; the next ones only move each sample to the
@@ -132,8 +133,7 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
             continue
         iterations += 1
         faces = dist.faces
-        if ref is None and dist.null_basis.shape[2] > 0:
-            ref = dist.null_basis[0]
+        ref = dist.null_basis if dist.null_basis.shape[2] > 0 else None
         tx = np.maximum(dist.tx_N, 1e-9)
         tangent = evaluate_model(model, geo, robot, tx)
         resid = np.abs(cable_wrench(geo, tx, tangent.tz_N)[:, :dof] - w_req).max(axis=1)

@@ -74,9 +74,14 @@ def structure_matrix(geometry: CableGeometry, slope: np.ndarray, intercept_N: np
     u[..., 2] += slope
     r = geometry.arm_world_m
     n_s, n = slope.shape
-    h = np.empty((n_s, 6, n))
-    h[:, :3] = np.swapaxes(u, 1, 2)
-    h[:, 3:] = np.swapaxes(np.cross(r, u), 1, 2)
+    ht = np.empty((n_s, n, 6))                       # built cable-major (contiguous), returned as a view
+    ht[..., :3] = u
+    rx, ry, rz = r[..., 0], r[..., 1], r[..., 2]
+    ux, uy, uz = u[..., 0], u[..., 1], u[..., 2]
+    ht[..., 3] = ry * uz - rz * uy
+    ht[..., 4] = rz * ux - rx * uz
+    ht[..., 5] = rx * uy - ry * ux
+    h = np.swapaxes(ht, 1, 2)
     zc = np.stack([r[..., 1], -r[..., 0]], axis=-1)                    # r x z = (r_y, -r_x, 0)
     offset = np.zeros((n_s, 6))
     offset[:, 2] = intercept_N.sum(axis=1)

@@ -1,0 +1,79 @@
+"""Throughput of the sag-aware statics: tension distribution + IK (poses/s) and the truth simulator (ms/pose).
+
+Poses: the bundled paper_sim rectangle (z = 1.5 m) sampled densely, as a planner sees a trajectory.
+Run: .venv/bin/python benchmarks/bench_statics.py [n_poses]
+"""
+from __future__ import annotations
+
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from cdpm_plan.description import load_robot
+from cdpm_plan.errors import InputError
+from cdpm_plan.statics.simulate import simulate_equilibrium
+from cdpm_plan.statics.solve import solve_statics
+from cdpm_plan.statics.wrench import required_wrench
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def rectangle_poses(n: int) -> np.ndarray:
+    corners = np.array([[5, -3.5], [5, 3.5], [-5, 3.5], [-5, -3.5], [5, -3.5]])
+    s = np.linspace(0, 4, n, endpoint=False)
+    seg = s.astype(int)
+    xy = corners[seg] + (s - seg)[:, None] * (corners[seg + 1] - corners[seg])
+    return np.column_stack([xy, np.full(n, 1.5), np.zeros((n, 3))])
+
+
+def best_of(fun, repeat: int = 3) -> float:
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fun()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def main() -> None:
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 100_000
+    poses = rectangle_poses(n)
+    print(f"# statics benchmark, {n} poses, {platform.processor() or platform.machine()}, numpy {np.__version__}")
+    print(f"{'robot':<12} {'model':<10} {'objective':<9} {'iter':>4} {'us/pose':>8} {'poses/s':>9} {'max resid':>9}")
+    for name in ("cogiro_sim", "ipanema_sim"):
+        robot = load_robot(ROOT / "robots" / f"{name}.yaml")
+        wr = required_wrench(robot, poses)
+        per_model = {}
+        for model in ("exact", "paper", "parabolic"):
+            for objective in ("smooth", "min-norm", "centroid"):
+                count = n if objective != "centroid" else n // 10
+                try:
+                    res = solve_statics(robot, poses[:count], wr[:count], model, objective)
+                except InputError:
+                    print(f"{name:<12} {model:<10} {objective:<9} (model not available)")
+                    break
+                el = best_of(lambda: solve_statics(robot, poses[:count], wr[:count], model, objective),
+                             1 if count < n else 2)
+                per_model[(model, objective)] = el / count
+                print(f"{name:<12} {model:<10} {objective:<9} {res.iterations:>4} {el / count * 1e6:>8.1f} "
+                      f"{count / el:>9.0f} {res.wrench_residual.max():>9.1e}")
+        if ("paper", "smooth") in per_model:
+            print(f"{name:<12} exact / paper (smooth): {per_model['exact', 'smooth'] / per_model['paper', 'smooth']:.2f}x")
+        # simulator: warm (start at the desired pose with the planned forces) and cold (1 cm off, forces from L)
+        m = 2000
+        sub = poses[:: max(1, n // m)][:m]
+        res = solve_statics(robot, sub, required_wrench(robot, sub), "exact")
+        warm = best_of(lambda: simulate_equilibrium(robot, res.length_m, sub, res.tx_N, res.tz_N))
+        start = sub + np.r_[0.01, -0.01, 0.01, 0.01, 0.0, -0.01]
+        cold = best_of(lambda: simulate_equilibrium(robot, res.length_m, start, desired_poses=sub))
+        sim = simulate_equilibrium(robot, res.length_m, start, desired_poses=sub)
+        print(f"{name:<12} simulator: warm {warm / len(sub) * 1e3:.4f} ms/pose, from 1 cm off "
+              f"{cold / len(sub) * 1e3:.4f} ms/pose ({sim.iterations} Newton iterations), "
+              f"max error {sim.error_mm.max():.2e} mm, unstable poses {int((~sim.stable).sum())}/{len(sub)}")
+
+
+if __name__ == "__main__":
+    main()
