@@ -1,2 +1,9 @@
 """Statics of the platform: geometry of the cables, required wrench, sag-aware structure, tension
 distribution and the exact forward-statics (truth) simulator."""
+
+from .simulate import SimulationResult, simulate_equilibrium
+from .solve import MODELS, StaticsResult, solve_statics
+from .structure import linear_structure
+
+__all__ = ["MODELS", "SimulationResult", "StaticsResult", "linear_structure", "simulate_equilibrium",
+           "solve_statics"]
