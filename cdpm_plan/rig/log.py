@@ -1,0 +1,247 @@
+"""The execution log ``execute.mcap``: JSON messages with jsonschema schemas, flushed as it goes.
+
+Topics:
+
+* ``/rig/cycle``: one message per PC cycle: per cable (robot order) the sample each cable's PLC executes, its plan
+  time, planned and measured length, counts and tension; per PLC state, fault word, sample, buffer, latency, skew.
+* ``/rig/setpoints``: every batch of setpoints written to a PLC's ring (first sample, counts, tensions).
+* ``/rig/event``: connections, state changes, faults, stops, in words.
+* ``/rig/summary``: once, at the end: the outcome and the latency statistics.
+
+Metadata ``cdpm.execute`` holds the robot, the cable and PLC names, the rate and the options. The writer closes
+the current chunk every ``flush_every_s`` (``maybe_flush``) so that a crash loses at most that much; ``read_execution_log`` reads a
+complete file or, up to its last whole chunk, one that was cut short.
+"""
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+
+_NUM = {"type": "number"}
+_INT = {"type": "integer"}
+_STR = {"type": "string"}
+
+
+def _arr(item: dict, nullable: bool = False) -> dict:
+    return {"type": "array", "items": {"type": [item["type"], "null"]} if nullable else item}
+
+
+SCHEMAS: dict[str, tuple[str, dict]] = {
+    "/rig/cycle": ("cdpm.rig.Cycle", {
+        "type": "object",
+        "description": "One PC cycle. Per-cable arrays follow the robot's cable order, per-PLC arrays the PLC order.",
+        "properties": {
+            "cycle": _INT, "wall_s": _NUM, "latency_s": _NUM, "lateness_s": _NUM, "heartbeat": _INT,
+            "plc_state": _arr(_STR), "plc_fault": _arr(_INT), "plc_sample": _arr(_INT), "plc_latency_s": _arr(_NUM),
+            "buffer_samples": _arr(_INT), "heartbeat_echo": _arr(_INT), "underruns": _arr(_INT),
+            "skew_s": _arr(_NUM, True),
+            "sample": _arr(_INT), "t_s": _arr(_NUM, True),
+            "length_planned_m": _arr(_NUM), "length_measured_m": _arr(_NUM),
+            "counts_planned": _arr(_INT), "counts_measured": _arr(_INT),
+            "tension_planned_N": _arr(_NUM), "tension_measured_N": _arr(_NUM),
+        },
+    }),
+    "/rig/setpoints": ("cdpm.rig.SetpointBatch", {
+        "type": "object",
+        "properties": {"wall_s": _NUM, "plc": _STR, "first_sample": _INT, "n_samples": _INT,
+                       "counts": {"type": "array", "items": _arr(_INT)},
+                       "tension_ff_N": {"type": "array", "items": _arr(_NUM)}},
+    }),
+    "/rig/event": ("cdpm.rig.Event", {
+        "type": "object",
+        "properties": {"wall_s": _NUM, "level": {"enum": ["info", "warning", "fault"]}, "plc": _STR, "text": _STR},
+    }),
+    "/rig/summary": ("cdpm.rig.Summary", {
+        "type": "object",
+        "properties": {"outcome": {"enum": ["done", "fault", "aborted"]}, "message": _STR, "cycles": _INT,
+                       "samples": _INT, "duration_s": _NUM, "underruns": _INT, "latency_p50_s": _NUM,
+                       "latency_p99_s": _NUM, "latency_max_s": _NUM, "min_buffer_s": {"type": ["number", "null"]},
+                       "skew_p50_s": {"type": ["number", "null"]}},
+    }),
+}
+
+
+def _clean(value: Any) -> Any:
+    """JSON-ready: numpy to Python, NaN and inf to None (never a NaN in an output)."""
+    if isinstance(value, np.ndarray):
+        return _clean(value.tolist())
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (np.floating, float)):
+        return float(value) if np.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+class ExecutionLogWriter:
+    """Writes ``execute.mcap``; ``close()`` (also on error) writes the summary section and closes the file."""
+
+    def __init__(self, path: str | Path, metadata: dict[str, Any], *, flush_every_s: float = 0.5) -> None:
+        from mcap.writer import Writer
+
+        self.path = Path(path)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._fp = open(self.path, "wb")
+        except OSError as err:
+            raise InputError(f"{self.path}: cannot write the execution log: {err.strerror or err}") from err
+        self._writer = Writer(self._fp, chunk_size=4 * 1024 * 1024)
+        self._writer.start(profile="", library="cdpm")
+        self._writer.add_metadata("cdpm.execute", {k: json.dumps(_clean(v)) for k, v in metadata.items()})
+        self._channels: dict[str, int] = {}
+        for topic, (name, schema) in SCHEMAS.items():
+            sid = self._writer.register_schema(name=name, encoding="jsonschema",
+                                               data=json.dumps({"title": name, **schema}).encode())
+            self._channels[topic] = self._writer.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+        self._flush_every_s = float(flush_every_s)
+        self._last_flush = time.monotonic()
+        self._seq = 0
+        self._closed = False
+
+    def write(self, topic: str, message: dict[str, Any]) -> None:
+        """Append one message on ``topic`` (log time: now)."""
+        now = time.time_ns()
+        self._seq += 1
+        self._writer.add_message(self._channels[topic], log_time=now, publish_time=now, sequence=self._seq,
+                                 data=json.dumps(_clean(message), separators=(",", ":")).encode())
+
+    def maybe_flush(self) -> None:
+        """Flush if the last flush is ``flush_every_s`` old (the streamer calls this outside its timed I/O)."""
+        if time.monotonic() - self._last_flush >= self._flush_every_s:
+            self.flush()
+
+    def flush(self) -> None:
+        """End the current chunk and push it to the file."""
+        self._writer.flush()
+        self._last_flush = time.monotonic()
+
+    def close(self) -> None:
+        """Finish the file (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._writer.finish()
+        finally:
+            self._fp.close()
+
+
+@dataclass(frozen=True)
+class ExecutionLog:
+    """An execution log read back. Per-cycle arrays: (n_cycles,) or (n_cycles, n_cables) / (n_cycles, n_plcs).
+
+    ``t_s`` is the plan time of the sample each cable's PLC was executing (NaN before the start); ``complete`` is
+    False for a file cut short (no summary).
+    """
+
+    metadata: dict[str, Any]
+    cable_names: tuple[str, ...]
+    plc_names: tuple[str, ...]
+    wall_s: np.ndarray
+    latency_s: np.ndarray
+    sample: np.ndarray
+    t_s: np.ndarray
+    length_planned_m: np.ndarray
+    length_measured_m: np.ndarray
+    counts_planned: np.ndarray
+    counts_measured: np.ndarray
+    tension_planned_N: np.ndarray
+    tension_measured_N: np.ndarray
+    plc_state: np.ndarray
+    plc_fault: np.ndarray
+    plc_sample: np.ndarray
+    buffer_samples: np.ndarray
+    underruns: np.ndarray
+    events: tuple[dict[str, Any], ...]
+    setpoint_batches: int
+    summary: dict[str, Any] | None
+    complete: bool
+
+
+def _iter_messages(path: Path):
+    """(topic, decoded message) in file order, stopping quietly where a cut-short file ends."""
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
+
+    topics: dict[int, str] = {}
+    with open(path, "rb") as fp:
+        try:
+            for record in StreamReader(fp).records:
+                if isinstance(record, Channel):
+                    topics[record.id] = record.topic
+                elif isinstance(record, Message):
+                    yield topics.get(record.channel_id, ""), json.loads(record.data)
+        except (McapError, EOFError, ValueError, OSError) as err:
+            if isinstance(err, json.JSONDecodeError):
+                raise
+            return
+
+
+def read_execution_log(path: str | Path) -> ExecutionLog:
+    """Read ``execute.mcap`` into arrays (see ExecutionLog). Raises InputError for a file that is not one."""
+    from mcap.exceptions import McapError
+    from mcap.stream_reader import StreamReader
+    from mcap.records import Metadata
+
+    path = Path(path)
+    metadata: dict[str, Any] = {}
+    try:
+        with open(path, "rb") as fp:
+            try:
+                for record in StreamReader(fp).records:
+                    if isinstance(record, Metadata) and record.name == "cdpm.execute":
+                        metadata = {k: json.loads(v) for k, v in record.metadata.items()}
+                        break
+            except (McapError, EOFError, ValueError):
+                pass
+    except OSError as err:
+        raise InputError(f"{path}: cannot read: {err.strerror or err}") from err
+    if not metadata:
+        raise InputError(f"{path}: not a cdpm execution log (no cdpm.execute metadata)")
+    cycles: list[dict] = []
+    events: list[dict] = []
+    batches = 0
+    summary = None
+    for topic, msg in _iter_messages(path):
+        if topic == "/rig/cycle":
+            cycles.append(msg)
+        elif topic == "/rig/event":
+            events.append(msg)
+        elif topic == "/rig/setpoints":
+            batches += 1
+        elif topic == "/rig/summary":
+            summary = msg
+    cables = tuple(metadata.get("cable_names", ()))
+    plcs = tuple(metadata.get("plc_names", ()))
+
+    def col(key: str, width: int, dtype: type) -> np.ndarray:
+        if not cycles:
+            return np.zeros((0, width), dtype)
+        fill = np.nan if dtype is float else -1
+        return np.array([[fill if v is None else v for v in c[key]] for c in cycles], dtype=dtype).reshape(-1, width)
+
+    n, m = len(cables), len(plcs)
+    return ExecutionLog(
+        metadata=metadata, cable_names=cables, plc_names=plcs,
+        wall_s=np.array([c["wall_s"] for c in cycles], float),
+        latency_s=np.array([c["latency_s"] for c in cycles], float),
+        sample=col("sample", n, np.int64), t_s=col("t_s", n, float),
+        length_planned_m=col("length_planned_m", n, float), length_measured_m=col("length_measured_m", n, float),
+        counts_planned=col("counts_planned", n, np.int64), counts_measured=col("counts_measured", n, np.int64),
+        tension_planned_N=col("tension_planned_N", n, float), tension_measured_N=col("tension_measured_N", n, float),
+        plc_state=np.array([c["plc_state"] for c in cycles], dtype=object).reshape(-1, m),
+        plc_fault=col("plc_fault", m, np.int64), plc_sample=col("plc_sample", m, np.int64),
+        buffer_samples=col("buffer_samples", m, np.int64), underruns=col("underruns", m, np.int64),
+        events=tuple(events), setpoint_batches=batches, summary=summary, complete=summary is not None,
+    )

@@ -1,0 +1,148 @@
+"""The one module that talks S7 (python-snap7 ``Client``): bounded connects, reads and writes of the rig DB.
+
+Every snap7 or socket failure becomes a one-line ``RigError`` that names the PLC, its address, the DB and the
+operation. Connecting is bounded by ``connect_timeout_s`` (a worker thread, because snap7's own connect waits
+up to 5 s) and every request afterwards by ``io_timeout_s`` (the socket timeout).
+"""
+from __future__ import annotations
+
+import logging
+import socket
+import threading
+import time
+
+import snap7
+from snap7.error import S7Error
+
+from ..description.robot import Plc
+from ..errors import RigError
+from . import protocol as p
+
+logging.getLogger("snap7").addHandler(logging.NullHandler())
+
+_ACCESS_HINT = ("; on an S7-1200/1500 enable 'Permit access with PUT/GET communication' and clear "
+                "'Optimized block access' on the DB")
+
+
+def _describe(err: BaseException) -> str:
+    text = " ".join(str(err).split()) or type(err).__name__
+    low = text.lower()
+    if "access" in low and ("denied" in low or "not allowed" in low or "protection" in low):
+        text += _ACCESS_HINT
+    return text
+
+
+class PlcLink:
+    """A connection to one PLC's rig DB. Use ``connect()``, then ``read``/``write``, then ``close()``."""
+
+    def __init__(self, plc: Plc, *, connect_timeout_s: float = 3.0, io_timeout_s: float = 1.0) -> None:
+        self.plc = plc
+        self.connect_timeout_s = float(connect_timeout_s)
+        self.io_timeout_s = float(io_timeout_s)
+        self._client: snap7.Client | None = None
+        self.layout: p.Layout | None = None
+
+    @property
+    def where(self) -> str:
+        return f"{self.plc.name} ({self.plc.host}:{self.plc.port} DB{self.plc.db})"
+
+    @property
+    def connected(self) -> bool:
+        return self._client is not None
+
+    def connect(self) -> None:
+        """Open the connection within ``connect_timeout_s``; raises RigError (refused, timed out, rejected)."""
+        client = snap7.Client()
+        outcome: dict[str, BaseException | None] = {}
+
+        def attempt() -> None:
+            try:
+                client.connect(self.plc.host, self.plc.rack, self.plc.slot, self.plc.port)
+                outcome["err"] = None
+            except BaseException as err:  # noqa: BLE001 -- handed to the waiting thread
+                outcome["err"] = err
+
+        worker = threading.Thread(target=attempt, name=f"cdpm-connect-{self.plc.name}", daemon=True)
+        worker.start()
+        worker.join(self.connect_timeout_s)
+        if worker.is_alive():
+            sock = getattr(getattr(client, "connection", None), "socket", None)
+            if sock is not None:
+                try:
+                    sock.shutdown(socket.SHUT_RDWR)   # wakes the worker's blocked receive
+                except OSError:
+                    pass
+            worker.join(1.0)
+            raise RigError(f"{self.where}: connection timed out after {self.connect_timeout_s:g} s")
+        err = outcome.get("err")
+        if err is not None:
+            raise RigError(f"{self.where}: cannot connect: {_describe(err)}") from err
+        sock = getattr(getattr(client, "connection", None), "socket", None)
+        if sock is not None:
+            sock.settimeout(self.io_timeout_s)
+        self._client = client
+
+    def close(self) -> None:
+        """Disconnect (never raises)."""
+        client, self._client = self._client, None
+        if client is not None:
+            try:
+                client.disconnect()
+            except Exception:  # noqa: BLE001 -- closing a broken link must not mask the fault being reported
+                pass
+
+    def _require(self) -> snap7.Client:
+        if self._client is None:
+            raise RigError(f"{self.where}: not connected")
+        return self._client
+
+    def read(self, offset: int, size: int, what: str = "read") -> bytearray:
+        """Read ``size`` bytes at ``offset`` of the DB; raises RigError and drops the link on failure."""
+        client = self._require()
+        try:
+            return client.db_read(self.plc.db, offset, size)
+        except (S7Error, OSError, ValueError) as err:
+            self.close()
+            raise RigError(f"{self.where}: {what} of bytes {offset}..{offset + size - 1} failed: "
+                           f"{_describe(err)}") from err
+
+    def write(self, offset: int, data: bytes, what: str = "write") -> None:
+        """Write ``data`` at ``offset`` of the DB; raises RigError and drops the link on failure."""
+        client = self._require()
+        try:
+            client.db_write(self.plc.db, offset, bytearray(data))
+        except (S7Error, OSError, ValueError) as err:
+            self.close()
+            raise RigError(f"{self.where}: {what} of bytes {offset}..{offset + len(data) - 1} failed: "
+                           f"{_describe(err)}") from err
+
+    def handshake(self) -> p.Layout:
+        """Check that the DB speaks this protocol version and is as large as its header says; returns the layout.
+
+        On failure the link is closed: the PC never writes into a DB it did not recognise.
+        """
+        try:
+            ident = p.decode_identity(self.read(0, 8, "identity read (is the DB there?)"))
+            if ident.magic != p.MAGIC:
+                raise RigError(f"{self.where}: not a cdpm rig DB (magic 0x{ident.magic:04X}, "
+                               f"expected 0x{p.MAGIC:04X})")
+            if ident.version != p.PROTOCOL_VERSION:
+                raise RigError(f"{self.where}: protocol version {ident.version}, this cdpm speaks version "
+                               f"{p.PROTOCOL_VERSION}")
+            if ident.n_axes < 1 or ident.ring_slots < 2:
+                raise RigError(f"{self.where}: header declares {ident.n_axes} axes and {ident.ring_slots} ring slots")
+            layout = p.Layout(ident.n_axes, ident.ring_slots)
+            self.read(layout.db_size - 1, 1, f"DB size check (the header needs {layout.db_size} bytes for "
+                                             f"{ident.n_axes} axes and {ident.ring_slots} slots)")
+        except RigError:
+            self.close()
+            raise
+        self.layout = layout
+        return layout
+
+    def status(self) -> tuple[p.Status, float, float]:
+        """Read header and feedback; returns (status, request start, answer time) on time.perf_counter()."""
+        layout = self.layout
+        t0 = time.perf_counter()
+        raw = self.read(0, layout.status_size, "status read")
+        return p.decode_status(raw, layout), t0, time.perf_counter()

@@ -1,0 +1,389 @@
+"""The PC side of the protocol: connect, arm, fill the rings ahead, start all PLCs together, stream, stop.
+
+One loop every ``cycle_s``: for each PLC read status and feedback (one request), check it, top its ring up to
+``lookahead_s`` ahead of the sample it executes (one or two requests), and write the control words with the new
+heartbeat (one request). Any fault (a lost or silent PLC, a PLC fault, a load cell out of range, a PLC out of
+step with the others, Ctrl-C) stops every PLC (command STOP: hold) and raises RigError; the log is complete.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ..description.robot import Plc, Robot
+from ..errors import RigError
+from . import protocol as p
+from .log import ExecutionLogWriter
+from .s7 import PlcLink
+from .setpoints import Setpoints, counts_per_metre
+
+
+@dataclass(frozen=True)
+class StreamOptions:
+    """Timing and safety settings of a run (s, N, m)."""
+
+    cycle_s: float = 0.01             # PC cycle
+    lookahead_s: float = 0.25         # how far ahead of the executing sample every ring is kept filled
+    plc_timeout_s: float = 0.5        # PC watchdog: a heartbeat echo unchanged this long is a fault
+    watchdog_ms: int = 250            # PLC watchdog: the PLC holds when the PC heartbeat stops this long
+    connect_timeout_s: float = 3.0
+    io_timeout_s: float = 1.0
+    tension_margin_N: float = 50.0    # load cells must read within [tension_min - margin, tension_max + margin]
+    start_tolerance_m: float = 0.002  # every winch must stand this close to the first setpoint
+    max_skew_s: float = 0.05          # PLCs may be this far apart in plan time ...
+    skew_persist_s: float = 0.2       # ... for no longer than this (a single late PLC scan is no fault)
+    state_timeout_s: float = 2.0      # waiting for a PLC to reach IDLE / ARMED
+    finish_timeout_s: float = 10.0    # after the plan's duration, waiting for every PLC to report DONE
+    flush_every_s: float = 0.5
+
+
+@dataclass(frozen=True)
+class ExecutionResult:
+    """A run that finished: what it streamed and how well (s)."""
+
+    log_path: str
+    target: str
+    cycles: int
+    samples: int
+    duration_s: float
+    underruns: int
+    latency_p50_s: float
+    latency_p99_s: float
+    latency_max_s: float
+    min_buffer_s: float | None    # least time buffered ahead while streaming (None: the plan fit the buffer)
+    skew_p50_s: float | None      # median spread of the PLCs' plan times (PC estimate, +- half a sample)
+
+
+class _Feed:
+    """What the PC knows about one PLC while streaming."""
+
+    def __init__(self, link: PlcLink, cables: np.ndarray) -> None:
+        self.link = link
+        self.name = link.plc.name
+        self.cables = cables                  # (n_axes,) robot cable index per axis, -1 unused
+        self.written = 0                      # next sample to write into the ring
+        self.status: p.Status | None = None
+        self.last_echo = -1
+        self.echo_t = 0.0
+        self.latency_s = 0.0
+        self.t_mid = 0.0
+        self.state = p.PlcState.IDLE
+
+    @property
+    def used(self) -> np.ndarray:
+        return self.cables >= 0
+
+
+class Streamer:
+    """Streams ``setpoints`` to the PLCs ``plcs`` (the robot's, or an emulator's) and logs to ``log``."""
+
+    def __init__(self, robot: Robot, sp: Setpoints, plcs: tuple[Plc, ...], log: ExecutionLogWriter,
+                 options: StreamOptions, target: str, health: Callable[[], None] | None = None) -> None:
+        self.robot, self.sp, self.log, self.opt, self.target = robot, sp, log, options, target
+        self.health = health or (lambda: None)
+        self.cpm = counts_per_metre(robot)
+        self.period_us = int(round(1e6 / sp.rate_hz))
+        self.end = sp.n_samples
+        self.t_origin = time.perf_counter()
+        self.heartbeat = 0
+        self.run_id = int(time.time_ns() // 1000) & 0x7FFFFFFF
+        self.feeds: list[_Feed] = []
+        for plc in plcs:
+            idx = [i for i, c in enumerate(robot.cables) if c.winch.plc == plc.name]
+            if not idx:
+                continue
+            n_axes = max(robot.cables[i].winch.axis for i in idx) + 1
+            cables = np.full(n_axes, -1)
+            for i in idx:
+                cables[robot.cables[i].winch.axis] = i
+            self.feeds.append(_Feed(PlcLink(plc, connect_timeout_s=options.connect_timeout_s,
+                                            io_timeout_s=options.io_timeout_s), cables))
+        self.latencies: list[float] = []
+        self.min_buffer = math.inf
+        self.cycles = 0
+        self.spreads: list[float] = []
+        self.skew_since: float | None = None
+        self.command = p.Command.NONE
+
+    # helpers -----------------------------------------------------------------------------------------------------
+    def now(self) -> float:
+        return time.perf_counter() - self.t_origin
+
+    def event(self, text: str, plc: str = "", level: str = "info") -> None:
+        self.log.write("/rig/event", {"wall_s": self.now(), "level": level, "plc": plc, "text": text})
+
+    def control(self, feed: _Feed, command: p.Command) -> None:
+        ctl = p.Control(self.heartbeat, command, self.opt.watchdog_ms, self.period_us, 0, self.end, self.run_id)
+        feed.link.write(p.CONTROL_OFFSET, p.encode_control(ctl), f"control write ({command.name})")
+
+    def read(self, feed: _Feed) -> p.Status:
+        st, t0, t1 = feed.link.status()
+        feed.latency_s, feed.t_mid = t1 - t0, 0.5 * (t0 + t1)
+        if st.heartbeat_echo != feed.last_echo:
+            feed.last_echo, feed.echo_t = st.heartbeat_echo, t1
+        if st.state != feed.state:
+            self.event(f"state {feed.state.name} -> {st.state.name}" + (f" (fault {st.fault!r})" if st.fault else ""),
+                       feed.name, "fault" if st.state == p.PlcState.FAULT else "info")
+            feed.state = st.state
+        feed.status = st
+        return st
+
+    def check(self, feed: _Feed, st: p.Status, expect: tuple[p.PlcState, ...]) -> None:
+        """Raise RigError for a PLC fault, an unexpected state, a silent PLC or a load cell out of range."""
+        where = feed.link.where
+        k = st.current_sample
+        at = f" at sample {k} (t = {self.sp.t_s[k]:.3f} s)" if 0 <= k < self.end else ""
+        if st.fault or st.state == p.PlcState.FAULT:
+            names = "|".join(f.name for f in p.Fault if f and f in st.fault) or "none"
+            raise RigError(f"{where}: PLC fault {names} (0x{int(st.fault):X}) in state {st.state.name}{at}")
+        if st.state not in expect:
+            raise RigError(f"{where}: PLC in state {st.state.name}{at}, expected {'/'.join(s.name for s in expect)}")
+        silent = time.perf_counter() - feed.echo_t
+        if silent > self.opt.plc_timeout_s:
+            raise RigError(f"{where}: PLC stopped echoing the heartbeat: echo {st.heartbeat_echo} unchanged for "
+                           f"{silent:.2f} s (limit {self.opt.plc_timeout_s:g} s){at}")
+        used = feed.used
+        lo = self.robot.tension_min_N[feed.cables[used]] - self.opt.tension_margin_N
+        hi = self.robot.tension_max_N[feed.cables[used]] + self.opt.tension_margin_N
+        load = st.load_N[used]
+        out = np.flatnonzero(~((load >= lo) & (load <= hi)))
+        if out.size:
+            j = out[0]
+            name = self.robot.cable_names[feed.cables[used][j]]
+            raise RigError(f"{where}: load cell of cable {name} reads {load[j]:.1f} N{at}, outside "
+                           f"[{lo[j]:g}, {hi[j]:g}] N (tension limits -+ margin {self.opt.tension_margin_N:g} N)")
+
+    def fill(self, feed: _Feed, executing: int) -> None:
+        """Top the ring up to ``lookahead`` samples ahead of the sample the PLC executes."""
+        ring = feed.link.layout.ring_slots
+        ahead = max(int(math.ceil(self.opt.lookahead_s * self.sp.rate_hz)), 1)
+        upto = min(executing + 1 + min(ahead, ring - 2), self.end)
+        if upto <= feed.written:
+            return
+        rows = np.arange(feed.written, upto)
+        cab = np.maximum(feed.cables, 0)
+        counts = np.where(feed.used, self.sp.counts[rows][:, cab], 0)
+        ff = np.where(feed.used, self.sp.tension_N[rows][:, cab], 0.0)
+        for offset, payload in p.encode_slots(feed.link.layout, feed.written, counts, ff):
+            feed.link.write(offset, payload, f"ring write (samples {feed.written}..{upto - 1})")
+        self.log.write("/rig/setpoints", {"wall_s": self.now(), "plc": feed.name, "first_sample": feed.written,
+                                          "n_samples": upto - feed.written, "counts": counts, "tension_ff_N": ff})
+        feed.written = upto
+
+    def wait_state(self, want: p.PlcState, command: p.Command, expect: tuple[p.PlcState, ...]) -> None:
+        """Write ``command`` with fresh heartbeats until every PLC reports ``want`` (bounded)."""
+        deadline = time.perf_counter() + self.opt.state_timeout_s
+        pending = list(self.feeds)
+        while pending:
+            self.heartbeat += 1
+            for feed in pending:
+                self.control(feed, command)
+            time.sleep(min(self.opt.cycle_s, 0.01))
+            for feed in list(pending):
+                st = self.read(feed)
+                if st.state == want and (want != p.PlcState.ARMED or st.run_id_echo == self.run_id):
+                    pending.remove(feed)
+                elif want == p.PlcState.IDLE and st.state in (p.PlcState.HOLD, p.PlcState.FAULT, p.PlcState.DONE):
+                    continue                      # RESET pending
+                else:
+                    self.check(feed, st, expect)
+            if pending and time.perf_counter() > deadline:
+                names = ", ".join(f"{f.link.where} in {f.state.name}" for f in pending)
+                raise RigError(f"{names}: did not reach {want.name} within {self.opt.state_timeout_s:g} s")
+
+    # the run -----------------------------------------------------------------------------------------------------
+    def prepare(self) -> None:
+        """Connect, check every DB, reset, check the start position, arm and fill the rings."""
+        for feed in self.feeds:
+            feed.link.connect()
+            layout = feed.link.handshake()
+            if layout.n_axes < feed.cables.size:
+                raise RigError(f"{feed.link.where}: DB has {layout.n_axes} axes, the robot wires "
+                               f"{feed.cables.size} to this PLC")
+            feed.cables = np.concatenate([feed.cables, np.full(layout.n_axes - feed.cables.size, -1)])
+            feed.echo_t = time.perf_counter()
+            self.event(f"connected: protocol {p.PROTOCOL_VERSION}, {layout.n_axes} axes, {layout.ring_slots} slots",
+                       feed.name)
+        any_state = tuple(p.PlcState)
+        for feed in self.feeds:
+            st = self.read(feed)
+            if st.state == p.PlcState.RUNNING:
+                raise RigError(f"{feed.link.where}: PLC is already RUNNING run {st.run_id_echo} (another PC?)")
+        if any(f.status.state != p.PlcState.IDLE for f in self.feeds):
+            self.wait_state(p.PlcState.IDLE, p.Command.RESET, any_state)
+        for feed in self.feeds:
+            st = feed.status
+            used = feed.used
+            cab = feed.cables[used]
+            off_m = (st.actual_counts[used] - self.sp.counts[0, cab]) / self.cpm[cab]
+            j = int(np.argmax(np.abs(off_m)))
+            if abs(off_m[j]) > self.opt.start_tolerance_m:
+                raise RigError(f"{feed.link.where}: cable {self.robot.cable_names[cab[j]]} stands "
+                               f"{off_m[j] * 1e3:+.1f} mm from the plan's first length (tolerance "
+                               f"{self.opt.start_tolerance_m * 1e3:g} mm): move the rig to the start pose first")
+        self.wait_state(p.PlcState.ARMED, p.Command.ARM, (p.PlcState.IDLE, p.PlcState.ARMED))
+        self.event(f"all PLCs armed (run {self.run_id})")
+        for feed in self.feeds:
+            self.fill(feed, -1)
+
+    def start(self) -> None:
+        """START on every PLC back to back: they begin at the common sample 0 within a few requests' time."""
+        self.heartbeat += 1
+        self.command = p.Command.START
+        t0 = time.perf_counter()
+        for feed in self.feeds:
+            self.control(feed, p.Command.START)
+        self.event(f"START written to {len(self.feeds)} PLCs in {(time.perf_counter() - t0) * 1e3:.2f} ms "
+                   f"(common start sample 0)")
+
+    def cycle_once(self, lateness: float) -> bool:
+        """One PC cycle; returns True when every PLC reported DONE."""
+        t_start = time.perf_counter()
+        self.heartbeat += 1
+        self.health()
+        ok_states = (p.PlcState.ARMED, p.PlcState.RUNNING, p.PlcState.DONE)
+        buffers = []
+        for feed in self.feeds:
+            st = self.read(feed)
+            self.check(feed, st, ok_states)
+            executing = st.current_sample if st.state != p.PlcState.ARMED else -1
+            buffers.append(feed.written - 1 - executing)     # samples in hand before this cycle's top-up
+            if st.state == p.PlcState.RUNNING and feed.written < self.end:
+                self.min_buffer = min(self.min_buffer, buffers[-1] / self.sp.rate_hz)
+            self.fill(feed, executing)
+            self.control(feed, self.command)
+        latency = time.perf_counter() - t_start
+        self.latencies.append(latency)
+        self.cycles += 1
+        self.log_cycle(latency, lateness, t_start, buffers)
+        self.log.maybe_flush()
+        return all(f.status.state == p.PlcState.DONE for f in self.feeds)
+
+    def skews(self, t_ref: float) -> tuple[list[float | None], float | None]:
+        """Each running PLC's plan time minus the median, referred to the PC time ``t_ref`` (s), and a lower bound
+        of the spread between PLCs (s).
+
+        A PLC's plan time is known to within half a sample plus half its request's round trip (when in the
+        round trip the PLC answered), so the lower bound is max(e_i - u_i) - min(e_j + u_j).
+        """
+        est, unc = [], []
+        for f in self.feeds:
+            st = f.status
+            if st.state == p.PlcState.RUNNING and 0 <= st.current_sample < self.end - 1:
+                est.append((st.current_sample + 0.5) / self.sp.rate_hz + (t_ref - f.t_mid))
+                unc.append(0.5 / self.sp.rate_hz + 0.5 * f.latency_s)
+            else:
+                est.append(None)
+                unc.append(None)
+        valid = [(e, u) for e, u in zip(est, unc) if e is not None]
+        if len(valid) < 2:
+            return [None] * len(est), None
+        med = float(np.median([e for e, _ in valid]))
+        spread = max(e - u for e, u in valid) - min(e + u for e, u in valid)
+        self.spreads.append(max(e for e, _ in valid) - min(e for e, _ in valid))
+        return [None if e is None else e - med for e in est], spread
+
+    def log_cycle(self, latency: float, lateness: float, t_ref: float, buffers: list[int]) -> None:
+        n = self.robot.n_cables
+        sample = np.zeros(n, np.int64)
+        counts_meas = np.zeros(n, np.int64)
+        load = np.zeros(n)
+        states, faults, samples, lat, echoes, under = [], [], [], [], [], []
+        for f in self.feeds:
+            st = f.status
+            used = f.used
+            k = st.current_sample
+            sample[f.cables[used]] = k
+            counts_meas[f.cables[used]] = st.actual_counts[used]
+            load[f.cables[used]] = st.load_N[used]
+            states.append(st.state.name)
+            faults.append(int(st.fault))
+            samples.append(k)
+            lat.append(f.latency_s)
+            echoes.append(st.heartbeat_echo)
+            under.append(st.underruns)
+        skew, spread = self.skews(t_ref)
+        rows = np.clip(sample, 0, self.end - 1)
+        cols = np.arange(n)
+        t_s = np.where(sample >= 0, self.sp.t_s[rows], np.nan)
+        self.log.write("/rig/cycle", {
+            "cycle": self.cycles, "wall_s": self.now(), "latency_s": latency, "lateness_s": lateness,
+            "heartbeat": self.heartbeat, "plc_state": states, "plc_fault": faults, "plc_sample": samples,
+            "plc_latency_s": lat, "buffer_samples": buffers, "heartbeat_echo": echoes, "underruns": under,
+            "skew_s": skew, "sample": sample, "t_s": t_s,
+            "length_planned_m": self.sp.length_m[rows, cols], "length_measured_m": counts_meas / self.cpm,
+            "counts_planned": self.sp.counts[rows, cols], "counts_measured": counts_meas,
+            "tension_planned_N": self.sp.tension_N[rows, cols], "tension_measured_N": load,
+        })
+        now = time.perf_counter()
+        if spread is None or spread <= self.opt.max_skew_s:
+            self.skew_since = None
+        elif self.skew_since is None:
+            self.skew_since = now
+        if self.skew_since is not None and now - self.skew_since >= self.opt.skew_persist_s:
+            s, f = max(((abs(s), f) for s, f in zip(skew, self.feeds) if s is not None), key=lambda sf: sf[0])
+            raise RigError(f"{f.link.where}: PLC is at least {spread * 1e3:.1f} ms out of step with the others at "
+                           f"sample {f.status.current_sample} for {(now - self.skew_since) * 1e3:.0f} ms (limit "
+                           f"{self.opt.max_skew_s * 1e3:g} ms for {self.opt.skew_persist_s * 1e3:g} ms)")
+
+    def run(self) -> None:
+        """Stream the whole plan; returns when every PLC is DONE, raises RigError on any fault."""
+        self.prepare()
+        self.start()
+        deadline = time.perf_counter() + self.sp.duration_s + self.opt.lookahead_s + self.opt.finish_timeout_s
+        next_t = time.perf_counter()
+        while True:
+            lateness = max(time.perf_counter() - next_t, 0.0)
+            if self.cycle_once(lateness):
+                break
+            if time.perf_counter() > deadline:
+                raise RigError(f"the PLCs did not all finish within {self.opt.finish_timeout_s:g} s after the "
+                               f"plan's end: " + ", ".join(f"{f.name} {f.state.name}" for f in self.feeds))
+            next_t += self.opt.cycle_s
+            pause = next_t - time.perf_counter()
+            if pause > 0:
+                time.sleep(pause)
+            else:
+                next_t = time.perf_counter()       # late: do not try to catch up with a burst
+        self.event("all PLCs DONE")
+
+    def stop_all(self, reason: str) -> None:
+        """STOP (hold) on every PLC, reconnecting once to a PLC whose link broke; never raises."""
+        self.event(f"stopping all PLCs: {reason}", level="fault")
+        self.heartbeat += 1
+        for feed in self.feeds:
+            if feed.link.layout is None:
+                continue                           # never reached a rig DB: nothing of ours to stop
+            for attempt in range(2):
+                try:
+                    if not feed.link.connected:
+                        feed.link.connect()
+                    self.control(feed, p.Command.STOP)
+                    st = self.read(feed)
+                    self.event(f"stop written; PLC in {st.state.name}", feed.name,
+                               "info" if st.state in (p.PlcState.HOLD, p.PlcState.IDLE, p.PlcState.DONE)
+                               else "warning")
+                    break
+                except RigError as err:
+                    feed.link.close()
+                    if attempt == 1:
+                        self.event(f"could not write STOP: {err}", feed.name, "fault")
+                except KeyboardInterrupt:
+                    feed.link.close()
+
+    def close(self) -> None:
+        for feed in self.feeds:
+            feed.link.close()
+
+    def result(self, log_path: str) -> ExecutionResult:
+        lat = np.array(self.latencies) if self.latencies else np.zeros(1)
+        return ExecutionResult(
+            log_path=log_path, target=self.target, cycles=self.cycles, samples=self.end,
+            duration_s=self.now(), underruns=sum(f.status.underruns for f in self.feeds if f.status),
+            latency_p50_s=float(np.percentile(lat, 50)), latency_p99_s=float(np.percentile(lat, 99)),
+            latency_max_s=float(lat.max()), min_buffer_s=None if math.isinf(self.min_buffer) else float(self.min_buffer),
+            skew_p50_s=float(np.median(self.spreads)) if self.spreads else None)
