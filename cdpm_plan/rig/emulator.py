@@ -63,12 +63,17 @@ class PlannedLoadCell:
         """Index of the plan sample nearest to ``length_m`` (n,)."""
         n = self._length.shape[0]
         lo, hi = max(self._k - self._window, 0), min(self._k + self._window + 1, n)
-        d = np.sum((self._length[lo:hi] - length_m) ** 2, axis=1)
-        k = lo + int(np.argmin(d))
-        if (k == lo and lo > 0) or (k == hi - 1 and hi < n):   # left the window: search everything once
-            k = int(np.argmin(np.sum((self._length - length_m) ** 2, axis=1)))
-        self._k = k
-        return k
+        seg = self._length[lo:hi]
+        d = np.sum((seg - length_m) ** 2, axis=1)
+        j = int(np.argmin(d))
+        # Far from every sample of the window (more than a quarter window of steps, or 1 mm rms at rest): the rig
+        # is elsewhere on the path; search it all once.
+        step2 = float(np.max(np.sum(np.diff(seg, axis=0) ** 2, axis=1))) if seg.shape[0] > 1 else 0.0
+        if d[j] > max((self._window / 4) ** 2 * step2, 1e-6) or (j in (0, seg.shape[0] - 1) and 0 < lo + j < n - 1):
+            self._k = int(np.argmin(np.sum((self._length - length_m) ** 2, axis=1)))
+        else:
+            self._k = lo + j
+        return self._k
 
     def __call__(self, length_m: np.ndarray) -> np.ndarray:
         k = self.nearest(np.asarray(length_m, float))

@@ -15,6 +15,7 @@ complete file or, up to its last whole chunk, one that was cut short.
 from __future__ import annotations
 
 import json
+import struct
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -182,10 +183,8 @@ def _iter_messages(path: Path):
                     topics[record.id] = record.topic
                 elif isinstance(record, Message):
                     yield topics.get(record.channel_id, ""), json.loads(record.data)
-        except (McapError, EOFError, ValueError, OSError) as err:
-            if isinstance(err, json.JSONDecodeError):
-                raise
-            return
+        except (McapError, EOFError, struct.error, OSError):
+            return                                       # a file cut short ends here
 
 
 def read_execution_log(path: str | Path) -> ExecutionLog:
@@ -203,7 +202,7 @@ def read_execution_log(path: str | Path) -> ExecutionLog:
                     if isinstance(record, Metadata) and record.name == "cdpm.execute":
                         metadata = {k: json.loads(v) for k, v in record.metadata.items()}
                         break
-            except (McapError, EOFError, ValueError):
+            except (McapError, EOFError, ValueError, struct.error):
                 pass
     except OSError as err:
         raise InputError(f"{path}: cannot read: {err.strerror or err}") from err
@@ -213,7 +212,11 @@ def read_execution_log(path: str | Path) -> ExecutionLog:
     events: list[dict] = []
     batches = 0
     summary = None
-    for topic, msg in _iter_messages(path):
+    try:
+        messages = list(_iter_messages(path))
+    except ValueError as err:
+        raise InputError(f"{path}: corrupt execution log: {err}") from err
+    for topic, msg in messages:
         if topic == "/rig/cycle":
             cycles.append(msg)
         elif topic == "/rig/event":

@@ -27,8 +27,10 @@ DB layout (offsets in bytes, S7 types)::
     60  DINT  (reserved)
     64  feedback, 16 bytes per axis a at 64 + 16 a:
         +0 DINT actual_counts, +4 REAL load_N, +8 DINT setpoint_counts, +12 WORD axis_status, +14 WORD reserved
-    64 + 16 n_axes  ring, ring_slots slots of 4 + 8 n_axes bytes; sample k lives in slot k mod ring_slots:
-        +0 DINT seq (= k + 1; 0 = empty), then per axis a: +4 + 8 a DINT counts, +8 + 8 a REAL tension_ff_N
+    64 + 16 n_axes  ring, ring_slots slots of 8 + 8 n_axes bytes; sample k lives in slot k mod ring_slots:
+        +0 DINT seq (= k + 1; 0 = empty), per axis a: +4 + 8 a DINT counts, +8 + 8 a REAL tension_ff_N,
+        +4 + 8 n_axes DINT seq_end (= seq): a slot is valid only when both equal k + 1, so a slot torn by a
+        write that the PLC saw half-done is never used
 """
 from __future__ import annotations
 
@@ -108,7 +110,7 @@ class Layout:
 
     @property
     def slot_size(self) -> int:
-        return 4 + 8 * self.n_axes
+        return 8 + 8 * self.n_axes
 
     @property
     def db_size(self) -> int:
@@ -121,7 +123,8 @@ class Layout:
         return self.ring_offset
 
     def slot_dtype(self) -> np.dtype:
-        return np.dtype([("seq", ">i4"), ("axes", [("counts", ">i4"), ("tension_ff_N", ">f4")], (self.n_axes,))])
+        return np.dtype([("seq", ">i4"), ("axes", [("counts", ">i4"), ("tension_ff_N", ">f4")], (self.n_axes,)),
+                         ("seq_end", ">i4")])
 
 
 @dataclass(frozen=True)
@@ -216,11 +219,12 @@ def decode_status(buf: bytes, layout: Layout) -> Status:
                   fb["setpoint_counts"].astype(np.int64), fb["axis_status"].astype(np.int64))
 
 
-def encode_slots(layout: Layout, first_sample: int, counts: np.ndarray, tension_ff_N: np.ndarray
-                 ) -> list[tuple[int, bytes]]:
+def encode_slots(layout: Layout, first_sample: int, counts: np.ndarray, tension_ff_N: np.ndarray,
+                 max_bytes: int | None = None) -> list[tuple[int, bytes]]:
     """Ring writes for samples ``first_sample ...`` with counts and tensions (m, n_axes).
 
-    Returns (DB byte offset, payload) pairs: one, or two when the samples wrap around the end of the ring.
+    Returns (DB byte offset, payload) pairs, split where the samples wrap around the end of the ring and so that
+    no payload exceeds ``max_bytes`` (the PDU's room) or splits a slot.
     """
     m = counts.shape[0]
     if m == 0:
@@ -231,22 +235,26 @@ def encode_slots(layout: Layout, first_sample: int, counts: np.ndarray, tension_
     recs["seq"] = np.arange(first_sample + 1, first_sample + 1 + m)
     recs["axes"]["counts"] = counts
     recs["axes"]["tension_ff_N"] = tension_ff_N
-    raw = recs.tobytes()
-    slot0 = first_sample % layout.ring_slots
-    n_first = min(m, layout.ring_slots - slot0)
-    writes = [(layout.ring_offset + slot0 * layout.slot_size, raw[:n_first * layout.slot_size])]
-    if n_first < m:
-        writes.append((layout.ring_offset, raw[n_first * layout.slot_size:]))
+    recs["seq_end"] = recs["seq"]
+    per = m if max_bytes is None else max(int(max_bytes) // layout.slot_size, 1)
+    writes = []
+    i = 0
+    while i < m:
+        slot = (first_sample + i) % layout.ring_slots
+        j = min(m, i + per, i + layout.ring_slots - slot)
+        writes.append((layout.ring_offset + slot * layout.slot_size, recs[i:j].tobytes()))
+        i = j
     return writes
 
 
 def decode_ring(buf: bytes, layout: Layout) -> np.ndarray:
-    """The whole ring as a structured array (ring_slots,) with fields seq, axes.counts, axes.tension_ff_N."""
+    """The whole ring as a structured array (ring_slots,): seq, axes.counts, axes.tension_ff_N, seq_end."""
     return np.frombuffer(bytes(buf[layout.ring_offset:layout.db_size]), layout.slot_dtype())
 
 
 def ring_lookup(ring: np.ndarray, layout: Layout, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For samples (m,): (present (m,) bool, counts (m, n_axes), tension_ff_N (m, n_axes)) read from the ring."""
     slots = ring[np.asarray(samples) % layout.ring_slots]
-    present = slots["seq"].astype(np.int64) == np.asarray(samples, dtype=np.int64) + 1
+    seq = np.asarray(samples, dtype=np.int64) + 1
+    present = (slots["seq"].astype(np.int64) == seq) & (slots["seq_end"].astype(np.int64) == seq)
     return present, slots["axes"]["counts"].astype(np.int64), slots["axes"]["tension_ff_N"].astype(float)

@@ -47,6 +47,11 @@ class PlcLink:
         return f"{self.plc.name} ({self.plc.host}:{self.plc.port} DB{self.plc.db})"
 
     @property
+    def max_write_bytes(self) -> int:
+        """Payload bytes that fit one write request of the negotiated PDU (snap7 splits larger writes)."""
+        return max(self._require().pdu_length - 35, 1)
+
+    @property
     def connected(self) -> bool:
         return self._client is not None
 

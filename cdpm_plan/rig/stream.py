@@ -168,7 +168,7 @@ class Streamer:
         cab = np.maximum(feed.cables, 0)
         counts = np.where(feed.used, self.sp.counts[rows][:, cab], 0)
         ff = np.where(feed.used, self.sp.tension_N[rows][:, cab], 0.0)
-        for offset, payload in p.encode_slots(feed.link.layout, feed.written, counts, ff):
+        for offset, payload in p.encode_slots(feed.link.layout, feed.written, counts, ff, feed.link.max_write_bytes):
             feed.link.write(offset, payload, f"ring write (samples {feed.written}..{upto - 1})")
         self.log.write("/rig/setpoints", {"wall_s": self.now(), "plc": feed.name, "first_sample": feed.written,
                                           "n_samples": upto - feed.written, "counts": counts, "tension_ff_N": ff})
@@ -247,15 +247,21 @@ class Streamer:
         self.health()
         ok_states = (p.PlcState.ARMED, p.PlcState.RUNNING, p.PlcState.DONE)
         buffers = []
-        for feed in self.feeds:
-            st = self.read(feed)
-            self.check(feed, st, ok_states)
-            executing = st.current_sample if st.state != p.PlcState.ARMED else -1
-            buffers.append(feed.written - 1 - executing)     # samples in hand before this cycle's top-up
-            if st.state == p.PlcState.RUNNING and feed.written < self.end:
-                self.min_buffer = min(self.min_buffer, buffers[-1] / self.sp.rate_hz)
-            self.fill(feed, executing)
-            self.control(feed, self.command)
+        try:
+            for feed in self.feeds:
+                st = self.read(feed)
+                executing = st.current_sample if st.state != p.PlcState.ARMED else -1
+                buffers.append(feed.written - 1 - executing)     # samples in hand before this cycle's top-up
+                self.check(feed, st, ok_states)
+                if st.state == p.PlcState.RUNNING and feed.written < self.end:
+                    self.min_buffer = min(self.min_buffer, buffers[-1] / self.sp.rate_hz)
+                self.fill(feed, executing)
+                self.control(feed, self.command)
+        except RigError:
+            if all(f.status is not None for f in self.feeds):   # log the readings that showed the fault
+                rest = [f.written - 1 - f.status.current_sample for f in self.feeds[len(buffers):]]
+                self.log_cycle(time.perf_counter() - t_start, lateness, t_start, buffers + rest, check_skew=False)
+            raise
         latency = time.perf_counter() - t_start
         self.latencies.append(latency)
         self.cycles += 1
@@ -287,7 +293,8 @@ class Streamer:
         self.spreads.append(max(e for e, _ in valid) - min(e for e, _ in valid))
         return [None if e is None else e - med for e in est], spread
 
-    def log_cycle(self, latency: float, lateness: float, t_ref: float, buffers: list[int]) -> None:
+    def log_cycle(self, latency: float, lateness: float, t_ref: float, buffers: list[int],
+                  check_skew: bool = True) -> None:
         n = self.robot.n_cables
         sample = np.zeros(n, np.int64)
         counts_meas = np.zeros(n, np.int64)
@@ -320,6 +327,8 @@ class Streamer:
             "tension_planned_N": self.sp.tension_N[rows, cols], "tension_measured_N": load,
         })
         now = time.perf_counter()
+        if not check_skew:
+            return
         if spread is None or spread <= self.opt.max_skew_s:
             self.skew_since = None
         elif self.skew_since is None:
@@ -352,9 +361,11 @@ class Streamer:
         self.event("all PLCs DONE")
 
     def stop_all(self, reason: str) -> None:
-        """STOP (hold) on every PLC, reconnecting once to a PLC whose link broke; never raises."""
+        """STOP (hold) on every PLC, reconnecting once to a PLC whose link broke, then wait (bounded) until each
+        reports HOLD; never raises."""
         self.event(f"stopping all PLCs: {reason}", level="fault")
-        self.heartbeat += 1
+        self.command = p.Command.STOP
+        told: list[_Feed] = []
         for feed in self.feeds:
             if feed.link.layout is None:
                 continue                           # never reached a rig DB: nothing of ours to stop
@@ -362,18 +373,32 @@ class Streamer:
                 try:
                     if not feed.link.connected:
                         feed.link.connect()
+                    self.heartbeat += 1
                     self.control(feed, p.Command.STOP)
-                    st = self.read(feed)
-                    self.event(f"stop written; PLC in {st.state.name}", feed.name,
-                               "info" if st.state in (p.PlcState.HOLD, p.PlcState.IDLE, p.PlcState.DONE)
-                               else "warning")
+                    told.append(feed)
                     break
-                except RigError as err:
+                except (RigError, KeyboardInterrupt) as err:
                     feed.link.close()
                     if attempt == 1:
                         self.event(f"could not write STOP: {err}", feed.name, "fault")
-                except KeyboardInterrupt:
-                    feed.link.close()
+        deadline = time.perf_counter() + max(self.opt.watchdog_ms * 1e-3, 0.1) + 0.2
+        settled = (p.PlcState.HOLD, p.PlcState.IDLE, p.PlcState.DONE, p.PlcState.FAULT)
+        pending = list(told)
+        while pending:
+            for feed in list(pending):
+                try:
+                    st = self.read(feed)
+                    if st.state in settled or time.perf_counter() > deadline:
+                        self.event(f"stop written; PLC in {st.state.name}", feed.name,
+                                   "info" if st.state in settled else "warning")
+                        pending.remove(feed)
+                    else:
+                        self.control(feed, p.Command.STOP)
+                except (RigError, KeyboardInterrupt) as err:
+                    self.event(f"STOP written, state unknown: {err}", feed.name, "warning")
+                    pending.remove(feed)
+            if pending:
+                time.sleep(0.005)
 
     def close(self) -> None:
         for feed in self.feeds:

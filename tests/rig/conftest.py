@@ -1,0 +1,45 @@
+"""Rig fixtures: the prototype robot, short synthetic plans, fast timeouts, free loopback ports."""
+from __future__ import annotations
+
+import socket
+from pathlib import Path
+
+import pytest
+
+from cdpm_plan.description import load_robot
+from cdpm_plan.rig.setpoints import synthetic_setpoints
+from cdpm_plan.rig.stream import StreamOptions
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="session")
+def robot():
+    return load_robot(ROOT / "robots" / "paper_prototype.yaml")
+
+
+@pytest.fixture(scope="session")
+def plan_1s(robot):
+    """1 s of smooth motion at 100 Hz for the 8 cables (cable speeds up to ~0.2 m/s)."""
+    return synthetic_setpoints(robot, 1.0, 100.0, amplitude_m=0.02)
+
+
+@pytest.fixture(scope="session")
+def static_1s(robot):
+    """1 s at rest at 100 Hz: any change made by a test is the only motion."""
+    return synthetic_setpoints(robot, 1.0, 100.0, amplitude_m=0.0)
+
+
+@pytest.fixture
+def fast():
+    """Timeouts short enough for tests, long enough for a loaded 2-core machine."""
+    return StreamOptions(plc_timeout_s=0.3, watchdog_ms=250, connect_timeout_s=1.0, io_timeout_s=0.5,
+                         state_timeout_s=1.5, finish_timeout_s=2.0, flush_every_s=0.2)
+
+
+@pytest.fixture
+def free_port():
+    """A TCP port on 127.0.0.1 that nothing listens on (bound by the OS, then released)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]

@@ -1,0 +1,194 @@
+"""Streaming to the emulated rig over S7 on 127.0.0.1: a normal run and every fault, each bounded in time.
+
+Each fault must end in one clear line (RigError), every PLC told to hold, and a complete, readable log.
+"""
+from __future__ import annotations
+
+import _thread
+import dataclasses
+import socket
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from cdpm_plan.description.robot import Plc
+from cdpm_plan.errors import RigError
+from cdpm_plan.rig import PlannedLoadCell, PlcFaults, SimOptions, execute, read_execution_log
+
+
+def run_fault(robot, plan, tmp_path, fast, *, target="sim", sim=SimOptions(), bound_s=6.0, match=""):
+    """Run, expect a RigError matching ``match`` within ``bound_s``; returns (message, log)."""
+    log_path = tmp_path / "execute.mcap"
+    t0 = time.monotonic()
+    with pytest.raises(RigError, match=match) as info:
+        execute(robot, plan, target, log_path, options=fast, sim=sim)
+    assert time.monotonic() - t0 < bound_s
+    message = str(info.value)
+    assert "\n" not in message and "Traceback" not in message
+    assert info.value.exit_code == 4
+    log = read_execution_log(log_path)
+    assert log.complete and log.summary["outcome"] in ("fault", "aborted")
+    assert log.summary["message"] and message.startswith(log.summary["message"][:40])
+    assert any(e["level"] == "fault" and "stopping all PLCs" in e["text"] for e in log.events)
+    return message, log
+
+
+def test_normal_run_follows_the_plan(robot, plan_1s, tmp_path, fast):
+    res = execute(robot, plan_1s, "sim", tmp_path / "execute.mcap", options=fast)
+    assert res.underruns == 0 and res.samples == plan_1s.n_samples
+    log = read_execution_log(tmp_path / "execute.mcap")
+    assert log.complete and log.summary["outcome"] == "done" and log.summary["underruns"] == 0
+    assert (log.plc_state[-1] == "DONE").all() and (log.underruns == 0).all()
+    assert log.cable_names == robot.cable_names and log.plc_names == ("plc1", "plc2", "plc3", "plc4")
+    assert log.setpoint_batches >= 4
+    # one time base: t_s is the plan time of the executing sample
+    run = (log.sample >= 0).all(axis=1)
+    np.testing.assert_allclose(log.t_s[run], plan_1s.t_s[log.sample[run]])
+    np.testing.assert_array_equal(log.counts_planned[run], np.take_along_axis(plan_1s.counts, log.sample[run], 0))
+    # the winches lag the plan like a first-order system: error ~ v tau (tau = 20 ms), never more than
+    # v (tau + a couple of samples and ticks); at the end, at rest, they are on the final setpoint
+    v = np.abs(np.gradient(plan_1s.length_m, axis=0)) * plan_1s.rate_hz
+    v_now = np.take_along_axis(v, log.sample[run], 0)
+    v_recent = np.max([np.take_along_axis(v, np.maximum(log.sample[run] - j, 0), 0) for j in range(6)], axis=0)
+    err = np.abs(log.length_measured_m[run] - log.length_planned_m[run])
+    tau = SimOptions().tau_s
+    assert (err <= v_recent * (tau + 0.03) + 2e-6).all()
+    fast_part = v_now > 0.5 * v.max()
+    ratio = err[fast_part] / (v_now[fast_part] * tau)
+    assert 0.5 < np.median(ratio) < 1.6
+    final = log.length_measured_m[-1] - plan_1s.length_m[-1]
+    assert np.abs(final).max() < 1e-5 + v[-5:].max() * tau
+    # load cells: the planned tension plus 0.5 N noise
+    dev = log.tension_measured_N[run] - log.tension_planned_N[run]
+    assert np.abs(dev).max() < 30 and 0.2 < dev[-20:].std() < 1.5
+
+
+def test_ctrl_c_stops_everything(robot, plan_1s, tmp_path, fast):
+    timer = threading.Timer(0.4, _thread.interrupt_main)
+    timer.start()
+    try:
+        message, log = run_fault(robot, plan_1s, tmp_path, fast, match="aborted by Ctrl-C")
+    finally:
+        timer.cancel()
+    assert log.summary["outcome"] == "aborted"
+    held = [e for e in log.events if "stop written; PLC in HOLD" in e["text"]]
+    assert {e["plc"] for e in held} == {"plc1", "plc2", "plc3", "plc4"}
+
+
+def test_plc_that_disconnects_midway(robot, plan_1s, tmp_path, fast):
+    sim = SimOptions(faults={"plc3": PlcFaults(disconnect_after_s=0.3)})
+    message, log = run_fault(robot, plan_1s, tmp_path, fast, sim=sim, match=r"^plc3 \(127\.0\.0\.1:\d+ DB10\): ")
+    assert "failed" in message
+    others = {e["plc"] for e in log.events if "stop written; PLC in HOLD" in e["text"]}
+    assert others == {"plc1", "plc2", "plc4"}
+    assert any(e["plc"] == "plc3" and "could not write STOP" in e["text"] for e in log.events)
+    assert 20 < log.plc_sample[-1].max() < 60   # it ran ~0.3 s, then stopped
+
+
+def test_plc_that_stops_echoing_the_heartbeat(robot, plan_1s, tmp_path, fast):
+    sim = SimOptions(faults={"plc2": PlcFaults(freeze_echo_after_s=0.3)})
+    message, log = run_fault(robot, plan_1s, tmp_path, fast, sim=sim,
+                             match=r"^plc2 .*stopped echoing the heartbeat: echo \d+ unchanged for 0\.3\d s")
+    assert "limit 0.3 s" in message
+
+
+def test_load_cell_out_of_range(robot, plan_1s, tmp_path, fast):
+    planned = PlannedLoadCell(plan_1s.length_m, plan_1s.tension_N, noise_N=0.5)
+    t_first: list[float] = []
+
+    def loadcell(length_m: np.ndarray) -> np.ndarray:
+        t_first.append(time.monotonic()) if not t_first else None
+        out = planned(length_m)
+        if time.monotonic() - t_first[0] > 0.4:
+            out[4] = 1600.0                       # c5: above 1500 N + 50 N margin
+        return out
+
+    message, log = run_fault(robot, plan_1s, tmp_path, fast, sim=SimOptions(loadcell=loadcell),
+                             match=r"^plc3 .*load cell of cable c5 reads 1600\.0 N at sample \d+")
+    assert "outside [-40, 1550] N" in message
+    assert np.isclose(log.tension_measured_N[-1, 4], 1600.0)
+
+
+def test_slow_plc_with_50ms_spikes_is_absorbed(robot, plan_1s, tmp_path, fast):
+    sim = SimOptions(faults={"plc1": PlcFaults(slow_spike_s=0.05, slow_every_s=0.1)})
+    res = execute(robot, plan_1s, "sim", tmp_path / "execute.mcap", options=fast, sim=sim)
+    assert res.underruns == 0 and res.latency_max_s >= 0.05     # the spikes did happen
+    log = read_execution_log(tmp_path / "execute.mcap")
+    assert log.summary["outcome"] == "done" and (log.plc_state[-1] == "DONE").all()
+    assert (log.latency_s >= 0.05).sum() >= 5
+    assert log.summary["min_buffer_s"] > 0
+
+
+def plc_robot(robot, port, host="127.0.0.1"):
+    plcs = tuple(Plc(p.name, host, port if p.name == "plc1" else p.port, p.rack, p.slot, p.db) for p in robot.plcs)
+    return dataclasses.replace(robot, plcs=plcs)
+
+
+def test_connection_refused_is_quick(robot, plan_1s, tmp_path, fast, free_port):
+    message, log = run_fault(plc_robot(robot, free_port), plan_1s, tmp_path, fast, target="plc", bound_s=3.0,
+                             match=rf"^plc1 \(127\.0\.0\.1:{free_port} DB10\): cannot connect: .*refused")
+    assert log.wall_s.size == 0
+
+
+def test_connection_timeout_is_bounded(robot, plan_1s, tmp_path, fast):
+    """A listener that accepts TCP but never answers the ISO handshake."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as mute:
+        mute.bind(("127.0.0.1", 0))
+        mute.listen(4)
+        port = mute.getsockname()[1]
+        message, _ = run_fault(plc_robot(robot, port), plan_1s, tmp_path, fast, target="plc", bound_s=4.0,
+                               match=r"^plc1 .*: connection timed out after 1 s$")
+
+
+@pytest.mark.parametrize("fault, match", [
+    (PlcFaults(db_number=11), r"^plc2 .*DB10\): identity read \(is the DB there\?\) of bytes 0\.\.7 failed"),
+    (PlcFaults(db_size_bytes=4000), r"^plc2 .*DB size check \(the header needs 12384 bytes for 2 axes and 512 "
+                                    r"slots\) of bytes 12383\.\.12383 failed"),
+    (PlcFaults(protocol_version=2), r"^plc2 .*: protocol version 2, this cdpm speaks version 1$"),
+    (PlcFaults(magic=0x1234), r"^plc2 .*: not a cdpm rig DB \(magic 0x1234, expected 0xCD9A\)$"),
+])
+def test_db_problems_are_found_before_anything_moves(robot, plan_1s, tmp_path, fast, fault, match):
+    message, log = run_fault(robot, plan_1s, tmp_path, fast, sim=SimOptions(faults={"plc2": fault}), match=match)
+    assert log.wall_s.size == 0                            # no cycle ran
+    assert not any("ARMED" in e["text"] for e in log.events)
+
+
+def test_start_position_is_checked(robot, plan_1s, tmp_path, fast):
+    """A rig not at the plan's first pose does not start (the emulator stands at the plan's start: shift the plan)."""
+    shifted = dataclasses.replace(plan_1s, length_m=plan_1s.length_m, counts=plan_1s.counts)
+    sim_start = plan_1s.length_m[0].copy()
+    sim_start[6] += 0.005
+    from cdpm_plan.rig import emulator as em
+
+    rig = em.EmulatedRig(robot, PlannedLoadCell(plan_1s.length_m, plan_1s.tension_N), sim_start)
+    with rig:
+        robot_at_rig = dataclasses.replace(robot, plcs=rig.plcs)
+        message, log = run_fault(robot_at_rig, shifted, tmp_path, fast, target="plc",
+                                 match=r"^plc4 .*: cable c7 stands \+5\.0 mm from the plan's first length")
+        assert set(rig.states().values()) == {em.p.PlcState.IDLE}
+
+
+def test_a_log_cut_short_still_reads(robot, plan_1s, tmp_path, fast):
+    """A crash leaves the file without its summary: everything up to the last flushed chunk reads back."""
+    execute(robot, plan_1s, "sim", tmp_path / "execute.mcap", options=fast)
+    raw = (tmp_path / "execute.mcap").read_bytes()
+    full = read_execution_log(tmp_path / "execute.mcap")
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(raw[: int(len(raw) * 0.6)])
+    part = read_execution_log(cut)
+    assert not part.complete and part.summary is None
+    assert 0 < part.wall_s.size < full.wall_s.size
+    np.testing.assert_array_equal(part.sample, full.sample[: part.wall_s.size])
+    # flushed every 0.2 s: at most that much (plus one cycle) of the part before the cut is lost
+    assert full.wall_s[part.wall_s.size] - part.wall_s[-1] < 0.5
+
+
+def test_not_a_log(tmp_path):
+    from cdpm_plan.errors import InputError
+
+    bad = tmp_path / "x.mcap"
+    bad.write_bytes(b"hello")
+    with pytest.raises(InputError, match="not a cdpm execution log"):
+        read_execution_log(bad)

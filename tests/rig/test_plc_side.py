@@ -1,0 +1,121 @@
+"""The emulated PLC program driven by hand over S7: state machine, PLC watchdog, underrun and step checks."""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from cdpm_plan.rig import protocol as p
+from cdpm_plan.rig.emulator import EmulatedRig, PlannedLoadCell
+from cdpm_plan.rig.s7 import PlcLink
+
+
+@pytest.fixture
+def rig(robot, static_1s):
+    r = EmulatedRig(robot, PlannedLoadCell(static_1s.length_m, static_1s.tension_N), static_1s.length_m[0])
+    r.start()
+    try:
+        yield r
+    finally:
+        r.stop()
+
+
+@pytest.fixture
+def link(rig):
+    lk = PlcLink(rig.plcs[0], connect_timeout_s=1.0, io_timeout_s=0.5)
+    lk.connect()
+    try:
+        lk.handshake()
+        yield lk
+    finally:
+        lk.close()
+
+
+def control(link, hb, command, period_us=10_000, watchdog_ms=100, end=100):
+    link.write(p.CONTROL_OFFSET, p.encode_control(p.Control(hb, command, watchdog_ms, period_us, 0, end, 42)))
+
+
+def wait_for(link, pred, timeout_s=1.0, hb=None):
+    """Poll the status until pred(status) (bounded); with ``hb`` keep the heartbeat going."""
+    t_end = time.monotonic() + timeout_s
+    k = 1000
+    while True:
+        if hb is not None:
+            k += 1
+            link.write(p.CONTROL_OFFSET, p.encode_control(p.Control(k, hb, 100, 10_000, 0, 100, 42)))
+        st, _, _ = link.status()
+        if pred(st):
+            return st
+        assert time.monotonic() < t_end, f"timed out in {st.state.name} fault {st.fault!r}"
+        time.sleep(0.005)
+
+
+def test_server_is_bound_to_loopback_only(rig):
+    for g in rig._programs:
+        assert g.server.server_socket.getsockname()[0] == "127.0.0.1"
+
+
+def test_arm_then_plc_watchdog_holds(link, rig):
+    control(link, 1, p.Command.ARM)
+    st = wait_for(link, lambda s: s.state == p.PlcState.ARMED)
+    assert st.run_id_echo == 42 and st.heartbeat_echo == 1
+    t0 = time.monotonic()
+    st = wait_for(link, lambda s: s.state == p.PlcState.FAULT)     # no more heartbeats
+    assert st.fault == p.Fault.PC_WATCHDOG
+    assert 0.08 < time.monotonic() - t0 < 0.5                      # watchdog_ms = 100
+    control(link, 2, p.Command.RESET)
+    st = wait_for(link, lambda s: s.state == p.PlcState.IDLE)
+    assert st.fault == p.Fault.NONE
+
+
+def test_bad_config_is_refused(link):
+    control(link, 1, p.Command.ARM, period_us=0)
+    st = wait_for(link, lambda s: s.state == p.PlcState.FAULT)
+    assert st.fault == p.Fault.BAD_CONFIG
+
+
+def fill(link, static, first, m, bump=0):
+    counts = static.counts[first:first + m, :2].copy()
+    counts[:, 0] += bump
+    for off, data in p.encode_slots(link.layout, first, counts, static.tension_N[first:first + m, :2],
+                                    link.max_write_bytes):
+        link.write(off, data)
+
+
+def test_underrun_faults_at_the_first_missing_sample(link, static_1s):
+    control(link, 1, p.Command.ARM)
+    wait_for(link, lambda s: s.state == p.PlcState.ARMED, hb=p.Command.ARM)
+    fill(link, static_1s, 0, 10)                     # 10 samples = 100 ms of plan, then nothing
+    t0 = time.monotonic()
+    st = wait_for(link, lambda s: s.state != p.PlcState.ARMED, hb=p.Command.START)
+    st = wait_for(link, lambda s: s.state == p.PlcState.FAULT, hb=p.Command.START)
+    elapsed = time.monotonic() - t0
+    assert st.fault == p.Fault.UNDERRUN and st.current_sample == 9 and st.underruns >= 1
+    assert 0.09 < elapsed < 0.5                      # consumed at the plan rate, 10 ms per sample
+
+
+def test_a_setpoint_step_beyond_the_winch_faults(link, static_1s):
+    control(link, 1, p.Command.ARM)
+    wait_for(link, lambda s: s.state == p.PlcState.ARMED, hb=p.Command.ARM)
+    fill(link, static_1s, 0, 5)
+    # 2 v_max period = 2 x 1 m/s x 10 ms = 20 mm; a 30 mm step at sample 5
+    fill(link, static_1s, 5, 20, bump=int(0.03 * 4.172e6))
+    st = wait_for(link, lambda s: s.state == p.PlcState.FAULT, hb=p.Command.START)
+    assert st.fault == p.Fault.SETPOINT_STEP and st.current_sample == 4
+
+
+def test_stop_holds_at_the_actual_position(link, static_1s, rig):
+    control(link, 1, p.Command.ARM)
+    wait_for(link, lambda s: s.state == p.PlcState.ARMED, hb=p.Command.ARM)
+    ramp = static_1s.counts[:50, :2].copy()
+    ramp[:, 0] += (np.arange(50) ** 2 * 200).astype(np.int64)   # accelerating pay-out on axis 0
+    for off, data in p.encode_slots(link.layout, 0, ramp, static_1s.tension_N[:50, :2], link.max_write_bytes):
+        link.write(off, data)
+    wait_for(link, lambda s: s.current_sample >= 20, hb=p.Command.START)
+    st = wait_for(link, lambda s: s.state == p.PlcState.HOLD, hb=p.Command.STOP)
+    held = st.actual_counts[0]
+    time.sleep(0.1)
+    st2 = wait_for(link, lambda s: True, hb=p.Command.STOP)
+    assert abs(st2.actual_counts[0] - held) <= 1 and st2.setpoint_counts[0] == st2.actual_counts[0]
+    assert ramp[10, 0] < held < ramp[49, 0]          # stopped part-way, behind the setpoint by the lag
