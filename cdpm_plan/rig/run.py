@@ -57,6 +57,7 @@ def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: s
     log = ExecutionLogWriter(log_path, meta, flush_every_s=options.flush_every_s)
     rig = None
     streamer = None
+    res: ExecutionResult | None = None
     outcome, message = "fault", ""
     try:
         plcs = robot.plcs
@@ -92,10 +93,6 @@ def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: s
         raise
     finally:
         try:
-            if rig is not None and streamer is not None:
-                t0 = [t for t in rig.start_times_s().values() if t is not None]
-                if len(t0) > 1:
-                    streamer.event(f"emulator: PLC start times spread over {(max(t0) - min(t0)) * 1e3:.2f} ms")
             if streamer is not None:
                 res = streamer.result(str(log_path))
                 summary = {k: v for k, v in asdict(res).items() if k not in ("log_path", "target")}
@@ -109,4 +106,4 @@ def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: s
             log.close()
             if rig is not None:
                 rig.stop()
-    return streamer.result(str(log_path))
+    return res

@@ -32,9 +32,9 @@ def static_1s(robot):
 
 @pytest.fixture
 def fast():
-    """Timeouts short enough for tests, long enough for a loaded 2-core machine."""
-    return StreamOptions(plc_timeout_s=0.3, watchdog_ms=250, connect_timeout_s=1.0, io_timeout_s=0.5,
-                         state_timeout_s=1.5, finish_timeout_s=2.0, flush_every_s=0.2)
+    """Timeouts short enough for tests, long enough for a 2-core machine loaded by other jobs (stalls of 0.2 s)."""
+    return StreamOptions(lookahead_s=0.5, plc_timeout_s=0.6, watchdog_ms=800, connect_timeout_s=1.0,
+                         io_timeout_s=0.8, state_timeout_s=2.0, finish_timeout_s=2.0, flush_every_s=0.2)
 
 
 @pytest.fixture

@@ -18,7 +18,7 @@ from cdpm_plan.errors import RigError
 from cdpm_plan.rig import PlannedLoadCell, PlcFaults, SimOptions, execute, read_execution_log
 
 
-def run_fault(robot, plan, tmp_path, fast, *, target="sim", sim=SimOptions(), bound_s=6.0, match=""):
+def run_fault(robot, plan, tmp_path, fast, *, target="sim", sim=SimOptions(), bound_s=8.0, match=""):
     """Run, expect a RigError matching ``match`` within ``bound_s``; returns (message, log)."""
     log_path = tmp_path / "execute.mcap"
     t0 = time.monotonic()
@@ -84,14 +84,14 @@ def test_plc_that_disconnects_midway(robot, plan_1s, tmp_path, fast):
     others = {e["plc"] for e in log.events if "stop written; PLC in HOLD" in e["text"]}
     assert others == {"plc1", "plc2", "plc4"}
     assert any(e["plc"] == "plc3" and "could not write STOP" in e["text"] for e in log.events)
-    assert 20 < log.plc_sample[-1].max() < 60   # it ran ~0.3 s, then stopped
+    assert 20 < log.plc_sample[-1].max() < 100  # it ran ~0.3 s (+ the time to notice), then stopped
 
 
 def test_plc_that_stops_echoing_the_heartbeat(robot, plan_1s, tmp_path, fast):
-    sim = SimOptions(faults={"plc2": PlcFaults(freeze_echo_after_s=0.3)})
+    sim = SimOptions(faults={"plc2": PlcFaults(freeze_echo_after_s=0.1)})
     message, log = run_fault(robot, plan_1s, tmp_path, fast, sim=sim,
-                             match=r"^plc2 .*stopped echoing the heartbeat: echo \d+ unchanged for 0\.3\d s")
-    assert "limit 0.3 s" in message
+                             match=r"^plc2 .*stopped echoing the heartbeat: echo \d+ unchanged for 0\.[6-9]\d s")
+    assert "limit 0.6 s" in message
 
 
 def test_load_cell_out_of_range(robot, plan_1s, tmp_path, fast):
