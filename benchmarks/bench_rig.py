@@ -67,13 +67,13 @@ def main() -> None:
                             plc_timeout_s=max(0.5, 2 * args.watchdog_ms * 1e-3))
     with tempfile.TemporaryDirectory() as tmp:
         log_path = args.log or Path(tmp) / "execute.mcap"
-        t0 = time.perf_counter()
+        t0, cpu0 = time.perf_counter(), time.process_time()
         try:
             execute(robot, sp, "sim", log_path, options=options)
             outcome = "done"
         except RigError as err:
             outcome = f"FAULT: {err}"
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - cpu0
         log = read_execution_log(log_path)
         size_mb = os.path.getsize(log_path) / 1e6
     s = log.summary
@@ -94,6 +94,7 @@ def main() -> None:
         ("least buffer before a top-up", f"{(s['min_buffer_s'] or 0) * 1e3:.0f} ms"),
         ("PLC plan-time spread p50", f"{(s['skew_p50_s'] or 0) * 1e3:.2f} ms (PC estimate, +-half a sample)"),
         ("wall time / plan time", f"{wall:.1f} s / {sp.duration_s:.1f} s"),
+        ("CPU (PC side and 4 emulated PLCs)", f"{cpu / wall * 100:.0f} % of one core"),
         ("log size", f"{size_mb:.1f} MB"),
         ("bare sleep loop lateness p50 / p99 / max", f"{np.percentile(floor, 50) * 1e3:.2f} / "
                                                      f"{np.percentile(floor, 99) * 1e3:.2f} / {floor.max() * 1e3:.2f} ms"),

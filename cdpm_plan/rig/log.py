@@ -72,15 +72,17 @@ SCHEMAS: dict[str, tuple[str, dict]] = {
 def _clean(value: Any) -> Any:
     """JSON-ready: numpy to Python, NaN and inf to None (never a NaN in an output)."""
     if isinstance(value, np.ndarray):
-        return _clean(value.tolist())
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
+        if value.dtype.kind == "f" and not np.isfinite(value).all():
+            return [_clean(v) for v in value.tolist()]
+        return value.tolist()
     if isinstance(value, dict):
         return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, (np.floating, float)):
-        return float(value) if np.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
     return value
 
 

@@ -247,9 +247,12 @@ def encode_slots(layout: Layout, first_sample: int, counts: np.ndarray, tension_
     return writes
 
 
-def decode_ring(buf: bytes, layout: Layout) -> np.ndarray:
-    """The whole ring as a structured array (ring_slots,): seq, axes.counts, axes.tension_ff_N, seq_end."""
-    return np.frombuffer(bytes(buf[layout.ring_offset:layout.db_size]), layout.slot_dtype())
+def decode_ring(buf: bytes | bytearray, layout: Layout) -> np.ndarray:
+    """The whole ring as a structured array (ring_slots,): seq, axes.counts, axes.tension_ff_N, seq_end.
+
+    A read-only view of ``buf`` (no copy): index it before ``buf`` changes.
+    """
+    return np.frombuffer(buf, layout.slot_dtype(), count=layout.ring_slots, offset=layout.ring_offset)
 
 
 def ring_lookup(ring: np.ndarray, layout: Layout, samples: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
