@@ -24,11 +24,17 @@ _ACCESS_HINT = ("; on an S7-1200/1500 enable 'Permit access with PUT/GET communi
                 "'Optimized block access' on the DB")
 
 
+_MISSING_HINT = "; check the DB number, and on an S7-1200/1500 clear 'Optimized block access' on the DB"
+
+
 def _describe(err: BaseException) -> str:
+    """One line for a snap7/socket error, with what to change on the PLC where the code tells."""
     text = " ".join(str(err).split()) or type(err).__name__
     low = text.lower()
-    if "access" in low and ("denied" in low or "not allowed" in low or "protection" in low):
+    if ("access" in low and ("denied" in low or "not allowed" in low or "protection" in low)) or "0x8104" in low:
         text += _ACCESS_HINT
+    elif "object does not exist" in low or "(0x0a)" in low:
+        text += _MISSING_HINT
     return text
 
 

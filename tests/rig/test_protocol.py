@@ -133,3 +133,14 @@ def test_ring_roundtrip(first, m, data):
     assert present.all()
     np.testing.assert_array_equal(c, counts)
     np.testing.assert_array_equal(t, ff)
+
+
+def test_s7_errors_carry_the_plc_setting_to_change():
+    from snap7.error import S7ProtocolError
+
+    from cdpm_plan.rig.s7 import _describe
+
+    assert "PUT/GET" in _describe(S7ProtocolError("Read operation failed: Accessing the object not allowed (0x03)"))
+    assert "PUT/GET" in _describe(S7ProtocolError("Write operation failed with S7 error code: 0x8104"))
+    assert "Optimized block access" in _describe(S7ProtocolError("Read operation failed: Object does not exist (0x0a)"))
+    assert _describe(S7ProtocolError("Receive timeout")) == "Receive timeout"
