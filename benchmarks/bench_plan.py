@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -38,16 +37,28 @@ def long_path(minutes: float, rate: float, seed: int = 1) -> dict:
             "waypoints": waypoints}
 
 
+# Runs the real `cdpm plan` command in a child process and reports that child's own peak memory.
+_CHILD = """
+import resource, sys
+from cdpm_plan.cli.main import cli
+try:
+    cli(sys.argv[1:], prog_name="cdpm")
+except SystemExit as e:
+    code = e.code
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, file=sys.stderr)
+sys.exit(code)
+"""
+
+
 def run(robot: str, path: Path, model: str, out: Path) -> dict:
-    cmd = [sys.executable, "-m", "cdpm_plan", "plan", robot, str(path), "-o", str(out), "--model", model, "--force"]
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    cmd = [sys.executable, "-c", _CHILD, "plan", robot, str(path), "-o", str(out), "--model", model, "--force"]
     t0 = time.perf_counter()
-    subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+    proc = subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     wall = time.perf_counter() - t0
-    rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    rss_kb = int(proc.stderr.strip().splitlines()[-1])
     summary = json.loads((out / "plan.json").read_text())
     return {"model": model, "wall_s": wall, "plan_wall_s": summary["wall_s"], "samples": summary["samples"],
-            "max_rss_MB": max(rss, before) / 1024.0, "err_max_mm": summary["positioning_error_mm"]["max"],
+            "max_rss_MB": rss_kb / 1024.0, "err_max_mm": summary["positioning_error_mm"]["max"],
             "verified": summary["positioning_error_mm"]["verified_samples"]}
 
 
