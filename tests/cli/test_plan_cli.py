@@ -136,3 +136,18 @@ def test_invalid_files_exit_2(tmp_path, short_path):
     assert res.exit_code == 2 and "Traceback" not in res.output
     res = invoke("plan", COGIRO, short_path, "--rate", "-5", "-o", str(tmp_path / "o"))
     assert res.exit_code == 2 and "must be positive" in res.output
+
+
+@pytest.mark.parametrize("exc", [KeyboardInterrupt, RuntimeError])
+def test_interrupted_plan_leaves_nothing(tmp_path, short_path, monkeypatch, exc):
+    import cdpm_plan.io.write as write
+
+    def boom(*args, **kwargs):
+        raise exc()
+
+    monkeypatch.setattr(write, "write_plan_mcap", boom)   # after the tables are written into the temporary folder
+    out = tmp_path / "o"
+    res = CliRunner().invoke(cli, ["plan", COGIRO, short_path, "-o", str(out)])
+    assert res.exit_code != 0
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["short.yaml"]
