@@ -10,6 +10,7 @@ import click
 # name -> (module, attribute, one-line help). Keep the help here so that `cdpm --help` imports nothing.
 COMMANDS: dict[str, tuple[str, str, str]] = {
     "validate": ("cdpm_plan.cli.validate", "validate", "Check robot and trajectory files."),
+    "report": ("cdpm_plan.cli.report", "report", "Write an HTML report with figures of a plan folder."),
 }
 
 

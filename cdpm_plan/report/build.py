@@ -1,0 +1,266 @@
+"""Assemble the report of a plan folder: numbers, figures (OUTDIR/figures/*.png) and the HTML page."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from . import analysis, figures
+from . import html as H
+from .execution import ExecutionTrace, load_execution, tracking_stats
+from .load import PlanRun, read_plan_folder
+
+FIGURE_NAMES = ("path_3d", "top_view", "pose_velocity", "cable_quantities", "cable_sag", "positioning_error",
+                "tension_margins", "execution_tensions", "execution_lengths", "execution_latency",
+                "compare_errors", "compare_cables")
+
+
+def _fmt(x: float | None, unit: str = "", digits: int = 4) -> str:
+    if x is None or not np.isfinite(x):
+        return "—"
+    return f"{x:.{digits}g}{(' ' + unit) if unit else ''}"
+
+
+def _label(run: PlanRun) -> str:
+    o = run.plan.options
+    return f"{run.folder.name} ({o.cable_model}, {o.objective})"
+
+
+class _Figures:
+    """Renders figures, writes each to OUTDIR/figures/<name>.png and keeps the bytes for embedding."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self.written: dict[str, bytes] = {}
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise InputError(f"{folder}: cannot create the figures folder ({err.strerror})") from err
+
+    def add(self, name: str, fig, caption: str) -> str:
+        png = figures.to_png(fig)
+        try:
+            (self.folder / f"{name}.png").write_bytes(png)
+        except OSError as err:
+            raise InputError(f"{self.folder / (name + '.png')}: cannot write ({err.strerror})") from err
+        self.written[name] = png
+        return H.figure(png, caption, name)
+
+    def remove_stale(self) -> None:
+        """Remove figures of an earlier report that this one does not have (e.g. a comparison)."""
+        for name in FIGURE_NAMES:
+            p = self.folder / f"{name}.png"
+            if name not in self.written and p.exists():
+                p.unlink()
+
+
+def _summary_rows(run: PlanRun, stats: dict, worst: analysis.Worst | None, verdict: analysis.Verdict) -> list:
+    plan, s = run.plan, run.summary
+    robot, traj = plan.robot, plan.trajectory
+    rate = s.get("rate_hz")
+    inputs = {Path(f.path).name: f.sha256[:12] for f in plan.inputs}
+    files = ", ".join(f"{k} (sha256 {v}…)" for k, v in inputs.items()) or "—"
+    badge = ('<span class="ok">FEASIBLE</span>' if verdict.feasible else
+             '<span class="bad">NOT FEASIBLE</span> ' + H.esc("; ".join(verdict.reasons)))
+    worst_txt = ("—" if worst is None else
+                 f"{worst.value:.4g} N to {worst.limit}, cable {worst.cable}, t = {worst.t_s:.3f} s")
+    err = ("not verified" if stats["max"] is None else
+           f"max {stats['max']:.4g} mm, mean {stats['mean']:.4g} mm, p95 {stats['p95']:.4g} mm "
+           f"({stats['verified_samples']} verified samples)")
+    rows = [("Verdict", badge),
+            ("Robot", H.esc(f"{robot.name}: {robot.n_cables} cables, {robot.platform.type} platform "
+                            f"{robot.platform.mass_kg:g} kg")),
+            ("Path", H.esc(f"{traj.name}: {traj.generator}, {len(traj.waypoints)} waypoints")),
+            ("Cable model", H.esc(plan.options.cable_model)),
+            ("Tension objective", H.esc(f"{plan.options.objective}, "
+                                        f"{'dynamic' if plan.options.dynamic else 'quasi-static'} wrench")),
+            ("Samples", H.esc(f"{plan.n_samples} at {_fmt(rate, 'Hz')}")),
+            ("Duration", H.esc(f"{plan.duration_s:.3f} s")),
+            ("Worst positioning error", H.esc(err)),
+            ("Worst tension margin", H.esc(worst_txt)),
+            ("Inputs", H.esc(files)),
+            ("Planned by", H.esc(", ".join(f"{k} {v}" for k, v in plan.versions.items()) or "—")
+             + H.esc(f"; {plan.wall_s:.2f} s wall")),
+            ("Folder", H.esc(str(run.folder)))]
+    return rows
+
+
+def _cable_table(run: PlanRun, margins: analysis.Margins) -> str:
+    plan = run.plan
+    rows = []
+    for i, c in enumerate(plan.robot.cables):
+        d = plan.adjusting_m[:, i] * 1e3
+        rows.append([H.swatch(figures.cable_color(i)) + H.esc(c.name),
+                     f"{plan.length_m[:, i].min():.4f} – {plan.length_m[:, i].max():.4f}",
+                     f"{d.min():.3f} – {d.max():.3f}",
+                     f"{plan.tension_anchor_N[:, i].min():.2f} – {plan.tension_anchor_N[:, i].max():.2f}",
+                     f"{plan.tension_platform_N[:, i].min():.2f} – {plan.tension_platform_N[:, i].max():.2f}",
+                     f"{c.tension_min_N:g} – {c.tension_max_N:g}",
+                     f"{margins.to_min_N[:, i].min():.3f}", f"{margins.to_max_N[:, i].min():.3f}"])
+    return H.table(["cable", "L (m)", "d = L − D (mm)", "T anchor (N)", "T platform (N)", "limits (N)",
+                    "least margin to min (N)", "least margin to max (N)"], rows, raw=True)
+
+
+def _pose_table(rows: list[analysis.PoseRow], has_sim: bool) -> str:
+    def xyz(v: np.ndarray, digits: int = 4) -> str:
+        return "—" if not np.all(np.isfinite(v)) else "(" + ", ".join(f"{x:.{digits}f}" for x in v) + ")"
+
+    body = [[f"P{r.index}", f"{r.t_s:.2f}", xyz(r.desired_m, 2), xyz(r.simulated_m),
+             _fmt(r.err_mm, digits=5), _fmt(r.max_err_mm, digits=5)] for r in rows]
+    out = H.table(["waypoint", "t (s)", "desired position (m)", "simulated position (m)", "error (mm)",
+                   "max error in dwell (mm)"], body)
+    if not has_sim:
+        out += H.note("The plan's tables carry the error magnitude only: simulated positions appear when "
+                      "platform.csv has the columns xs_m, ys_m, zs_m.")
+    return out
+
+
+def _plan_numbers(run: PlanRun) -> dict:
+    """Error statistics, margins, the worst margin and the verdict of a plan."""
+    plan = run.plan
+    margins = analysis.tension_margins(plan)
+    worst = analysis.worst_margin(plan, margins)
+    return {"stats": plan.error_stats_mm(), "margins": margins, "worst": worst,
+            "verdict": analysis.verdict(plan, run.summary, worst)}
+
+
+def _plan_sections(run: PlanRun, info: dict, figs: _Figures) -> list:
+    plan = run.plan
+    stats, margins, worst, verdict = info["stats"], info["margins"], info["worst"], info["verdict"]
+    sections = [("summary", "Summary", H.key_values(_summary_rows(run, stats, worst, verdict), raw_values=True))]
+
+    samples = figures.snapshot_samples(plan)
+    body = figs.add("path_3d", figures.path_3d(plan, samples),
+                    "Path of the platform in the frame, with the platform box and every cable at a few instants "
+                    "(the first instant drawn solid). Dots: the anchors.")
+    body += figs.add("top_view", figures.top_view(plan, samples), "The same seen from above (x–y plane).")
+    if samples.size:
+        body += figs.add("cable_sag", figures.cable_sag(plan, int(samples[0])),
+                         "Each cable's distance below its straight chord, at the first instant drawn.")
+    sections.append(("path", "Path", body))
+    sections.append(("motion", "Platform motion", figs.add(
+        "pose_velocity", figures.pose_velocity(plan),
+        "Position, orientation and their rates against time (the paper's Fig. 18–19).")))
+    body = figs.add("cable_quantities", figures.cable_quantities(plan),
+                    "Per cable: unstrained length L, adjusting length d = L − D, the cable's pull on the platform "
+                    "(Tx toward the anchor, Tz up) and the tension magnitudes at both ends with the tension limits "
+                    "(the paper's Fig. 20–21).")
+    body += _cable_table(run, margins)
+    sections.append(("cables", "Cables", body))
+
+    err_rows = [("verified samples", str(stats["verified_samples"])), ("max", _fmt(stats["max"], "mm")),
+                ("mean", _fmt(stats["mean"], "mm")), ("95th percentile", _fmt(stats["p95"], "mm"))]
+    body = figs.add("positioning_error", figures.positioning_error(plan, stats) if stats["max"] is not None
+                    else figures.positioning_error(plan, {}),
+                    "Positioning error: distance between the pose the truth simulator reaches with the planned "
+                    "cable lengths and the desired pose (the paper's Fig. 22).")
+    body += H.key_values([(k, H.esc(v)) for k, v in err_rows], raw_values=True)
+    if analysis.is_static_pose_plan(plan):
+        rows = analysis.static_pose_table(plan, run.simulated_m)
+        if rows is None:
+            body += H.note("Static-pose table left out: the plan's waypoint times do not match the trajectory's "
+                           f"{len(plan.trajectory.waypoints)} waypoints.")
+        else:
+            body += "<h3>Static poses (the paper's Table 2)</h3>" + _pose_table(rows, run.simulated_m is not None)
+    sections.append(("error", "Positioning error", body))
+
+    body = figs.add("tension_margins", figures.tension_margins(plan, margins),
+                    "Distance of each cable's tension to its limits; the limits hold at both ends of the cable "
+                    "(min(Tplat, Tanchor) − tension_min and tension_max − max(Tplat, Tanchor)).")
+    sections.append(("margins", "Tension margins", body))
+    return sections
+
+
+def _execution_section(trace: ExecutionTrace, figs: _Figures) -> str:
+    st = tracking_stats(trace)
+    body = figs.add("execution_tensions", figures.execution_tensions(trace),
+                    "Planned anchor tension against the load cells' readings (the paper's Fig. 25).")
+    body += figs.add("execution_lengths", figures.execution_lengths(trace),
+                     "Planned change of unstrained length against the encoders' (the paper's Fig. 26).")
+    rows = [[H.swatch(figures.cable_color(i)) + H.esc(c), f"{st['length_mm'][c]:.3f}", f"{st['tension_N'][c]:.3f}"]
+            for i, c in enumerate(trace.cable_names)]
+    body += H.table(["cable", "max |measured − planned| length (mm)", "max |measured − planned| tension (N)"],
+                    rows, raw=True)
+    if st["latency_ms"] is not None:
+        body += figs.add("execution_latency", figures.execution_latency(trace),
+                         "Streaming latency per cycle.")
+        lat = st["latency_ms"]
+        body += H.key_values([("latency p50 / p99 / max", H.esc(f"{lat['p50']:.3g} / {lat['p99']:.3g} / "
+                                                                 f"{lat['max']:.3g} ms"))], raw_values=True)
+    extra = []
+    if trace.underruns is not None:
+        extra.append(("buffer underruns", H.esc(str(trace.underruns))))
+    extra.append(("events", "<br>".join(H.esc(e) for e in trace.events) or "none"))
+    body += H.key_values(extra, raw_values=True)
+    return body
+
+
+def _compare_section(a: PlanRun, b: PlanRun, info_a: dict, info_b: dict, figs: _Figures) -> str:
+    la, lb = _label(a), _label(b)
+
+    def row(name: str, fa, fb) -> list[str]:
+        return [name, fa, fb]
+
+    def summary(run: PlanRun, info: dict) -> dict:
+        s, w = info["stats"], info["worst"]
+        return {"robot": run.plan.robot.name, "path": run.plan.trajectory.name, "model": run.plan.options.cable_model,
+                "objective": run.plan.options.objective, "samples": str(run.plan.n_samples),
+                "duration": f"{run.plan.duration_s:.3f} s", "max error": _fmt(s["max"], "mm"),
+                "mean error": _fmt(s["mean"], "mm"), "p95 error": _fmt(s["p95"], "mm"),
+                "worst margin": "—" if w is None else f"{w.value:.4g} N ({w.cable}, {w.limit})",
+                "verdict": "feasible" if info["verdict"].feasible else "NOT feasible"}
+
+    sa, sb = summary(a, info_a), summary(b, info_b)
+    body = H.table(["", f"A: {la}", f"B: {lb}"], [row(k, sa[k], sb[k]) for k in sa])
+    body += figs.add("compare_errors", figures.compare_errors(a.plan, b.plan, (f"A: {la}", f"B: {lb}")),
+                     "Positioning errors of both plans.")
+    if a.plan.robot.cable_names != b.plan.robot.cable_names:
+        return body + H.note("The two plans have different cables: lengths and tensions are not compared.")
+    if analysis.common_time(a.plan.t_s, b.plan.t_s) is None:
+        return body + H.note("The two plans do not overlap in time: lengths and tensions are not compared.")
+    body += figs.add("compare_cables", figures.compare_cables(a.plan, b.plan, (la, lb)),
+                     "Unstrained lengths and anchor tensions of A (solid) and B (dashed), and their differences "
+                     "B − A at the samples of the coarser plan.")
+    if a.plan.robot.sha256 != b.plan.robot.sha256 or a.plan.trajectory.sha256 != b.plan.trajectory.sha256:
+        body += H.note("The two plans were made from different robot or trajectory files.")
+    return body
+
+
+def build_report(outdir: str | Path, compare: str | Path | None = None, output: str | Path | None = None) -> Path:
+    """Write OUTDIR/figures/*.png and the self-contained HTML report (OUTDIR/report.html, or `output`).
+
+    compare: another plan folder shown side by side. When OUTDIR holds execute.mcap, the execution is reported
+    too. Returns the path of the HTML file. InputError when a folder holds no readable plan.
+    """
+    outdir = Path(outdir)
+    run = read_plan_folder(outdir)
+    other = read_plan_folder(compare) if compare is not None else None
+    figs = _Figures(outdir / "figures")
+    info = _plan_numbers(run)
+    sections = _plan_sections(run, info, figs)
+
+    log_path = outdir / "execute.mcap"
+    if log_path.is_file():
+        trace, why = load_execution(log_path, run.plan)
+        body = _execution_section(trace, figs) if trace is not None else H.note(why)
+        sections.append(("execution", "Execution", body))
+    if other is not None:
+        sections.append(("compare", "Comparison", _compare_section(run, other, info, _plan_numbers(other), figs)))
+    figs.remove_stale()
+
+    plan = run.plan
+    title = f"cdpm plan: {plan.trajectory.name} on {plan.robot.name}"
+    subtitle = (f"model {plan.options.cable_model}, objective {plan.options.objective}; "
+                f"{'feasible' if info['verdict'].feasible else 'NOT feasible'}")
+    text = H.page(title, subtitle, sections)
+    target = Path(output) if output is not None else outdir / "report.html"
+    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, target)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise InputError(f"{target}: cannot write the report ({err.strerror})") from err
+    return target

@@ -1,0 +1,465 @@
+"""The report's figures, one function each; every one returns a matplotlib Figure (Agg canvas, no pyplot state).
+
+Cable i is drawn in PALETTE[i % len(PALETTE)] in every figure. Every line is decimated to at most MAX_POINTS
+points (min/max per bucket, so peaks survive). Times in s, lengths in m (adjusting lengths and errors in mm),
+forces in N.
+"""
+from __future__ import annotations
+
+import io
+
+import numpy as np
+
+from ..result import Plan
+from .analysis import MAX_POINTS, Margins, envelope, resample
+from .execution import ExecutionTrace
+from .scene import BOX_EDGES, box_corners, cable_curves, platform_corners
+
+# Tableau 10: distinguishable, and fixed so that a cable keeps its colour in every figure and every report.
+PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+           "#bcbd22", "#17becf")
+LIMIT_COLOR = "#000000"
+PATH_COLOR = "#333333"
+FRAME_COLOR = "#9a9a9a"
+STYLE = {"font.size": 10, "axes.titlesize": 11, "axes.labelsize": 10, "legend.fontsize": 9,
+         "axes.grid": True, "grid.alpha": 0.3, "lines.linewidth": 1.3}
+WIDTH_IN = 11.0
+DPI = 100
+
+
+def cable_color(i: int) -> str:
+    return PALETTE[i % len(PALETTE)]
+
+
+def _figure(height_in: float, width_in: float = WIDTH_IN):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width_in, height_in), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def to_png(fig) -> bytes:
+    """Render a figure to PNG bytes (with the style of the report)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    return buf.getvalue()
+
+
+def _style():
+    import matplotlib
+
+    return matplotlib.rc_context(STYLE)
+
+
+def _cable_legend(fig, plan_cables: tuple[str, ...], extra: list | None = None) -> None:
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], color=cable_color(i), lw=2, label=name) for i, name in enumerate(plan_cables)]
+    handles += extra or []
+    fig.legend(handles=handles, loc="outside upper center", ncols=len(handles) if sum(len(h.get_label()) + 6 for h in handles) < 120 else (len(handles) + 1) // 2, frameon=False)
+
+
+def _plot_cables(ax, t: np.ndarray, y: np.ndarray, **kw) -> None:
+    td, yd = envelope(t, y)
+    for i in range(y.shape[1]):
+        ax.plot(td[:, i], yd[:, i], color=cable_color(i), **kw)
+
+
+def _limit_lines(ax, values: np.ndarray, label: str) -> None:
+    """Horizontal lines at per-cable limits: one black line when all cables share it, else one per cable."""
+    values = np.asarray(values, dtype=float)
+    if np.allclose(values, values[0]):
+        ax.axhline(values[0], color=LIMIT_COLOR, ls="--", lw=1.2, label=f"{label} {values[0]:g} N")
+    else:
+        for i, v in enumerate(values):
+            ax.axhline(v, color=cable_color(i), ls="--", lw=1.0, label=label if i == 0 else None)
+
+
+def _tension_limits(ax, data: list[np.ndarray], tmin: np.ndarray, tmax: np.ndarray) -> None:
+    """Draw the tension limits and scale the axis to the tensions: a limit far outside the data (more than three
+    times the data's own range away) stays in the legend, marked off the scale, rather than flattening the curves."""
+    lo = min(float(np.nanmin(d)) for d in data)
+    hi = max(float(np.nanmax(d)) for d in data)
+    span = max(hi - lo, 1e-6 * max(abs(hi), 1.0))
+    view_lo, view_hi = lo - 0.08 * span, hi + 0.08 * span
+    for values, name in ((tmax, "tension_max"), (tmin, "tension_min")):
+        v = np.asarray(values, dtype=float)
+        if v.min() >= hi + 3 * span or v.max() <= lo - 3 * span:
+            where = "above" if v.min() >= hi else "below"
+            ax.plot([], [], color=LIMIT_COLOR, ls="--", lw=1.2,
+                    label=f"{name} {v.min():g}{'' if np.allclose(v, v[0]) else '…'} N ({where}, off the scale)")
+        else:
+            _limit_lines(ax, v, name)
+            view_lo, view_hi = min(view_lo, v.min() - 0.05 * span), max(view_hi, v.max() + 0.05 * span)
+    ax.set_ylim(view_lo, view_hi)
+
+
+def _legend_right(ax, **kw) -> None:
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
+
+
+def _waypoint_lines(ax, plan: Plan) -> None:
+    for t in plan.waypoint_times_s:
+        ax.axvline(float(t), color="#b0b0b0", ls=":", lw=0.8, zorder=0)
+
+
+def snapshot_samples(plan: Plan, count: int = 3) -> np.ndarray:
+    """Samples at which the platform and the cables are drawn: the arrival at waypoints for a path through few of
+    them, otherwise evenly spread over the duration (first sample included)."""
+    n = plan.n_samples
+    if n == 0:
+        return np.zeros(0, dtype=int)
+    times = np.asarray(plan.waypoint_times_s, dtype=float)
+    if 0 < times.size <= count:
+        idx = np.searchsorted(plan.t_s, times).clip(0, n - 1)
+    else:
+        idx = np.linspace(0, n - 1, count + 1)[:-1].round().astype(int) if n > count else np.arange(n)
+    return np.unique(idx)
+
+
+def _draw_box(ax, corners: np.ndarray, three_d: bool, **kw) -> None:
+    for a, b in BOX_EDGES:
+        seg = corners[[a, b]]
+        if three_d:
+            ax.plot(seg[:, 0], seg[:, 1], seg[:, 2], **kw)
+        else:
+            ax.plot(seg[:, 0], seg[:, 1], **kw)
+
+
+def path_3d(plan: Plan, samples: np.ndarray | None = None):
+    """The path in 3D with the frame, the anchors, and the platform and cables at a few instants."""
+    samples = snapshot_samples(plan) if samples is None else np.asarray(samples, dtype=int)
+    robot = plan.robot
+    curves, sagging = cable_curves(plan, samples)
+    plat = platform_corners(plan, samples)
+    with _style():
+        fig = _figure(7.5)
+        ax = fig.add_subplot(projection="3d")
+        _draw_box(ax, box_corners(robot.frame_min_m, robot.frame_max_m), True, color=FRAME_COLOR, lw=0.8)
+        a = robot.anchor_world_m
+        ax.scatter(a[:, 0], a[:, 1], a[:, 2], color=[cable_color(i) for i in range(robot.n_cables)], s=18,
+                   depthshade=False)
+        # a 3D line needs one index set for its three coordinates: a plain stride, not the per-axis envelope
+        step = max(1, plan.n_samples // MAX_POINTS)
+        p = plan.pose[::step, :3]
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], color=PATH_COLOR, lw=1.6, label="platform path")
+        for s in range(samples.size):
+            alpha = 1.0 if s == 0 else 0.55
+            for i in range(robot.n_cables):
+                c = curves[s, i]
+                ax.plot(c[:, 0], c[:, 1], c[:, 2], color=cable_color(i), lw=1.0, alpha=alpha)
+            _draw_box(ax, plat[s], True, color="#1a1a1a", lw=1.2)
+            ctr = plan.pose[samples[s], :3]
+            ax.text(ctr[0], ctr[1], ctr[2] + 0.6 * robot.platform.size_m[2], f"t = {plan.t_s[samples[s]]:.1f} s",
+                    fontsize=8)
+        lo, hi = np.array(robot.frame_min_m), np.array(robot.frame_max_m)
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_zlim(lo[2], hi[2])
+        ax.set_box_aspect(hi - lo)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_zlabel("z (m)")
+        what = "cables as elastic catenaries" if sagging else "cables as straight chords: no cable model in this build"
+        ax.set_title(f"Path, platform and cables ({what}) at t = "
+                     + ", ".join(f"{plan.t_s[k]:.1f}" for k in samples) + " s")
+        from matplotlib.lines import Line2D
+
+        _cable_legend(fig, robot.cable_names, [Line2D([], [], color=PATH_COLOR, lw=1.6, label="path"),
+                                               Line2D([], [], color="#1a1a1a", lw=1.2, label="platform")])
+    return fig
+
+
+def top_view(plan: Plan, samples: np.ndarray | None = None):
+    """The path seen from above (x-y) with the frame, anchors, platform and cables at a few instants."""
+    samples = snapshot_samples(plan) if samples is None else np.asarray(samples, dtype=int)
+    robot = plan.robot
+    curves, _ = cable_curves(plan, samples, n_points=2)
+    plat = platform_corners(plan, samples)
+    lo, hi = np.array(robot.frame_min_m), np.array(robot.frame_max_m)
+    aspect = (hi[1] - lo[1]) / max(hi[0] - lo[0], 1e-9)
+    with _style():
+        fig = _figure(min(9.0, max(4.0, 7.0 * aspect)) + 0.8, 8.0)
+        ax = fig.add_subplot()
+        from matplotlib.patches import Rectangle
+
+        ax.add_patch(Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], fill=False, ec=FRAME_COLOR, lw=1.0))
+        step = max(1, plan.n_samples // MAX_POINTS)
+        p = plan.pose[::step, :3]
+        ax.plot(p[:, 0], p[:, 1], color=PATH_COLOR, lw=1.6, zorder=3)
+        if plan.n_samples:
+            ax.plot(*plan.pose[0, :2], "o", color=PATH_COLOR, ms=5, zorder=4)
+        for s in range(samples.size):
+            alpha = 1.0 if s == 0 else 0.5
+            for i in range(robot.n_cables):
+                c = curves[s, i]
+                ax.plot(c[:, 0], c[:, 1], color=cable_color(i), lw=1.0, alpha=alpha)
+            _draw_box(ax, plat[s], False, color="#1a1a1a", lw=1.0)
+        a = robot.anchor_world_m
+        ax.scatter(a[:, 0], a[:, 1], color=[cable_color(i) for i in range(robot.n_cables)], s=25, zorder=5)
+        for i, name in enumerate(robot.cable_names):
+            ax.annotate(name, a[i, :2], textcoords="offset points", xytext=(4, 4), fontsize=8,
+                        color=cable_color(i))
+        ax.set_aspect("equal")
+        pad = 0.05 * max(hi[0] - lo[0], hi[1] - lo[1])
+        ax.set_xlim(lo[0] - pad, hi[0] + pad)
+        ax.set_ylim(lo[1] - pad, hi[1] + pad)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_title("Top view: path (dot: start), platform and cables at t = "
+                     + ", ".join(f"{plan.t_s[k]:.1f}" for k in samples) + " s")
+    return fig
+
+
+def pose_velocity(plan: Plan):
+    """Platform position and orientation, and their velocities, against time (the paper's Fig. 18-19); the
+    orientation panels are left out when the orientation stays constant."""
+    t = plan.t_s
+    rotates = plan.robot.dof == 6 and plan.n_samples > 0 and bool(
+        np.ptp(plan.pose[:, 3:], axis=0).max() > 1e-9 or np.nanmax(np.abs(plan.vel[:, 3:]), initial=0.0) > 1e-9)
+    colors = ("#1f3b73", "#c0392b", "#27ae60")
+    with _style():
+        fig = _figure(7.0 if rotates else 6.0)
+        axes = fig.subplots(2, 2 if rotates else 1, sharex=True, squeeze=False)
+        blocks = [(0, plan.pose[:, :3], ("x", "y", "z"), "position (m)"),
+                  (1, plan.vel[:, :3], ("vx", "vy", "vz"), "velocity (m/s)")]
+        if rotates:
+            blocks += [(2, plan.pose[:, 3:], ("α", "β", "γ"), "orientation (rad)"),
+                       (3, plan.vel[:, 3:], ("α̇", "β̇", "γ̇"), "Euler-angle rate (rad/s)")]
+        for k, y, names, label in blocks:
+            ax = axes[k % 2, k // 2]
+            td, yd = envelope(t, y)
+            for j in range(3):
+                ax.plot(td[:, j], yd[:, j], color=colors[j], label=names[j])
+            if k == 1:
+                ts, ss = envelope(t, np.linalg.norm(y, axis=1))
+                ax.plot(ts, ss, color="#555555", ls="--", lw=1.0, label="|v|")
+            _waypoint_lines(ax, plan)
+            ax.set_ylabel(label)
+            _legend_right(ax)
+        for ax in axes[-1]:
+            ax.set_xlabel("time (s)")
+        const = "" if rotates else (", orientation constant at ("
+                                    + ", ".join(f"{a:.3g}" for a in (plan.pose[0, 3:] if plan.n_samples else [0] * 3))
+                                    + ") rad")
+        fig.suptitle(f"Platform trajectory (dotted: arrival at waypoints){const}")
+    return fig
+
+
+def cable_quantities(plan: Plan):
+    """Per cable: unstrained length L, adjusting length d = L - D, Tx, Tz and the tension magnitudes at both ends
+    with the tension limits (the paper's Fig. 20-21)."""
+    t = plan.t_s
+    robot = plan.robot
+    with _style():
+        fig = _figure(10.0)
+        axes = fig.subplots(3, 2, sharex=True)
+        panels = [(axes[0, 0], plan.length_m, "unstrained length L (m)"),
+                  (axes[0, 1], plan.adjusting_m * 1e3, "adjusting length d = L − D (mm)"),
+                  (axes[1, 0], plan.tx_N, "Tx, horizontal pull (N)"),
+                  (axes[1, 1], plan.tz_N, "Tz, vertical pull, up + (N)"),
+                  (axes[2, 0], plan.tension_anchor_N, "tension at the anchor (N)"),
+                  (axes[2, 1], plan.tension_platform_N, "tension at the platform (N)")]
+        for ax, y, label in panels:
+            _plot_cables(ax, t, y)
+            ax.set_ylabel(label)
+        both = [plan.tension_anchor_N, plan.tension_platform_N]
+        for ax in (axes[2, 0], axes[2, 1]):
+            _tension_limits(ax, both, robot.tension_min_N, robot.tension_max_N)
+            ax.legend(loc="best", fontsize=8)
+            ax.set_xlabel("time (s)")
+        axes[1, 1].axhline(0.0, color="#444444", lw=0.8)
+        from matplotlib.lines import Line2D
+
+        _cable_legend(fig, robot.cable_names, [Line2D([], [], color=LIMIT_COLOR, ls="--", label="tension limits")])
+    return fig
+
+
+def positioning_error(plan: Plan, stats: dict):
+    """Verified positioning error against time with its statistics (the paper's Fig. 22)."""
+    ok = np.isfinite(plan.err_mm)
+    with _style():
+        fig = _figure(4.0)
+        ax = fig.add_subplot()
+        if ok.any():
+            t, e = envelope(plan.t_s[ok], plan.err_mm[ok])
+            ax.plot(t, e, color="#1f3b73", marker="." if ok.sum() <= 400 else None, ms=3,
+                    label=f"verified samples ({int(ok.sum())})")
+            ax.axhline(stats["max"], color="#c0392b", ls="--", lw=1.0, label=f"max {stats['max']:.4g} mm")
+            ax.axhline(stats["p95"], color="#e67e22", ls=":", lw=1.0, label=f"p95 {stats['p95']:.4g} mm")
+            ax.axhline(stats["mean"], color="#27ae60", ls="-.", lw=1.0, label=f"mean {stats['mean']:.4g} mm")
+            _legend_right(ax)
+        else:
+            ax.text(0.5, 0.5, "no sample was verified", transform=ax.transAxes, ha="center")
+        _waypoint_lines(ax, plan)
+        ax.set_xlim(plan.t_s[0] if plan.n_samples else 0, plan.t_s[-1] if plan.n_samples else 1)
+        ax.set_ylim(bottom=0)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("positioning error (mm)")
+        ax.set_title("Positioning error |simulated − desired| of the platform (truth simulator)")
+    return fig
+
+
+def tension_margins(plan: Plan, margins: Margins):
+    """Distance of every cable's tension to its lower and upper limits over the path."""
+    with _style():
+        fig = _figure(6.5)
+        axes = fig.subplots(2, 1, sharex=True)
+        for ax, y, label in ((axes[0], margins.to_min_N, "margin to tension_min (N)"),
+                             (axes[1], margins.to_max_N, "margin to tension_max (N)")):
+            _plot_cables(ax, plan.t_s, y)
+            ax.axhline(0.0, color="#c0392b", lw=1.2, ls="--", label="limit")
+            k, i = np.unravel_index(int(np.argmin(y)), y.shape) if y.size else (0, 0)
+            if y.size:
+                ax.plot(plan.t_s[k], y[k, i], "v", color=cable_color(i), ms=9, mec="k",
+                        label=f"least: {y[k, i]:.4g} N\n{plan.robot.cable_names[i]}, t = {plan.t_s[k]:.2f} s")
+            ax.set_ylabel(label)
+            _legend_right(ax)
+        axes[1].set_xlabel("time (s)")
+        axes[0].set_title("Tension margins (both cable ends; below zero: a limit is violated)")
+        _cable_legend(fig, plan.robot.cable_names)
+    return fig
+
+
+def cable_sag(plan: Plan, sample: int):
+    """Each cable's sag: its distance below the chord along the chord, at one sample (mm)."""
+    curves, sagging = cable_curves(plan, np.array([sample]), n_points=64)
+    c = curves[0]                                                       # (n, P, 3)
+    a, b = c[:, -1:, :], c[:, :1, :]
+    chord = a - b
+    length = np.linalg.norm(chord, axis=-1)
+    unit = chord / np.where(length > 0, length, 1.0)[..., None]
+    rel = c - b
+    along = np.einsum("npk,nqk->np", rel, unit)
+    perp = rel - along[..., None] * unit
+    dist = np.linalg.norm(perp, axis=-1) * np.sign(-perp[..., 2] + 1e-300)
+    with _style():
+        fig = _figure(4.2)
+        ax = fig.add_subplot()
+        for i in range(plan.robot.n_cables):
+            ax.plot(along[i], dist[i] * 1e3, color=cable_color(i), label=plan.robot.cable_names[i])
+        ax.set_xlabel("distance along the chord from the attachment (m)")
+        ax.set_ylabel("sag below the chord (mm)")
+        ax.set_title(f"Cable shapes at t = {plan.t_s[sample]:.2f} s"
+                     + ("" if sagging else " (straight chords: cable model not available)"))
+        ax.legend(loc="upper right", ncols=min(plan.robot.n_cables, 8))
+    return fig
+
+
+def execution_tensions(trace: ExecutionTrace):
+    """Planned against measured load-cell tension per cable (the paper's Fig. 25)."""
+    return _execution_pairs(trace, trace.planned_tension_N, trace.measured_tension_N, "tension at the anchor (N)",
+                            "Load cells: planned (dashed) and measured (solid) tension")
+
+
+def execution_lengths(trace: ExecutionTrace):
+    """Planned against measured unstrained cable length change per cable (the paper's Fig. 26)."""
+    planned = trace.planned_length_m - trace.planned_length_m[:1]
+    measured = trace.measured_length_m - trace.planned_length_m[:1]
+    return _execution_pairs(trace, planned * 1e3, measured * 1e3, "L − L(0) (mm)",
+                            "Encoders: planned (dashed) and measured (solid) change of unstrained length")
+
+
+def _execution_pairs(trace: ExecutionTrace, planned: np.ndarray, measured: np.ndarray, ylabel: str, title: str):
+    n = len(trace.cable_names)
+    rows = (n + 1) // 2
+    with _style():
+        fig = _figure(1.9 * rows + 1.0)
+        axes = np.atleast_2d(fig.subplots(rows, 2, sharex=True, squeeze=False))
+        for i, name in enumerate(trace.cable_names):
+            ax = axes[i // 2, i % 2]
+            tp, yp = envelope(trace.t_s, planned[:, i])
+            tm, ym = envelope(trace.t_s, measured[:, i])
+            ax.plot(tm, ym, color=cable_color(i), lw=1.2, label=f"{name} measured")
+            ax.plot(tp, yp, color="k", ls="--", lw=0.9, label=f"{name} planned")
+            ax.set_ylabel(ylabel)
+            ax.legend(loc="upper right", ncols=2, fontsize=8)
+        for j in range(n, rows * 2):
+            axes[j // 2, j % 2].set_visible(False)
+        for ax in axes[-1]:
+            ax.set_xlabel("time (s)")
+        fig.suptitle(title)
+    return fig
+
+
+def execution_latency(trace: ExecutionTrace):
+    """Per-cycle streaming latency against time and its distribution (ms)."""
+    ok = np.isfinite(trace.latency_s)
+    lat = trace.latency_s[ok] * 1e3
+    with _style():
+        fig = _figure(3.8)
+        ax1, ax2 = fig.subplots(1, 2, width_ratios=(2, 1))
+        if lat.size:
+            t, y = envelope(trace.t_s[ok], lat)
+            ax1.plot(t, y, color="#1f3b73", lw=0.8)
+            ax2.hist(lat, bins=60, color="#1f3b73")
+            for q, ls in ((50, "-"), (99, "--")):
+                v = float(np.percentile(lat, q))
+                ax2.axvline(v, color="#c0392b", ls=ls, label=f"p{q} {v:.3g} ms")
+            ax2.legend(loc="upper right")
+        ax1.set_xlabel("time (s)")
+        ax1.set_ylabel("cycle latency (ms)")
+        ax2.set_xlabel("cycle latency (ms)")
+        ax2.set_ylabel("cycles")
+        ax2.set_yscale("log")
+        fig.suptitle("Streaming latency per cycle")
+    return fig
+
+
+def compare_errors(a: Plan, b: Plan, labels: tuple[str, str]):
+    """Positioning errors of two plans against time."""
+    with _style():
+        fig = _figure(4.0)
+        ax = fig.add_subplot()
+        for plan, label, color in ((a, labels[0], "#1f3b73"), (b, labels[1], "#c0392b")):
+            ok = np.isfinite(plan.err_mm)
+            if ok.any():
+                t, e = envelope(plan.t_s[ok], plan.err_mm[ok])
+                ax.plot(t, e, color=color, label=f"{label}\nmax {np.max(plan.err_mm[ok]):.4g} mm")
+        ax.set_yscale("symlog", linthresh=1e-3)
+        ax.set_ylim(bottom=0)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("positioning error (mm)")
+        ax.set_title("Positioning error of both plans (linear below 0.001 mm, logarithmic above)")
+        _legend_right(ax)
+    return fig
+
+
+def compare_time_base(a: Plan, b: Plan) -> np.ndarray:
+    """The times at which two plans are differenced: the samples of the coarser plan that lie within the other's
+    span (interpolating the finer plan onto them adds no interpolation error from the coarse one)."""
+    fine, coarse = (a, b) if a.n_samples >= b.n_samples else (b, a)
+    t = coarse.t_s
+    return t[(t >= fine.t_s[0] - 1e-9) & (t <= fine.t_s[-1] + 1e-9)]
+
+
+def compare_cables(a: Plan, b: Plan, labels: tuple[str, str]):
+    """Two plans' unstrained lengths and anchor tensions, and their differences B − A."""
+    tc = compare_time_base(a, b)
+    dl = (resample(b.t_s, b.length_m, tc) - resample(a.t_s, a.length_m, tc)) * 1e3
+    dt = resample(b.t_s, b.tension_anchor_N, tc) - resample(a.t_s, a.tension_anchor_N, tc)
+    with _style():
+        fig = _figure(8.0)
+        axes = fig.subplots(2, 2, sharex=True)
+        _plot_cables(axes[0, 0], a.t_s, a.length_m)
+        _plot_cables(axes[0, 0], b.t_s, b.length_m, ls="--")
+        axes[0, 0].set_ylabel("unstrained length L (m)")
+        _plot_cables(axes[0, 1], tc, dl)
+        axes[0, 1].set_ylabel("ΔL = L(B) − L(A) (mm)")
+        _plot_cables(axes[1, 0], a.t_s, a.tension_anchor_N)
+        _plot_cables(axes[1, 0], b.t_s, b.tension_anchor_N, ls="--")
+        _tension_limits(axes[1, 0], [a.tension_anchor_N, b.tension_anchor_N], a.robot.tension_min_N,
+                        a.robot.tension_max_N)
+        axes[1, 0].set_ylabel("tension at the anchor (N)")
+        axes[1, 0].legend(loc="best", fontsize=8)
+        _plot_cables(axes[1, 1], tc, dt)
+        axes[1, 1].set_ylabel("ΔT = T(B) − T(A) at the anchor (N)")
+        for ax in axes[1]:
+            ax.set_xlabel("time (s)")
+        from matplotlib.lines import Line2D
+
+        _cable_legend(fig, a.robot.cable_names, [Line2D([], [], color="k", label=f"solid A: {labels[0]}"),
+                                                 Line2D([], [], color="k", ls="--", label=f"dashed B: {labels[1]}")])
+    return fig
