@@ -409,20 +409,28 @@ def execution_latency(trace: ExecutionTrace):
 
 
 def compare_errors(a: Plan, b: Plan, labels: tuple[str, str]):
-    """Positioning errors of two plans against time."""
+    """Positioning errors of two plans against time (logarithmic when they differ by orders of magnitude)."""
     with _style():
         fig = _figure(4.0)
         ax = fig.add_subplot()
+        positive = []
         for plan, label, color in ((a, labels[0], "#1f3b73"), (b, labels[1], "#c0392b")):
             ok = np.isfinite(plan.err_mm)
             if ok.any():
                 t, e = envelope(plan.t_s[ok], plan.err_mm[ok])
                 ax.plot(t, e, color=color, label=f"{label}\nmax {np.max(plan.err_mm[ok]):.4g} mm")
-        ax.set_yscale("symlog", linthresh=1e-3)
-        ax.set_ylim(bottom=0)
+                positive.append(plan.err_mm[ok][plan.err_mm[ok] > 0])
+        pos = np.concatenate(positive) if positive else np.zeros(0)
+        if pos.size and pos.max() > 30 * pos.min():
+            ax.set_yscale("log")
+            ax.set_ylim(bottom=0.5 * pos.min())
+            scale = " (logarithmic scale)"
+        else:
+            ax.set_ylim(bottom=0)
+            scale = ""
         ax.set_xlabel("time (s)")
         ax.set_ylabel("positioning error (mm)")
-        ax.set_title("Positioning error of both plans (linear below 0.001 mm, logarithmic above)")
+        ax.set_title(f"Positioning error of both plans{scale}")
         _legend_right(ax)
     return fig
 

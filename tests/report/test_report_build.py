@@ -1,0 +1,263 @@
+"""`cdpm report`: the report builds from plans written by the real writers, its figures are real PNGs, the page is
+self-contained, and its numbers match what the tables say."""
+from __future__ import annotations
+
+import base64
+import re
+import struct
+import sys
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from cdpm_plan.cli.main import cli
+from cdpm_plan.errors import InputError
+from cdpm_plan.io.mcap_log import read_plan_mcap
+from cdpm_plan.io.tables import read_table
+from cdpm_plan.io.write import write_plan_outputs
+from cdpm_plan.report import build_report
+from cdpm_plan.report.load import read_plan_folder
+from report_synthetic import add_simulated_columns, make_plan
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def png_size(data: bytes) -> tuple[int, int]:
+    """(width, height) from the IHDR chunk, which the PNG format requires first."""
+    assert data[:8] == PNG_SIGNATURE
+    length, kind = struct.unpack(">I4s", data[8:16])
+    assert kind == b"IHDR" and length == 13
+    return struct.unpack(">II", data[16:24])
+
+
+def assert_valid_png(path: Path) -> None:
+    import matplotlib.image as mpimg
+
+    data = path.read_bytes()
+    w, h = png_size(data)
+    assert w > 300 and h > 200, path
+    img = mpimg.imread(path)              # an independent decoder: the whole stream must decode
+    assert img.shape[:2] == (h, w)
+    assert img[..., :3].std() > 0.01, f"{path.name} is blank"
+    assert data.endswith(b"IEND\xaeB`\x82")
+
+
+def assert_self_contained(text: str) -> None:
+    assert not re.search(r"<script\b", text, re.I)
+    assert not re.search(r"<link\b", text, re.I)
+    assert not re.search(r"<(iframe|object|embed)\b", text, re.I)
+    assert not re.search(r"@import|url\(", text, re.I)
+    for attr, value in re.findall(r"\b(src|href)\s*=\s*\"([^\"]*)\"", text, re.I):
+        assert value.startswith("data:image/png;base64,") if attr == "src" else value.startswith("#"), value
+    assert not re.search(r"https?://", text)
+
+
+def test_report_of_a_static_pose_plan(static_dir, static_plan):
+    path = build_report(static_dir)
+    assert path == static_dir / "report.html"
+    text = path.read_text()
+    assert_self_contained(text)
+    pngs = sorted((static_dir / "figures").glob("*.png"))
+    assert {p.stem for p in pngs} >= {"path_3d", "top_view", "pose_velocity", "cable_quantities", "positioning_error",
+                                     "tension_margins"}
+    for p in pngs:
+        assert_valid_png(p)
+        assert base64.b64encode(p.read_bytes()).decode() in text, f"{p.name} is not the embedded figure"
+    assert text.count("data:image/png;base64,") == len(pngs)
+
+    # the summary's numbers, recomputed from the CSV tables the planner wrote
+    plat = read_table(static_dir / "platform.csv")
+    err = plat["err_mm"][np.isfinite(plat["err_mm"])]
+    assert f"max {err.max():.4g} mm, mean {err.mean():.4g} mm" in text
+    robot = static_plan.robot
+    worst, where = np.inf, None
+    for c in robot.cables:
+        tab = read_table(static_dir / f"cable_{c.name}.csv")
+        lo = np.minimum(tab["Tplat_N"], tab["Tanchor_N"]) - c.tension_min_N
+        hi = c.tension_max_N - np.maximum(tab["Tplat_N"], tab["Tanchor_N"])
+        m = np.minimum(lo, hi)
+        if m.min() < worst:
+            worst, where = m.min(), (c.name, tab["t_s"][np.argmin(m)])
+    assert f"{worst:.4g} N to tension_min, cable {where[0]}, t = {where[1]:.3f} s" in text
+    assert "FEASIBLE" in text and "NOT FEASIBLE" not in text
+    for key in (robot.name, static_plan.trajectory.name, "exact", "smooth", f"{static_plan.duration_s:.3f} s"):
+        assert key in text
+    # a static-pose plan gets the paper's Table 2, with the desired positions of the paper's P1 and P10
+    assert "Table 2" in text
+    assert "(0.22, -0.45, 1.43)" in text and "(0.67, 0.52, 2.02)" in text
+    assert "xs_m, ys_m, zs_m" in text       # says why the simulated positions are missing
+
+
+def test_folder_reader_agrees_with_the_mcap_reader(static_dir, static_plan):
+    run = read_plan_folder(static_dir)
+    back = read_plan_mcap(static_dir / "plan.mcap")
+    for name in ("t_s", "pose", "vel", "length_m", "chord_m", "tx_N", "tz_N", "tension_platform_N",
+                 "tension_anchor_N", "winch_counts"):
+        np.testing.assert_allclose(getattr(run.plan, name), getattr(back, name), atol=2e-6, err_msg=name)
+        np.testing.assert_allclose(getattr(run.plan, name), getattr(static_plan, name), atol=2e-6, err_msg=name)
+    np.testing.assert_array_equal(np.isnan(run.plan.err_mm), np.isnan(static_plan.err_mm))
+    np.testing.assert_allclose(run.plan.waypoint_times_s, static_plan.waypoint_times_s)
+    assert run.plan.options.cable_model == "exact" and run.summary["samples"] == static_plan.n_samples
+    assert run.simulated_m is None
+
+
+def test_simulated_positions_fill_the_static_pose_table(tmp_path, static_plan):
+    """With xs_m, ys_m, zs_m in platform.csv the table shows simulated = desired + the planted offset, and the
+    error at that sample."""
+    out = tmp_path / "with_sim"
+    rng = np.random.default_rng(8)
+    n_wp = len(static_plan.trajectory.waypoints)
+    wp_offset = rng.uniform(-0.03, 0.03, (n_wp, 3))
+    # the offset of waypoint k holds over its dwell; elsewhere a tiny one
+    offset = np.full((static_plan.n_samples, 3), 1e-5)
+    for k, (w, t_k) in enumerate(zip(static_plan.trajectory.waypoints, static_plan.waypoint_times_s)):
+        sel = (static_plan.t_s >= t_k - 1e-9) & (static_plan.t_s <= t_k + w.dwell_s + 1e-9)
+        offset[sel] = wp_offset[k]
+    err = np.where(np.isfinite(static_plan.err_mm), np.linalg.norm(offset, axis=1) * 1e3, np.nan)
+    from dataclasses import replace
+
+    write_plan_outputs(replace(static_plan, err_mm=err), out)
+    add_simulated_columns(out, offset)
+    from cdpm_plan.report.analysis import static_pose_table
+    from cdpm_plan.report.build import _pose_table
+
+    run = read_plan_folder(out)
+    rows = static_pose_table(run.plan, run.simulated_m)
+    assert len(rows) == 10                                       # P1..P10 dwell; the return home does not
+    paper_p = [(0.22, -0.45, 1.43), (-0.13, 1.42, 0.68), (-0.29, -0.25, 1.52)]
+    for k, p in enumerate(paper_p):
+        assert rows[k].index == k + 1
+        np.testing.assert_allclose(rows[k].desired_m, p)
+        np.testing.assert_allclose(rows[k].simulated_m, np.array(p) + wp_offset[k], atol=2e-9)
+        assert rows[k].err_mm == pytest.approx(np.linalg.norm(wp_offset[k]) * 1e3, abs=1e-6)
+        t_k, dwell = static_plan.waypoint_times_s[k], static_plan.trajectory.waypoints[k].dwell_s
+        assert t_k <= rows[k].t_s <= t_k + dwell
+    text = _pose_table(rows, True)
+    for k, p in enumerate(paper_p):
+        assert "(" + ", ".join(f"{x:.4f}" for x in np.array(p) + wp_offset[k]) + ")" in text, k
+    assert "xs_m, ys_m, zs_m" not in text
+
+
+def test_infeasible_tension_is_reported(tmp_path):
+    from dataclasses import replace
+
+    from cdpm_plan.report.build import _plan_numbers, _summary_rows
+
+    plan = make_plan(rate_hz=10.0)
+    tension = plan.tension_anchor_N.copy()
+    k = plan.n_samples // 3
+    tension[k, 2] = plan.robot.tension_max_N[2] + 12.5
+    out = tmp_path / "bad"
+    write_plan_outputs(replace(plan, tension_anchor_N=tension), out)
+    run = read_plan_folder(out)
+    info = _plan_numbers(run)
+    assert not info["verdict"].feasible
+    assert info["worst"].cable == "c3" and info["worst"].limit == "tension_max"
+    assert info["worst"].value == pytest.approx(-12.5, abs=1e-5)
+    verdict_cell = dict(_summary_rows(run, info["stats"], info["worst"], info["verdict"]))["Verdict"]
+    assert "NOT FEASIBLE" in verdict_cell
+    assert f"cable c3 is 12.5 N beyond tension_max at t = {plan.t_s[k]:.3f} s" in verdict_cell
+
+
+def test_compare_two_plans_from_the_cli(sim_dirs):
+    a_dir, b_dir, a, b = sim_dirs
+    out = a_dir.parent / "cmp.html"
+    r = CliRunner().invoke(cli, ["report", str(a_dir), "--compare", str(b_dir), "-o", str(out)])
+    assert r.exit_code == 0, r.output
+    assert r.output.strip() == str(out)
+    assert out.is_file() and not (a_dir / "report.html").exists()
+    text = out.read_text()
+    assert_self_contained(text)
+    assert "Comparison" in text and "paper (paper, smooth)" in text and "exact (exact, smooth)" in text
+    for name in ("compare_errors", "compare_cables"):
+        assert_valid_png(a_dir / "figures" / f"{name}.png")
+    # both plans' worst errors, from their own tables
+    for d in (a_dir, b_dir):
+        e = read_table(d / "platform.csv")["err_mm"]
+        assert f"{np.nanmax(e):.4g} mm" in text
+    assert "Table 2" not in text        # not a static-pose path
+    # a report without --compare removes the comparison figures of an earlier one
+    build_report(a_dir)
+    assert not (a_dir / "figures" / "compare_cables.png").exists()
+    assert (a_dir / "report.html").is_file()
+
+
+def test_execution_section_from_the_log_reader(tmp_path, monkeypatch):
+    """execute.mcap in OUTDIR adds planned-against-measured figures; the rig's reader is stood in for by a module
+    returning the documented fields (measured = planned + known offsets)."""
+    out = tmp_path / "run"
+    static_plan = make_plan(rate_hz=10.0)
+    write_plan_outputs(static_plan, out)
+    (out / "execute.mcap").write_bytes(b"log")
+    t = static_plan.t_s[::5]
+    planned_L = static_plan.length_m[::5]
+    planned_T = static_plan.tension_anchor_N[::5]
+    dl = np.linspace(-2e-3, 2e-3, 8)       # m
+    dT = np.linspace(-4.0, 4.0, 8)         # N
+    rng = np.random.default_rng(1)
+    latency = rng.gamma(4.0, 0.5e-3, t.size)
+    log = {"t_s": t, "measured_length_m": planned_L + dl, "measured_tension_N": planned_T + dT,
+           "latency_s": latency, "events": ["stop: end of plan"], "underruns": 0}
+    fake = types.ModuleType("cdpm_plan.rig")
+    fake.read_execution_log = lambda path: log
+    monkeypatch.setitem(sys.modules, "cdpm_plan.rig", fake)
+    text = build_report(out).read_text()
+    assert_self_contained(text)
+    for name in ("execution_tensions", "execution_lengths", "execution_latency"):
+        assert_valid_png(out / "figures" / f"{name}.png")
+    # planned values interpolated from the plan at the log's own times are the plan's: the offsets come back
+    for i in range(8):
+        assert f"<td>{abs(dl[i]) * 1e3:.3f}</td><td>{abs(dT[i]):.3f}</td>" in text
+    p50, p99 = np.percentile(latency * 1e3, [50, 99])
+    assert f"{p50:.3g} / {p99:.3g} / {latency.max() * 1e3:.3g} ms" in text
+    assert "stop: end of plan" in text
+
+
+def test_execution_log_without_reader_is_a_note(tmp_path, monkeypatch, static_plan):
+    from cdpm_plan.report.execution import load_execution
+
+    monkeypatch.setitem(sys.modules, "cdpm_plan.rig", None)     # import fails
+    trace, why = load_execution(tmp_path / "execute.mcap", static_plan)
+    assert trace is None and "no execution log reader" in why
+
+
+def test_cli_errors_are_one_line_exit_2(tmp_path, static_dir):
+    runner = CliRunner()
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    for args, what in ((["report", str(empty)], "no plan.mcap here"),
+                       (["report", str(tmp_path / "missing")], "no such folder"),
+                       (["report", str(static_dir), "--compare", str(empty)], "no plan.mcap here")):
+        r = runner.invoke(cli, args)
+        assert r.exit_code == 2, (args, r.output)
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and what in lines[0] and lines[0].startswith("error: "), r.stderr
+        assert "Traceback" not in r.output + r.stderr
+
+    corrupt = tmp_path / "corrupt"
+    corrupt.mkdir()
+    (corrupt / "plan.mcap").write_bytes(b"not an mcap file")
+    r = runner.invoke(cli, ["report", str(corrupt)])
+    assert r.exit_code == 2 and "not a readable MCAP file" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_corrupt_plan_json_is_input_error(tmp_path, static_plan):
+    out = tmp_path / "run"
+    write_plan_outputs(make_plan(rate_hz=5.0), out)
+    (out / "plan.json").write_text("{not json")
+    with pytest.raises(InputError, match="plan.json: not readable JSON"):
+        build_report(out)
+
+
+def test_help_does_not_import_matplotlib():
+    import subprocess
+
+    code = ("import sys\nfrom click.testing import CliRunner\nfrom cdpm_plan.cli.main import cli\n"
+            "r = CliRunner().invoke(cli, ['--help'])\nassert 'report' in r.output\n"
+            "import cdpm_plan.report\nprint('matplotlib' in sys.modules)\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "False"
