@@ -105,12 +105,12 @@ def is_static_pose_plan(plan: Plan) -> bool:
     return any(w.dwell_s > 0.0 for w in plan.trajectory.waypoints)
 
 
-def static_pose_table(plan: Plan, simulated_m: np.ndarray | None) -> list[PoseRow] | None:
+def static_pose_table(plan: Plan) -> list[PoseRow] | None:
     """Desired and simulated positions with errors at every waypoint that has a dwell.
 
     The measurement sample of a waypoint is the verified sample nearest to the middle of its dwell
-    [t_k, t_k + dwell_k] (t_k its arrival time); simulated_m (N, 3) gives the simulator's positions when the planner
-    wrote them. None when the plan's waypoint times do not match the trajectory's waypoints.
+    [t_k, t_k + dwell_k] (t_k its arrival time); the simulated position is plan.sim_pose's (NaN when the plan has
+    none). None when the plan's waypoint times do not match the trajectory's waypoints.
     """
     wps = plan.trajectory.waypoints
     times = np.asarray(plan.waypoint_times_s, dtype=float)
@@ -128,7 +128,7 @@ def static_pose_table(plan: Plan, simulated_m: np.ndarray | None) -> list[PoseRo
             rows.append(PoseRow(k + 1, float(t_k), desired, np.full(3, np.nan), np.nan, np.nan))
             continue
         j = int(in_dwell[np.argmin(np.abs(plan.t_s[in_dwell] - (t_k + 0.5 * w.dwell_s)))])
-        sim = simulated_m[j] if simulated_m is not None else np.full(3, np.nan)
+        sim = plan.sim_pose[j, :3] if plan.sim_pose is not None else np.full(3, np.nan)
         rows.append(PoseRow(k + 1, float(plan.t_s[j]), desired, np.asarray(sim, dtype=float),
                             float(plan.err_mm[j]), float(np.max(plan.err_mm[in_dwell]))))
     return rows

@@ -112,7 +112,7 @@ def _pose_table(rows: list[analysis.PoseRow], has_sim: bool) -> str:
     out = H.table(["waypoint", "t (s)", "desired position (m)", "simulated position (m)", "error (mm)",
                    "max error in dwell (mm)"], body)
     if not has_sim:
-        out += H.note("The plan's tables carry the error magnitude only: simulated positions appear when "
+        out += H.note("This plan's tables carry the error magnitude only: simulated positions appear when "
                       "platform.csv has the columns xs_m, ys_m, zs_m.")
     return out
 
@@ -158,12 +158,12 @@ def _plan_sections(run: PlanRun, info: dict, figs: _Figures) -> list:
                     "cable lengths and the desired pose (the paper's Fig. 22).")
     body += H.key_values([(k, H.esc(v)) for k, v in err_rows], raw_values=True)
     if analysis.is_static_pose_plan(plan):
-        rows = analysis.static_pose_table(plan, run.simulated_m)
+        rows = analysis.static_pose_table(plan)
         if rows is None:
             body += H.note("Static-pose table left out: the plan's waypoint times do not match the trajectory's "
                            f"{len(plan.trajectory.waypoints)} waypoints.")
         else:
-            body += "<h3>Static poses (the paper's Table 2)</h3>" + _pose_table(rows, run.simulated_m is not None)
+            body += "<h3>Static poses (the paper's Table 2)</h3>" + _pose_table(rows, plan.sim_pose is not None)
     sections.append(("error", "Positioning error", body))
 
     body = figs.add("tension_margins", figures.tension_margins(plan, margins),
@@ -189,7 +189,9 @@ def _execution_section(trace: ExecutionTrace, figs: _Figures) -> str:
         lat = st["latency_ms"]
         body += H.key_values([("latency p50 / p99 / max", H.esc(f"{lat['p50']:.3g} / {lat['p99']:.3g} / "
                                                                  f"{lat['max']:.3g} ms"))], raw_values=True)
-    extra = []
+    extra = [("outcome", H.esc(f"{trace.outcome or 'unknown (log cut short)'}"
+                               + (f": {trace.message}" if trace.message else ""))),
+             ("cycles reported", H.esc(f"{trace.t_s.shape[0]} (every PLC executing the plan)"))]
     if trace.underruns is not None:
         extra.append(("buffer underruns", H.esc(str(trace.underruns))))
     extra.append(("events", "<br>".join(H.esc(e) for e in trace.events) or "none"))

@@ -16,13 +16,13 @@ from ..result import Plan
 
 @dataclass(frozen=True)
 class ExecutionTrace:
-    """An execution on the plan's cables, on one time base.
+    """An execution on the plan's cables, the cycles during which every PLC was executing the plan.
 
-    t_s (M,) time from the start of the plan (s); per cable (M, n_cables):
+    t_s (M, n_cables) plan time of the sample each cable's PLC was executing (s); per cable (M, n_cables):
     planned_length_m / measured_length_m unstrained length sent and read back from the encoders (m),
     planned_tension_N / measured_tension_N anchor tension planned and read by the load cells (N);
-    latency_s (M,) per-cycle streaming latency (s), NaN where not logged;
-    events: faults and stops, one line each; underruns: buffer underruns counted by the client (None if unknown).
+    latency_s (M,) per-cycle streaming latency (s); events: one line each ("level plc: text");
+    underruns: buffer underruns (None if unknown); outcome, message: how the run ended (None for a cut-short log).
     """
 
     cable_names: tuple[str, ...]
@@ -34,54 +34,47 @@ class ExecutionTrace:
     latency_s: np.ndarray
     events: tuple[str, ...] = ()
     underruns: int | None = None
+    outcome: str | None = None
+    message: str = ""
+
+    @property
+    def cycle_t_s(self) -> np.ndarray:
+        """(M,) one plan time per cycle: the median over the cables (they differ by the PLCs' skew)."""
+        return np.median(self.t_s, axis=1) if self.t_s.size else np.zeros(0)
 
 
-def _get(log: object, *names: str):
-    for n in names:
-        v = log.get(n) if isinstance(log, dict) else getattr(log, n, None)
-        if v is not None:
-            return v
-    return None
+def trace_from_log(log, plan: Plan, path: Path) -> ExecutionTrace:
+    """An ExecutionTrace from cdpm_plan.rig.log.ExecutionLog: the cycles at which every cable's PLC was executing
+    a plan sample. InputError when the log is of other cables than the plan's."""
+    names = tuple(log.cable_names)
+    if names != plan.robot.cable_names:
+        raise InputError(f"{path}: the log's cables ({', '.join(names) or 'none'}) are not the plan's "
+                         f"({', '.join(plan.robot.cable_names)})")
+    t = np.asarray(log.t_s, dtype=float)
+    running = np.all(np.isfinite(t), axis=1) if t.size else np.zeros(0, dtype=bool)
+    for name in ("length_planned_m", "length_measured_m", "tension_planned_N", "tension_measured_N"):
+        a = np.asarray(getattr(log, name), dtype=float)
+        running &= np.all(np.isfinite(a), axis=1) if a.size else np.zeros(0, dtype=bool)
 
+    def rows(name: str) -> np.ndarray:
+        return np.asarray(getattr(log, name), dtype=float)[running]
 
-def _on_plan_time(plan: Plan, t_s: np.ndarray, y: np.ndarray) -> np.ndarray:
-    return np.column_stack([np.interp(t_s, plan.t_s, y[:, i]) for i in range(y.shape[1])])
-
-
-def trace_from_log(log: object, plan: Plan, path: Path) -> ExecutionTrace:
-    """An ExecutionTrace from what read_execution_log returns; missing planned values come from the plan itself
-    (interpolated onto the log's times). InputError naming the missing field."""
-    def need(*names: str) -> np.ndarray:
-        v = _get(log, *names)
-        if v is None:
-            raise InputError(f"{path}: the execution log has no {names[0]}")
-        return np.asarray(v, dtype=float)
-
-    t = need("t_s").reshape(-1)
-    n = plan.robot.n_cables
-    measured_len = need("measured_length_m", "length_m", "encoder_length_m").reshape(t.size, -1)
-    measured_t = need("measured_tension_N", "tension_N", "load_cell_N", "loadcell_N").reshape(t.size, -1)
-    if measured_len.shape[1] != n or measured_t.shape[1] != n:
-        raise InputError(f"{path}: the execution log has {measured_len.shape[1]} cables, the plan {n}")
-    planned_len = _get(log, "planned_length_m", "setpoint_length_m")
-    planned_len = (np.asarray(planned_len, dtype=float).reshape(t.size, n) if planned_len is not None
-                   else _on_plan_time(plan, t, plan.length_m))
-    planned_t = _get(log, "planned_tension_N", "feedforward_tension_N")
-    planned_t = (np.asarray(planned_t, dtype=float).reshape(t.size, n) if planned_t is not None
-                 else _on_plan_time(plan, t, plan.tension_anchor_N))
-    latency = _get(log, "latency_s", "cycle_latency_s")
-    latency = np.asarray(latency, dtype=float).reshape(-1) if latency is not None else np.full(t.size, np.nan)
-    if latency.size != t.size:
-        latency = np.full(t.size, np.nan)
-    events = tuple(str(e) for e in (_get(log, "events", "faults") or ()))
-    underruns = _get(log, "underruns")
-    return ExecutionTrace(cable_names=plan.robot.cable_names, t_s=t, planned_length_m=planned_len,
-                          measured_length_m=measured_len, planned_tension_N=planned_t, measured_tension_N=measured_t,
-                          latency_s=latency, events=events, underruns=None if underruns is None else int(underruns))
+    events = tuple(f"{e.get('level', '')} {e.get('plc', '')}: {e.get('text', '')}".replace(" :", ":").strip()
+                   for e in log.events)
+    summary = log.summary or {}
+    underruns = summary.get("underruns")
+    if underruns is None and np.asarray(log.underruns).size:
+        underruns = int(np.asarray(log.underruns)[-1].sum())
+    return ExecutionTrace(cable_names=names, t_s=t[running], planned_length_m=rows("length_planned_m"),
+                          measured_length_m=rows("length_measured_m"), planned_tension_N=rows("tension_planned_N"),
+                          measured_tension_N=rows("tension_measured_N"),
+                          latency_s=np.asarray(log.latency_s, dtype=float)[running], events=events,
+                          underruns=None if underruns is None else int(underruns),
+                          outcome=summary.get("outcome"), message=str(summary.get("message", "") or ""))
 
 
 def load_execution(path: Path, plan: Plan) -> tuple[ExecutionTrace | None, str]:
-    """The trace of OUTDIR/execute.mcap, or (None, why not) when the log cannot be read by this build."""
+    """The trace of OUTDIR/execute.mcap, or (None, why not) when this build cannot read execution logs."""
     try:
         from ..rig import read_execution_log
     except ImportError:

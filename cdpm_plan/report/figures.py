@@ -370,8 +370,8 @@ def _execution_pairs(trace: ExecutionTrace, planned: np.ndarray, measured: np.nd
         axes = np.atleast_2d(fig.subplots(rows, 2, sharex=True, squeeze=False))
         for i, name in enumerate(trace.cable_names):
             ax = axes[i // 2, i % 2]
-            tp, yp = envelope(trace.t_s, planned[:, i])
-            tm, ym = envelope(trace.t_s, measured[:, i])
+            tp, yp = envelope(trace.t_s[:, i], planned[:, i])
+            tm, ym = envelope(trace.t_s[:, i], measured[:, i])
             ax.plot(tm, ym, color=cable_color(i), lw=1.2, label=f"{name} measured")
             ax.plot(tp, yp, color="k", ls="--", lw=0.9, label=f"{name} planned")
             ax.set_ylabel(ylabel)
@@ -379,7 +379,7 @@ def _execution_pairs(trace: ExecutionTrace, planned: np.ndarray, measured: np.nd
         for j in range(n, rows * 2):
             axes[j // 2, j % 2].set_visible(False)
         for ax in axes[-1]:
-            ax.set_xlabel("time (s)")
+            ax.set_xlabel("plan time (s)")
         fig.suptitle(title)
     return fig
 
@@ -392,14 +392,14 @@ def execution_latency(trace: ExecutionTrace):
         fig = _figure(3.8)
         ax1, ax2 = fig.subplots(1, 2, width_ratios=(2, 1))
         if lat.size:
-            t, y = envelope(trace.t_s[ok], lat)
+            t, y = envelope(trace.cycle_t_s[ok], lat)
             ax1.plot(t, y, color="#1f3b73", lw=0.8)
             ax2.hist(lat, bins=60, color="#1f3b73")
             for q, ls in ((50, "-"), (99, "--")):
                 v = float(np.percentile(lat, q))
                 ax2.axvline(v, color="#c0392b", ls=ls, label=f"p{q} {v:.3g} ms")
             ax2.legend(loc="upper right")
-        ax1.set_xlabel("time (s)")
+        ax1.set_xlabel("plan time (s)")
         ax1.set_ylabel("cycle latency (ms)")
         ax2.set_xlabel("cycle latency (ms)")
         ax2.set_ylabel("cycles")

@@ -16,21 +16,21 @@ import numpy as np
 from ..errors import InputError
 from ..result import InputFile, Plan, PlanOptions
 
-SIMULATED_COLUMNS = ("xs_m", "ys_m", "zs_m")
+SIMULATED_COLUMNS = ("xs_m", "ys_m", "zs_m", "alphas_rad", "betas_rad", "gammas_rad")
 
 
 @dataclass(frozen=True)
 class PlanRun:
-    """A plan folder: the Plan, its plan.json content, and the optional simulated positions.
-
-    simulated_m (N, 3) the truth simulator's platform position (m), NaN where not verified; None when platform.csv
-    has no `xs_m, ys_m, zs_m` columns.
-    """
+    """A plan folder: the Plan (with sim_pose when platform.csv has the simulated pose) and plan.json's content."""
 
     folder: Path
     plan: Plan
     summary: dict
-    simulated_m: np.ndarray | None
+
+    @property
+    def simulated_m(self) -> np.ndarray | None:
+        """(N, 3) the truth simulator's platform position (m), NaN where not verified; None when not written."""
+        return None if self.plan.sim_pose is None else self.plan.sim_pose[:, :3]
 
 
 def _read_table(path: Path, wanted: tuple[str, ...]) -> dict[str, np.ndarray]:
@@ -78,9 +78,9 @@ def _plan_header(path: Path) -> tuple[dict, dict]:
     return meta, attachments
 
 
-def _plan_from_tables(folder: Path, meta: dict, attachments: dict) -> tuple[Plan, np.ndarray | None] | None:
-    """The Plan with arrays from the CSV tables, and the simulated positions (N, 3) when platform.csv has them;
-    None when a table is missing."""
+def _plan_from_tables(folder: Path, meta: dict, attachments: dict) -> Plan | None:
+    """The Plan with arrays from the CSV tables (sim_pose from the columns xs_m ... gammas_rad, or xs_m, ys_m, zs_m
+    alone, when present); None when a table is missing."""
     import yaml
 
     from ..description import robot_from_document, trajectory_from_document
@@ -128,16 +128,17 @@ def _plan_from_tables(folder: Path, meta: dict, attachments: dict) -> tuple[Plan
         wall_s = float(meta.get("wall_s", "0") or 0)
     except (ValueError, TypeError) as err:
         raise InputError(f"{mcap_path}: corrupt `cdpm.plan` metadata ({err})") from err
-    plan = Plan(robot=robot, trajectory=traj, options=options, t_s=plat["t_s"],
+    sim_pose = None
+    if all(c in plat for c in SIMULATED_COLUMNS[:3]):
+        sim_pose = np.column_stack([plat[c] if c in plat else np.full(n_s, np.nan) for c in SIMULATED_COLUMNS])
+    return Plan(robot=robot, trajectory=traj, options=options, t_s=plat["t_s"],
                 pose=np.column_stack([plat[k] for k in pose_names]),
                 vel=vel, acc=np.full((n_s, 6), np.nan), length_m=per_cable["L_m"], chord_m=per_cable["D_m"],
                 tx_N=per_cable["Tx_N"], tz_N=per_cable["Tz_N"], tension_platform_N=per_cable["Tplat_N"],
                 tension_anchor_N=per_cable["Tanchor_N"], winch_rad=winch_rad, winch_counts=counts,
                 err_mm=plat["err_mm"], waypoint_times_s=waypoint_times, inputs=inputs,
-                versions={k[len("version."):]: v for k, v in meta.items() if k.startswith("version.")}, wall_s=wall_s)
-    simulated = (np.column_stack([plat[c] for c in SIMULATED_COLUMNS])
-                 if all(c in plat for c in SIMULATED_COLUMNS) else None)
-    return plan, simulated
+                versions={k[len("version."):]: v for k, v in meta.items() if k.startswith("version.")}, wall_s=wall_s,
+                sim_pose=sim_pose)
 
 
 def read_plan_folder(folder: str | Path) -> PlanRun:
@@ -152,8 +153,7 @@ def read_plan_folder(folder: str | Path) -> PlanRun:
     if not mcap_path.is_file():
         raise InputError(f"{folder}: no plan.mcap here; not a plan folder (write one with `cdpm plan`)")
     meta, attachments = _plan_header(mcap_path)
-    from_tables = _plan_from_tables(folder, meta, attachments)
-    plan, simulated = from_tables if from_tables is not None else (read_plan_mcap(mcap_path), None)
+    plan = _plan_from_tables(folder, meta, attachments) or read_plan_mcap(mcap_path)
     json_path = folder / "plan.json"
     if json_path.is_file():
         try:
@@ -164,4 +164,4 @@ def read_plan_folder(folder: str | Path) -> PlanRun:
             raise InputError(f"{json_path}: not a JSON object")
     else:
         summary = plan_summary(plan)
-    return PlanRun(folder=folder, plan=plan, summary=summary, simulated_m=simulated)
+    return PlanRun(folder=folder, plan=plan, summary=summary)

@@ -72,9 +72,12 @@ def test_margins_at_both_cable_ends():
 def test_static_pose_table_needs_matching_waypoint_times():
     plan = make_plan(rate_hz=5.0)
     assert analysis.is_static_pose_plan(plan)
-    assert analysis.static_pose_table(replace(plan, waypoint_times_s=np.array([1.0])), None) is None
-    rows = analysis.static_pose_table(plan, None)
+    assert analysis.static_pose_table(replace(plan, waypoint_times_s=np.array([1.0]))) is None
+    rows = analysis.static_pose_table(replace(plan, sim_pose=None))
     assert len(rows) == 10 and all(np.isnan(r.simulated_m).all() for r in rows)
+    from cdpm_plan.report.build import _pose_table
+
+    assert "xs_m, ys_m, zs_m" in _pose_table(rows, False)      # says why the simulated positions are missing
     # the error shown is that of a verified sample within the dwell, the largest over the dwell bounds it
     for r in rows:
         assert np.isfinite(r.err_mm) and r.err_mm <= r.max_err_mm

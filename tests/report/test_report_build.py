@@ -6,7 +6,6 @@ import base64
 import re
 import struct
 import sys
-import types
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +19,7 @@ from cdpm_plan.io.tables import read_table
 from cdpm_plan.io.write import write_plan_outputs
 from cdpm_plan.report import build_report
 from cdpm_plan.report.load import read_plan_folder
-from report_synthetic import add_simulated_columns, make_plan
+from report_synthetic import make_plan
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -88,7 +87,10 @@ def test_report_of_a_static_pose_plan(static_dir, static_plan):
     # a static-pose plan gets the paper's Table 2, with the desired positions of the paper's P1 and P10
     assert "Table 2" in text
     assert "(0.22, -0.45, 1.43)" in text and "(0.67, 0.52, 2.02)" in text
-    assert "xs_m, ys_m, zs_m" in text       # says why the simulated positions are missing
+    # simulated = desired + err along the synthetic plan's direction (2, -1, 2)/3, at a verified dwell sample
+    e1 = static_plan.err_mm[np.isfinite(static_plan.err_mm)]
+    assert "xs_m, ys_m, zs_m" not in text
+    assert "simulated position (m)" in text and e1.size
 
 
 def test_folder_reader_agrees_with_the_mcap_reader(static_dir, static_plan):
@@ -101,11 +103,12 @@ def test_folder_reader_agrees_with_the_mcap_reader(static_dir, static_plan):
     np.testing.assert_array_equal(np.isnan(run.plan.err_mm), np.isnan(static_plan.err_mm))
     np.testing.assert_allclose(run.plan.waypoint_times_s, static_plan.waypoint_times_s)
     assert run.plan.options.cable_model == "exact" and run.summary["samples"] == static_plan.n_samples
-    assert run.simulated_m is None
+    np.testing.assert_allclose(run.simulated_m, static_plan.sim_pose[:, :3], atol=2e-9)   # NaN where not verified
+    np.testing.assert_allclose(run.plan.sim_pose, back.sim_pose, atol=2e-9)
 
 
 def test_simulated_positions_fill_the_static_pose_table(tmp_path, static_plan):
-    """With xs_m, ys_m, zs_m in platform.csv the table shows simulated = desired + the planted offset, and the
+    """With the simulated pose in platform.csv the table shows simulated = desired + the planted offset, and the
     error at that sample."""
     out = tmp_path / "with_sim"
     rng = np.random.default_rng(8)
@@ -116,16 +119,19 @@ def test_simulated_positions_fill_the_static_pose_table(tmp_path, static_plan):
     for k, (w, t_k) in enumerate(zip(static_plan.trajectory.waypoints, static_plan.waypoint_times_s)):
         sel = (static_plan.t_s >= t_k - 1e-9) & (static_plan.t_s <= t_k + w.dwell_s + 1e-9)
         offset[sel] = wp_offset[k]
-    err = np.where(np.isfinite(static_plan.err_mm), np.linalg.norm(offset, axis=1) * 1e3, np.nan)
+    verified = np.isfinite(static_plan.err_mm)
+    err = np.where(verified, np.linalg.norm(offset, axis=1) * 1e3, np.nan)
+    sim = static_plan.pose.copy()
+    sim[:, :3] += offset
+    sim[~verified] = np.nan
     from dataclasses import replace
 
-    write_plan_outputs(replace(static_plan, err_mm=err), out)
-    add_simulated_columns(out, offset)
+    write_plan_outputs(replace(static_plan, err_mm=err, sim_pose=sim), out)
     from cdpm_plan.report.analysis import static_pose_table
     from cdpm_plan.report.build import _pose_table
 
     run = read_plan_folder(out)
-    rows = static_pose_table(run.plan, run.simulated_m)
+    rows = static_pose_table(run.plan)
     assert len(rows) == 10                                       # P1..P10 dwell; the return home does not
     paper_p = [(0.22, -0.45, 1.43), (-0.13, 1.42, 0.68), (-0.29, -0.25, 1.52)]
     for k, p in enumerate(paper_p):
@@ -185,38 +191,81 @@ def test_compare_two_plans_from_the_cli(sim_dirs):
     assert (a_dir / "report.html").is_file()
 
 
-def test_execution_section_from_the_log_reader(tmp_path, monkeypatch):
-    """execute.mcap in OUTDIR adds planned-against-measured figures; the rig's reader is stood in for by a module
-    returning the documented fields (measured = planned + known offsets)."""
+FAST = dict(plc_timeout_s=0.3, watchdog_ms=250, connect_timeout_s=1.0, io_timeout_s=0.5, state_timeout_s=1.5,
+            finish_timeout_s=2.0, flush_every_s=0.2)
+
+
+def test_execution_on_the_emulated_rig_is_reported(tmp_path):
+    """A 1 s plan streamed to the emulated rig (4 snap7 servers on 127.0.0.1) by the rig module: the report of
+    OUTDIR with its execute.mcap shows planned against measured, with the numbers of the log itself."""
+    from cdpm_plan.rig import execute, read_execution_log
+    from cdpm_plan.rig.setpoints import setpoints_from_lengths
+    from cdpm_plan.rig.stream import StreamOptions
+
+    plan = make_plan(n_samples=101, rate_hz=100.0, radius_m=0.02, verify_every=5)
     out = tmp_path / "run"
-    static_plan = make_plan(rate_hz=10.0)
-    write_plan_outputs(static_plan, out)
-    (out / "execute.mcap").write_bytes(b"log")
-    t = static_plan.t_s[::5]
-    planned_L = static_plan.length_m[::5]
-    planned_T = static_plan.tension_anchor_N[::5]
-    dl = np.linspace(-2e-3, 2e-3, 8)       # m
-    dT = np.linspace(-4.0, 4.0, 8)         # N
-    rng = np.random.default_rng(1)
-    latency = rng.gamma(4.0, 0.5e-3, t.size)
-    log = {"t_s": t, "measured_length_m": planned_L + dl, "measured_tension_N": planned_T + dT,
-           "latency_s": latency, "events": ["stop: end of plan"], "underruns": 0}
-    fake = types.ModuleType("cdpm_plan.rig")
-    fake.read_execution_log = lambda path: log
-    monkeypatch.setitem(sys.modules, "cdpm_plan.rig", fake)
+    write_plan_outputs(plan, out)
+    sp = setpoints_from_lengths(plan.robot, plan.t_s, plan.length_m, plan.tension_anchor_N, 100.0)
+    res = execute(plan.robot, sp, "sim", out / "execute.mcap", options=StreamOptions(**FAST))
+    assert res.underruns == 0
     text = build_report(out).read_text()
     assert_self_contained(text)
     for name in ("execution_tensions", "execution_lengths", "execution_latency"):
         assert_valid_png(out / "figures" / f"{name}.png")
-    # planned values interpolated from the plan at the log's own times are the plan's: the offsets come back
+    log = read_execution_log(out / "execute.mcap")
+    run = np.all(np.isfinite(log.t_s), axis=1)
+    dl = np.abs(log.length_measured_m[run] - log.length_planned_m[run]).max(axis=0) * 1e3
+    dT = np.abs(log.tension_measured_N[run] - log.tension_planned_N[run]).max(axis=0)
     for i in range(8):
-        assert f"<td>{abs(dl[i]) * 1e3:.3f}</td><td>{abs(dT[i]):.3f}</td>" in text
-    p50, p99 = np.percentile(latency * 1e3, [50, 99])
-    assert f"{p50:.3g} / {p99:.3g} / {latency.max() * 1e3:.3g} ms" in text
-    assert "stop: end of plan" in text
+        assert f"<td>{dl[i]:.3f}</td><td>{dT[i]:.3f}</td>" in text, i
+    assert "outcome</td><td>done" in text and "buffer underruns</td><td>0" in text
+
+
+def test_execution_trace_from_a_written_log(tmp_path, static_plan):
+    """A log written through the rig's writer with known offsets: the trace keeps only the cycles where every PLC
+    executes the plan, and the tracking statistics return the offsets."""
+    from cdpm_plan.report.execution import trace_from_log, tracking_stats
+    from cdpm_plan.rig.log import ExecutionLogWriter, read_execution_log
+
+    n, plcs = 8, ["plc1", "plc2", "plc3", "plc4"]
+    path = tmp_path / "execute.mcap"
+    w = ExecutionLogWriter(path, {"cable_names": list(static_plan.robot.cable_names), "plc_names": plcs})
+    dl = np.linspace(-2e-3, 2e-3, n)
+    dT = np.linspace(-4.0, 4.0, n)
+    latency = np.linspace(1e-3, 3e-3, 40)
+    for c in range(42):
+        k = c - 2                                        # two cycles before the start: no sample yet
+        started = k >= 0
+        L = static_plan.length_m[max(k, 0)]
+        T = static_plan.tension_anchor_N[max(k, 0)]
+        w.write("/rig/cycle", {
+            "cycle": c, "wall_s": 0.01 * c, "latency_s": latency[k] if started else 0.5, "lateness_s": 0.0,
+            "heartbeat": c, "plc_state": ["RUN"] * 4, "plc_fault": [0] * 4, "plc_sample": [k] * 4,
+            "plc_latency_s": [1e-3] * 4, "buffer_samples": [50] * 4, "heartbeat_echo": [c] * 4,
+            "underruns": [0] * 4, "skew_s": [0.0] * 4, "sample": [k] * n,
+            "t_s": [static_plan.t_s[k] if started else None] * n,
+            "length_planned_m": L, "length_measured_m": L + dl, "counts_planned": [0] * n,
+            "counts_measured": [0] * n, "tension_planned_N": T, "tension_measured_N": T + dT})
+    w.write("/rig/event", {"wall_s": 0.5, "level": "info", "plc": "plc1", "text": "done"})
+    w.write("/rig/summary", {"outcome": "done", "message": "", "cycles": 42, "samples": 40, "duration_s": 0.4,
+                             "underruns": 0, "latency_p50_s": 2e-3, "latency_p99_s": 3e-3, "latency_max_s": 3e-3})
+    w.close()
+    trace = trace_from_log(read_execution_log(path), static_plan, path)
+    assert trace.t_s.shape == (40, 8) and trace.outcome == "done" and trace.underruns == 0
+    np.testing.assert_allclose(trace.cycle_t_s, static_plan.t_s[:40])
+    st = tracking_stats(trace)
+    np.testing.assert_allclose(list(st["length_mm"].values()), np.abs(dl) * 1e3, atol=1e-9)
+    np.testing.assert_allclose(list(st["tension_N"].values()), np.abs(dT), atol=1e-9)
+    assert st["latency_ms"]["max"] == pytest.approx(3.0) and st["latency_ms"]["p50"] == pytest.approx(2.0)
+    assert trace.events == ("info plc1: done",)
+    other = make_plan("cogiro_sim.yaml", "paper_sim.yaml", rate_hz=2.0)
+    if other.robot.cable_names != static_plan.robot.cable_names:
+        with pytest.raises(InputError, match="are not the plan's"):
+            trace_from_log(read_execution_log(path), other, path)
 
 
 def test_execution_log_without_reader_is_a_note(tmp_path, monkeypatch, static_plan):
+    """A build without the rig module still reports the plan, and says why the execution is missing."""
     from cdpm_plan.report.execution import load_execution
 
     monkeypatch.setitem(sys.modules, "cdpm_plan.rig", None)     # import fails
