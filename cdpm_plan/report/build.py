@@ -136,9 +136,11 @@ def _plan_sections(run: PlanRun, info: dict, figs: _Figures) -> list:
                     "Path of the platform in the frame, with the platform box and every cable at a few instants "
                     "(the first instant drawn solid). Dots: the anchors.")
     body += figs.add("top_view", figures.top_view(plan, samples), "The same seen from above (x–y plane).")
-    if samples.size:
-        body += figs.add("cable_sag", figures.cable_sag(plan, int(samples[0])),
-                         "Each cable's distance below its straight chord, at the first instant drawn.")
+    if plan.n_samples:
+        k = int(np.argmax(np.max(plan.adjusting_m, axis=1)))
+        body += figs.add("cable_sag", figures.cable_sag(plan, k),
+                         "Each cable's distance below its straight chord, at the sample where a cable's adjusting "
+                         "length d = L − D is largest.")
     sections.append(("path", "Path", body))
     sections.append(("motion", "Platform motion", figs.add(
         "pose_velocity", figures.pose_velocity(plan),

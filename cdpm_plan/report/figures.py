@@ -20,7 +20,7 @@ PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e
            "#bcbd22", "#17becf")
 LIMIT_COLOR = "#000000"
 PATH_COLOR = "#333333"
-FRAME_COLOR = "#9a9a9a"
+FRAME_COLOR = "#6f6f6f"
 STYLE = {"font.size": 10, "axes.titlesize": 11, "axes.labelsize": 10, "legend.fontsize": 9,
          "axes.grid": True, "grid.alpha": 0.3, "lines.linewidth": 1.3}
 WIDTH_IN = 11.0
@@ -162,8 +162,8 @@ def path_3d(plan: Plan, samples: np.ndarray | None = None):
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_zlabel("z (m)")
-        what = "cables as elastic catenaries" if sagging else "cables as straight chords: no cable model in this build"
-        ax.set_title(f"Path, platform and cables ({what}) at t = "
+        what = "elastic catenaries" if sagging else "straight chords: no cable model in this build"
+        ax.set_title(f"Path; platform and cables ({what}) at t = "
                      + ", ".join(f"{plan.t_s[k]:.1f}" for k in samples) + " s")
         from matplotlib.lines import Line2D
 
@@ -344,7 +344,7 @@ def cable_sag(plan: Plan, sample: int):
         ax.set_ylabel("sag below the chord (mm)")
         ax.set_title(f"Cable shapes at t = {plan.t_s[sample]:.2f} s"
                      + ("" if sagging else " (straight chords: cable model not available)"))
-        ax.legend(loc="upper right", ncols=min(plan.robot.n_cables, 8))
+        _legend_right(ax)
     return fig
 
 
