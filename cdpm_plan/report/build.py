@@ -137,10 +137,13 @@ def _plan_sections(run: PlanRun, info: dict, figs: _Figures) -> list:
                     "(the first instant drawn solid). Dots: the anchors.")
     body += figs.add("top_view", figures.top_view(plan, samples), "The same seen from above (x–y plane).")
     if plan.n_samples:
-        k = int(np.argmax(np.max(plan.adjusting_m, axis=1)))
+        # mid-span sag of a shallow cable ~ w D^2 / (8 Tx): draw the sample where it is largest
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sag = plan.robot.weight_per_length_Npm * plan.chord_m**2 / (8.0 * plan.tx_N)
+        k = int(np.argmax(np.nanmax(np.where(np.isfinite(sag), sag, -np.inf), axis=1)))
         body += figs.add("cable_sag", figures.cable_sag(plan, k),
-                         "Each cable's distance below its straight chord, at the sample where a cable's adjusting "
-                         "length d = L − D is largest.")
+                         "Each cable's distance below its straight chord, at the sample where the largest sag "
+                         "(about w·D²/(8·Tx)) is expected.")
     sections.append(("path", "Path", body))
     sections.append(("motion", "Platform motion", figs.add(
         "pose_velocity", figures.pose_velocity(plan),
