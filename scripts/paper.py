@@ -16,7 +16,6 @@ sys.path.insert(0, str(ROOT))
 
 from cdpm_plan.description import load_robot, load_trajectory  # noqa: E402
 from cdpm_plan.errors import CdpmError  # noqa: E402
-from cdpm_plan.io.scene import cable_curves  # noqa: E402
 from cdpm_plan.io.write import write_plan_outputs  # noqa: E402
 from cdpm_plan.plan import plan  # noqa: E402
 from cdpm_plan.result import PlanOptions  # noqa: E402
@@ -29,7 +28,7 @@ def run(robot: str, path: str, model: str, out: Path):
     r = load_robot(ROOT / "robots" / f"{robot}.yaml")
     s = load_trajectory(ROOT / "trajectories" / f"{path}.yaml")
     p = plan(r, s, PlanOptions(cable_model=model, verify_every=10))
-    write_plan_outputs(p, out / f"{robot}-{path}-{model}", force=True, curves=cable_curves)
+    write_plan_outputs(p, out / f"{robot}-{path}-{model}", force=True)
     return p
 
 

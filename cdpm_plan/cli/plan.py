@@ -36,7 +36,6 @@ def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, 
     from ..plan import plan as run_plan
     from ..result import PlanOptions
     from .progress import Progress
-    from ..io.scene import cable_curves
 
     robot = load_robot(robot_file)
     spec = load_trajectory(path_file)
@@ -48,7 +47,7 @@ def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, 
     try:
         result = run_plan(robot, spec, options, progress=bar)
         bar("writing outputs", 0.5)
-        summary = write_plan_outputs(result, target, force=force, curves=cable_curves)
+        summary = write_plan_outputs(result, target, force=force)
     finally:
         bar.close()
     click.echo(format_summary(summary, target))

@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Callable
-
 import numpy as np
 
 from ..errors import InputError
@@ -119,71 +117,78 @@ def _cable_messages(plan: Plan) -> list[bytes]:
     return _split(template * plan.n_samples % tuple(values.ravel().tolist()))
 
 
-def _quaternion(angles: np.ndarray) -> dict:
-    """Unit quaternion of R = Rz(a) Ry(b) Rx(g)."""
-    a, b, g = (0.5 * float(v) for v in angles)
-    ca, sa, cb, sb, cg, sg = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(g), np.sin(g)
-    return {"w": ca * cb * cg + sa * sb * sg, "x": ca * cb * sg - sa * sb * cg,
-            "y": ca * sb * cg + sa * cb * sg, "z": sa * cb * cg - ca * sb * sg}
+def _quaternions(angles: np.ndarray) -> np.ndarray:
+    """Unit quaternions (..., 4) as (x, y, z, w) of R = Rz(a) Ry(b) Rx(g) for angles (..., 3)."""
+    h = 0.5 * np.asarray(angles, dtype=float)
+    ca, sa = np.cos(h[..., 0]), np.sin(h[..., 0])
+    cb, sb = np.cos(h[..., 1]), np.sin(h[..., 1])
+    cg, sg = np.cos(h[..., 2]), np.sin(h[..., 2])
+    return np.stack([ca * cb * sg - sa * sb * cg, ca * sb * cg + sa * cb * sg, sa * cb * cg - ca * sb * sg,
+                     ca * cb * cg + sa * sb * sg], axis=-1)
 
 
-def _p(v) -> dict:
-    return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
+def _vec(v) -> str:
+    return '{"x":%s,"y":%s,"z":%s}' % tuple(v)
 
 
-_IDENTITY = {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
+_IDENTITY = '{"position":{"x":0,"y":0,"z":0},"orientation":{"x":0,"y":0,"z":0,"w":1}}'
+_EMPTY = '"metadata":[],"arrows":[],"spheres":[],"cylinders":[],"triangles":[],"texts":[],"models":[]'
 
 
-def _entity(t_ns: int, ident: str, cubes=(), lines=()) -> dict:
-    return {"timestamp": {"sec": int(t_ns // 10**9), "nsec": int(t_ns % 10**9)}, "frame_id": "world", "id": ident,
-            "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": False, "metadata": [], "arrows": [],
-            "cubes": list(cubes), "spheres": [], "cylinders": [], "lines": list(lines), "triangles": [],
-            "texts": [], "models": []}
+def _entity(ident: str, cubes: str, lines: str) -> str:
+    """One foxglove.SceneEntity as JSON text with %-placeholders for its timestamp (sec, nsec)."""
+    return ('{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"world","id":"' + ident + '","lifetime":{"sec":0,"nsec":0},'
+            '"frame_locked":false,' + _EMPTY + ',"cubes":[' + cubes + '],"lines":[' + lines + ']}')
 
 
-def _frame_lines(plan: Plan) -> dict:
+def _line(kind: int, points: str, rgba: tuple[float, float, float, float]) -> str:
+    return ('{"type":%d,"pose":%s,"thickness":2.0,"scale_invariant":true,"points":[%s],'
+            '"color":{"r":%g,"g":%g,"b":%g,"a":%g},"colors":[],"indices":[]}' % (kind, _IDENTITY, points, *rgba))
+
+
+def _frame_line(plan: Plan) -> str:
     lo, hi = np.array(plan.robot.frame_min_m), np.array(plan.robot.frame_max_m)
     corners = np.array([[x, y, z] for z in (lo[2], hi[2]) for y in (lo[1], hi[1]) for x in (lo[0], hi[0])])
     edges = [0, 1, 1, 3, 3, 2, 2, 0, 4, 5, 5, 7, 7, 6, 6, 4, 0, 4, 1, 5, 2, 6, 3, 7]
-    return {"type": 2, "pose": _IDENTITY, "thickness": 2.0, "scale_invariant": True,
-            "points": [_p(corners[k]) for k in edges], "color": {"r": 0.6, "g": 0.6, "b": 0.6, "a": 1.0},
-            "colors": [], "indices": []}
+    return _line(2, ",".join(_vec("%r" % float(c) for c in corners[k]) for k in edges), (0.6, 0.6, 0.6, 1.0))
 
 
-CurveFn = Callable[[Plan, int], np.ndarray]
-
-
-def _scene_messages(plan: Plan, curves: CurveFn | None) -> tuple[np.ndarray, list[bytes]]:
-    """Scene updates at <= SCENE_RATE_HZ; curves(plan, k) gives (n_cables, n_points, 3) world points at sample k."""
+def scene_samples(plan: Plan) -> np.ndarray:
+    """Indices of the samples drawn in /scene: at most SCENE_RATE_HZ, and the last one."""
     if plan.n_samples == 0:
-        return np.zeros(0, dtype=np.int64), []
-    step = max(1, int(round((1.0 / SCENE_RATE_HZ) / max(np.median(np.diff(plan.t_s)), 1e-9)))) \
-        if plan.n_samples > 1 else 1
-    idx = np.unique(np.append(np.arange(0, plan.n_samples, step), plan.n_samples - 1))
-    size = plan.robot.platform.size_m
-    frame = _frame_lines(plan)
-    out = []
-    for k in idx:
-        t_ns = int(_ns(plan.t_s[k]))
-        pose = plan.pose[k]
-        platform = {"pose": {"position": _p(pose[:3]), "orientation": _quaternion(pose[3:])},
-                    "size": _p(size), "color": {"r": 0.2, "g": 0.4, "b": 0.9, "a": 0.8}}
-        lines = [frame]
-        if curves is not None:
-            pts = curves(plan, int(k))
-            for i in range(plan.robot.n_cables):
-                lines.append({"type": 0, "pose": _IDENTITY, "thickness": 2.0, "scale_invariant": True,
-                              "points": [_p(q) for q in pts[i]], "color": {"r": 0.9, "g": 0.3, "b": 0.1, "a": 1.0},
-                              "colors": [], "indices": []})
-        update = {"deletions": [], "entities": [_entity(t_ns, "frame", lines=[lines[0]]),
-                                                _entity(t_ns, "platform", cubes=[platform]),
-                                                _entity(t_ns, "cables", lines=lines[1:])]}
-        out.append(json.dumps(update, separators=(",", ":")).encode())
-    return _ns(plan.t_s[idx]), out
+        return np.zeros(0, dtype=np.int64)
+    dt = float(np.median(np.diff(plan.t_s))) if plan.n_samples > 1 else 1.0
+    step = max(1, int(round(1.0 / (SCENE_RATE_HZ * max(dt, 1e-9)))))
+    return np.unique(np.append(np.arange(0, plan.n_samples, step), plan.n_samples - 1))
 
 
-def write_plan_mcap(plan: Plan, path: Path, robot_yaml: bytes, trajectory_yaml: bytes,
-                    curves: CurveFn | None = None) -> None:
+def _scene_messages(plan: Plan) -> tuple[np.ndarray, list[bytes]]:
+    """foxglove.SceneUpdate messages: the frame, the platform box and every cable as its elastic catenary."""
+    from ..statics.geometry import cable_curves
+
+    idx = scene_samples(plan)
+    if idx.size == 0:
+        return idx, []
+    n = plan.robot.n_cables
+    pts = cable_curves(plan.robot, plan.pose[idx], plan.tx_N[idx], plan.tz_N[idx], plan.length_m[idx],
+                       CURVE_POINTS)                                           # (S, n, P, 3)
+    point = _vec(["%.6g"] * 3)
+    cable = _line(0, ",".join([point] * CURVE_POINTS), (0.9, 0.3, 0.1, 1.0))
+    platform = ('{"pose":{"position":' + _vec(["%.9g"] * 3) + ',"orientation":{"x":%.9g,"y":%.9g,"z":%.9g,'
+                '"w":%.9g}},"size":' + _vec("%r" % float(v) for v in plan.robot.platform.size_m)
+                + ',"color":{"r":0.2,"g":0.4,"b":0.9,"a":0.8}}')
+    template = ('{"deletions":[],"entities":[' + _entity("frame", "", _frame_line(plan)) + ","
+                + _entity("platform", platform, "") + "," + _entity("cables", "", ",".join([cable] * n)) + "]}"
+                + _SEP)
+    t_ns = _ns(plan.t_s[idx])
+    sec, nsec = t_ns // 10**9, t_ns % 10**9
+    stamp = np.column_stack([sec, nsec])
+    values = np.column_stack([stamp, stamp, plan.pose[idx, :3], _quaternions(plan.pose[idx, 3:]), stamp,
+                              pts.reshape(idx.size, -1)])
+    return t_ns, _split(template * idx.size % tuple(values.ravel().tolist()))
+
+
+def write_plan_mcap(plan: Plan, path: Path, robot_yaml: bytes, trajectory_yaml: bytes) -> None:
     """Write plan.mcap (see the module docstring)."""
     from mcap.writer import CompressionType, Writer
 
@@ -201,7 +206,7 @@ def write_plan_mcap(plan: Plan, path: Path, robot_yaml: bytes, trajectory_yaml: 
             ch = channels[topic]
             for seq, (m, t) in enumerate(zip(msgs, times.tolist())):
                 w.add_message(channel_id=ch, log_time=t, data=m, publish_time=t, sequence=seq)
-        scene_t, scene_msgs = _scene_messages(plan, curves)
+        scene_t, scene_msgs = _scene_messages(plan)
         for seq, (m, t) in enumerate(zip(scene_msgs, scene_t.tolist())):
             w.add_message(channel_id=channels["/scene"], log_time=t, data=m, publish_time=t, sequence=seq)
         w.add_attachment(create_time=0, log_time=0, name="robot.yaml", media_type="application/yaml",

@@ -6,7 +6,7 @@ import numpy as np
 from ..conventions import rotation_matrix
 from ..errors import CdpmError
 from ..result import Plan
-from ..statics.geometry import cable_geometry
+from ..statics.geometry import cable_curves as geometry_curves, cable_geometry
 
 # corner pairs of a box whose corners are numbered by bits (x, y, z) -> 0..7
 BOX_EDGES = ((0, 1), (2, 3), (4, 5), (6, 7), (0, 2), (1, 3), (4, 6), (5, 7), (0, 4), (1, 5), (2, 6), (3, 7))
@@ -27,35 +27,20 @@ def platform_corners(plan: Plan, samples: np.ndarray) -> np.ndarray:
     return pose[:, None, :3] + np.einsum("sij,cj->sci", rot, local)
 
 
-def _catenary_curve():
-    """The cable model's curve function, or None while cdpm_plan.cable is not part of this build."""
-    try:
-        from ..cable.catenary import curve
-    except ImportError:
-        return None
-    return curve
-
-
 def cable_curves(plan: Plan, samples: np.ndarray, n_points: int = 32) -> tuple[np.ndarray, bool]:
     """Every cable at the given samples as world points (len(samples), n_cables, n_points, 3), from its attachment
     to its anchor, and whether the points follow the sagging elastic catenary (True) or are straight chords (False,
-    when the cable model is not available or fails on these numbers)."""
+    when the planned numbers have no catenary, e.g. a slack cable of an approximate model)."""
     samples = np.asarray(samples, dtype=int)
+    try:
+        world = geometry_curves(plan.robot, plan.pose[samples], plan.tx_N[samples], plan.tz_N[samples],
+                                plan.length_m[samples], n_points)
+        if np.all(np.isfinite(world)):
+            return world, True
+    except CdpmError:   # a drawing falls back to chords; the numbers stand
+        pass
     geo = cable_geometry(plan.robot, plan.pose[samples])
-    attach = geo.attach_world_m                                          # (S, n, 3)
     s = np.linspace(0.0, 1.0, n_points)
-    u = geo.span_m[..., None] * s                                        # horizontal, from B toward A
-    v = -geo.dz_m[..., None] * s                                         # height above B
-    sagging = False
-    curve = _catenary_curve()
-    if curve is not None:
-        try:
-            pts = np.asarray(curve(plan.tx_N[samples], plan.tz_N[samples], plan.length_m[samples],
-                                   plan.robot.weight_per_length_Npm, plan.robot.stiffness_N, n_points), dtype=float)
-            if pts.shape == u.shape + (2,) and np.all(np.isfinite(pts)):
-                u, v, sagging = pts[..., 0], pts[..., 1], True
-        except (CdpmError, ValueError, ArithmeticError):   # a drawing falls back to chords; the numbers stand
-            pass
-    world = attach[:, :, None, :] + u[..., None] * geo.horizontal[:, :, None, :]
-    world[..., 2] += v
-    return world, sagging
+    world = geo.attach_world_m[:, :, None, :] + (geo.span_m[..., None] * s)[..., None] * geo.horizontal[:, :, None, :]
+    world[..., 2] += -geo.dz_m[..., None] * s
+    return world, False

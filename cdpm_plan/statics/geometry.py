@@ -68,3 +68,20 @@ def cable_wrench(geometry: CableGeometry, tx_N: np.ndarray, tz_N: np.ndarray) ->
     force = f.sum(axis=1)
     moment = np.cross(geometry.arm_world_m, f).sum(axis=1)
     return np.concatenate([force, moment], axis=1)
+
+
+def cable_curves(robot: Robot, poses: np.ndarray, tx_N: np.ndarray, tz_N: np.ndarray, length_m: np.ndarray,
+                 n_points: int = 24) -> np.ndarray:
+    """Every cable drawn as its elastic catenary: world points (n_samples, n_cables, n_points, 3), m.
+
+    poses (n_samples, 6); tx_N, tz_N, length_m (n_samples, n_cables) the cable's pull on the platform and its
+    unstrained length. The curve starts at the attachment B; for an exact plan it ends at the anchor A (for an
+    approximate model's numbers, within that model's error).
+    """
+    from ..cable import catenary
+
+    geo = cable_geometry(robot, poses)
+    hz = catenary.curve(tx_N, tz_N, length_m, robot.weight_per_length_Npm, robot.stiffness_N, n_points)
+    world = geo.attach_world_m[:, :, None, :] + hz[..., 0:1] * geo.horizontal[:, :, None, :]
+    world[..., 2] += hz[..., 1]
+    return world
