@@ -11,10 +11,13 @@ This file is what `cdpm execute` streams; `read_plan_mcap` turns it back into a 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..description.robot import Robot
+from ..description.trajectory import TrajectorySpec
 from ..result import InputFile, Plan, PlanOptions
 
 PLATFORM_SCHEMA = {
@@ -232,75 +235,139 @@ def _metadata(plan: Plan) -> dict[str, str]:
     return meta
 
 
-def read_plan_mcap(path: str | Path) -> Plan:
-    """Read a plan.mcap back into a Plan (robot and trajectory rebuilt from the attachments). InputError if unusable."""
+def _parse_attachment(path: Path, attachments: dict, name: str, build, sha256: str):
+    import yaml
+
+    from ..description.load import _UniqueKeyLoader
+
+    if name not in attachments:
+        raise InputError(f"{path}: attachment {name} is missing")
+    try:
+        doc = yaml.load(attachments[name].decode("utf-8"), Loader=_UniqueKeyLoader)  # noqa: S506 - SafeLoader
+    except (yaml.YAMLError, UnicodeDecodeError) as err:
+        raise InputError(f"{path}: corrupt attachment {name} ({err})") from err
+    return build(doc, f"{path}:{name}", sha256)
+
+
+def _options(path: Path, meta: dict) -> PlanOptions:
+    try:
+        return PlanOptions(cable_model=meta["model"], objective=meta["objective"],
+                           dynamic=meta.get("wrench") == "dynamic",
+                           rate_hz=float(meta["rate_hz"]) if meta.get("rate_hz") else None,
+                           verify_every=int(meta["verify_every"]) if meta.get("verify_every") else None)
+    except (KeyError, ValueError) as err:
+        raise InputError(f"{path}: corrupt `cdpm.plan` metadata ({err})") from err
+
+
+@dataclass(frozen=True)
+class PlanHeader:
+    """What plan.mcap says about a plan besides its samples: the robot, trajectory, options and provenance."""
+
+    robot: Robot
+    trajectory: TrajectorySpec
+    options: PlanOptions
+    waypoint_times_s: np.ndarray
+    inputs: tuple[InputFile, ...]
+    versions: dict
+    wall_s: float
+
+
+def _open_error(path: Path, err: Exception) -> InputError:
+    if isinstance(err, FileNotFoundError):
+        return InputError(f"{path}: no such file")
+    return InputError(f"{path}: not a readable MCAP file ({err})")
+
+
+def _header(path: Path, meta: dict, attachments: dict) -> PlanHeader:
+    from ..description import robot_from_document, trajectory_from_document
+
+    if meta.get("format") != "cdpm.plan/1":
+        raise InputError(f"{path}: not a cdpm plan (no `cdpm.plan` metadata of format cdpm.plan/1)")
+    robot = _parse_attachment(path, attachments, "robot.yaml", robot_from_document, meta.get("robot_sha256", ""))
+    traj = _parse_attachment(path, attachments, "trajectory.yaml", trajectory_from_document,
+                             meta.get("trajectory_sha256", ""))
+    try:
+        return PlanHeader(robot=robot, trajectory=traj, options=_options(path, meta),
+                          waypoint_times_s=np.array(json.loads(meta.get("waypoint_times_s", "[]")), dtype=float),
+                          inputs=tuple(InputFile(**d) for d in json.loads(meta.get("inputs", "[]"))),
+                          versions={k[len("version."):]: v for k, v in meta.items() if k.startswith("version.")},
+                          wall_s=float(meta.get("wall_s", "0") or 0))
+    except (ValueError, TypeError) as err:
+        raise InputError(f"{path}: corrupt `cdpm.plan` metadata ({err})") from err
+
+
+def read_plan_header(path: str | Path) -> PlanHeader:
+    """The robot, trajectory, options and provenance of a plan.mcap, read without decoding its messages."""
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
-
-    from ..description import robot_from_document, trajectory_from_document
-    from ..description.load import _UniqueKeyLoader
-    import yaml
 
     path = Path(path)
     try:
         with open(path, "rb") as f:
             reader = make_reader(f)
-            meta = {}
-            for m in reader.iter_metadata():
-                if m.name == "cdpm.plan":
-                    meta = dict(m.metadata)
+            meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}.get("cdpm.plan", {})
             attachments = {a.name: a.data for a in reader.iter_attachments()}
-            plat, cab = [], []
-            for _, channel, message in reader.iter_messages(topics=["/plan/platform", "/plan/cables"]):
-                (plat if channel.topic == "/plan/platform" else cab).append(message.data)
-    except FileNotFoundError as err:
-        raise InputError(f"{path}: no such file") from err
-    except (McapError, OSError, ValueError, EOFError) as err:
-        raise InputError(f"{path}: not a readable MCAP file ({err})") from err
-    if meta.get("format") != "cdpm.plan/1":
-        raise InputError(f"{path}: not a cdpm plan (no `cdpm.plan` metadata of format cdpm.plan/1)")
-    for name in ("robot.yaml", "trajectory.yaml"):
-        if name not in attachments:
-            raise InputError(f"{path}: attachment {name} is missing")
-    robot = robot_from_document(yaml.load(attachments["robot.yaml"].decode(), Loader=_UniqueKeyLoader),  # noqa: S506
-                                f"{path}:robot.yaml", meta.get("robot_sha256", ""))
-    traj = trajectory_from_document(yaml.load(attachments["trajectory.yaml"].decode(),  # noqa: S506
-                                              Loader=_UniqueKeyLoader),
-                                    f"{path}:trajectory.yaml", meta.get("trajectory_sha256", ""))
+    except (McapError, OSError, ValueError, EOFError, KeyError) as err:
+        raise _open_error(path, err) from err
+    return _header(path, meta, attachments)
+
+
+def read_plan_mcap(path: str | Path) -> Plan:
+    """Read a plan.mcap back into a Plan (robot and trajectory rebuilt from the attachments). InputError if unusable.
+
+    Messages are read in file order (the writer wrote them in time order) and decoded as one JSON document: about
+    ten times faster than one decode per message in time order.
+    """
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+
+    path = Path(path)
     try:
-        p = [json.loads(b) for b in plat]
-        c = [json.loads(b) for b in cab]
-    except ValueError as err:
+        with open(path, "rb") as f:
+            reader = make_reader(f)
+            meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}.get("cdpm.plan", {})
+            attachments = {a.name: a.data for a in reader.iter_attachments()}
+            head = _header(path, meta, attachments)
+            plat, cab = [], []
+            for _, channel, message in reader.iter_messages(topics=["/plan/platform", "/plan/cables"],
+                                                            log_time_order=False):
+                (plat if channel.topic == "/plan/platform" else cab).append(message.data)
+    except (McapError, OSError, ValueError, EOFError, KeyError) as err:
+        raise _open_error(path, err) from err
+    robot = head.robot
+    if len(plat) != len(cab):
+        raise InputError(f"{path}: {len(plat)} platform samples but {len(cab)} cable samples")
+    try:
+        p = json.loads(b"[" + b",".join(plat) + b"]")
+        c = json.loads(b"[" + b",".join(cab) + b"]")
+        t_plat = np.array([m["t_s"] for m in p], dtype=float)
+        t_cab = np.array([m["t_s"] for m in c], dtype=float)
+        order_p, order_c = np.argsort(t_plat, kind="stable"), np.argsort(t_cab, kind="stable")
+        p = [p[k] for k in order_p]
+        c = [c[k] for k in order_c]
+        n = robot.n_cables
+        n_s = len(p)
+
+        def col(key: str, dtype=float) -> np.ndarray:
+            return np.array([m[key] for m in c], dtype=dtype).reshape(n_s, n)
+
+        err_mm = np.array([np.nan if m["err_mm"] is None else m["err_mm"] for m in p], dtype=float)
+        sim_pose = np.array([[np.nan] * 6 if m.get("sim_pose") is None else m["sim_pose"] for m in p],
+                            dtype=float).reshape(n_s, 6)
+        pose = np.array([m["pose"] for m in p], dtype=float).reshape(n_s, 6)
+        vel = np.array([m["vel"] for m in p], dtype=float).reshape(n_s, 6)
+        length = col("L_m")
+        arrays = dict(chord_m=col("D_m"), tx_N=col("Tx_N"), tz_N=col("Tz_N"), tension_platform_N=col("Tplat_N"),
+                      tension_anchor_N=col("Tanchor_N"), winch_counts=col("winch_counts", np.int64))
+    except (ValueError, KeyError, TypeError) as err:
         raise InputError(f"{path}: corrupt message ({err})") from err
-    if len(p) != len(c):
-        raise InputError(f"{path}: {len(p)} platform samples but {len(c)} cable samples")
-    n = robot.n_cables
-
-    def col(key: str, dtype=float) -> np.ndarray:
-        a = np.array([m[key] for m in c], dtype=dtype)
-        return a.reshape(len(c), n)
-
-    err_mm = np.array([np.nan if m["err_mm"] is None else m["err_mm"] for m in p], dtype=float)
-    sim_pose = np.array([[np.nan] * 6 if m.get("sim_pose") is None else m["sim_pose"] for m in p],
-                        dtype=float).reshape(len(p), 6)
-    options = PlanOptions(cable_model=meta["model"], objective=meta["objective"],
-                          dynamic=meta.get("wrench") == "dynamic",
-                          rate_hz=float(meta["rate_hz"]) if meta.get("rate_hz") else None,
-                          verify_every=int(meta["verify_every"]) if meta.get("verify_every") else None)
-    length = col("L_m")
+    if not np.array_equal(t_plat[order_p], t_cab[order_c]):
+        raise InputError(f"{path}: the platform and cable messages have different time bases")
     rad = np.full(length.shape, np.nan)
     for i, cable in enumerate(robot.cables):
         if cable.winch is not None:
             rad[:, i] = length[:, i] / cable.winch.drum_radius_m
-    return Plan(robot=robot, trajectory=traj, options=options,
-                t_s=np.array([m["t_s"] for m in p], dtype=float),
-                pose=np.array([m["pose"] for m in p], dtype=float).reshape(len(p), 6),
-                vel=np.array([m["vel"] for m in p], dtype=float).reshape(len(p), 6),
-                acc=np.full((len(p), 6), np.nan),
-                length_m=length, chord_m=col("D_m"), tx_N=col("Tx_N"), tz_N=col("Tz_N"),
-                tension_platform_N=col("Tplat_N"), tension_anchor_N=col("Tanchor_N"),
-                winch_rad=rad, winch_counts=col("winch_counts", np.int64), err_mm=err_mm,
-                waypoint_times_s=np.array(json.loads(meta.get("waypoint_times_s", "[]")), dtype=float),
-                inputs=tuple(InputFile(**d) for d in json.loads(meta.get("inputs", "[]"))),
-                versions={k[len("version."):]: v for k, v in meta.items() if k.startswith("version.")},
-                wall_s=float(meta.get("wall_s", "0") or 0), sim_pose=sim_pose)
+    return Plan(robot=robot, trajectory=head.trajectory, options=head.options, t_s=t_plat[order_p], pose=pose,
+                vel=vel, acc=np.full((n_s, 6), np.nan), length_m=length, winch_rad=rad, err_mm=err_mm,
+                waypoint_times_s=head.waypoint_times_s, inputs=head.inputs, versions=head.versions,
+                wall_s=head.wall_s, sim_pose=sim_pose, **arrays)

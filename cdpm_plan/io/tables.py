@@ -65,13 +65,30 @@ def write_cable_tables(plan: Plan, folder: Path) -> list[Path]:
     return paths
 
 
-def read_table(path: Path) -> dict[str, np.ndarray]:
-    """Read one of the tables back: column name -> array (empty fields become NaN)."""
-    text = Path(path).read_text()
+def read_table(path: Path, required: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+    """Read one of the tables back: column name -> array (empty fields become NaN).
+
+    InputError naming the file when a `required` column is missing or the table is malformed.
+    """
+    from ..errors import InputError
+
+    try:
+        text = Path(path).read_text()
+    except OSError as err:
+        raise InputError(f"{path}: cannot read ({err.strerror})") from err
     header, _, body = text.partition("\n")
     names = header.strip().split(",")
-    while ",," in body:
+    missing = [w for w in required if w not in names]
+    if missing:
+        raise InputError(f"{path}: missing column(s) {', '.join(missing)}")
+    while ",," in body:   # str.replace does not overlap: ",,," needs a second pass
         body = body.replace(",,", ",nan,")
     body = body.replace(",\n", ",nan\n")
-    data = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2) if body.strip() else np.zeros((0, len(names)))
+    try:
+        data = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2) if body.strip() \
+            else np.zeros((0, len(names)))
+    except ValueError as err:
+        raise InputError(f"{path}: unreadable table ({err})") from err
+    if data.shape[1] != len(names):
+        raise InputError(f"{path}: {data.shape[1]} values per row for {len(names)} columns")
     return {n: data[:, k] for k, n in enumerate(names)}

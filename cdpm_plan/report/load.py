@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..result import InputFile, Plan, PlanOptions
+from ..io.tables import read_table
+from ..result import Plan
 
 SIMULATED_COLUMNS = ("xs_m", "ys_m", "zs_m", "alphas_rad", "betas_rad", "gammas_rad")
 
@@ -33,73 +34,15 @@ class PlanRun:
         return None if self.plan.sim_pose is None else self.plan.sim_pose[:, :3]
 
 
-def _read_table(path: Path, wanted: tuple[str, ...]) -> dict[str, np.ndarray]:
-    """Every column of a table written by cdpm_plan.io.tables (empty fields -> NaN); InputError if one of `wanted`
-    is missing."""
-    import io
-
-    text = path.read_text()
-    header, _, body = text.partition("\n")
-    names = header.strip().split(",")
-    missing = [w for w in wanted if w not in names]
-    if missing:
-        raise InputError(f"{path}: missing column(s) {', '.join(missing)}")
-    if ",," in body or ",\n" in body:   # a value not computed (err_mm where not verified) is an empty field
-        # twice: str.replace does not overlap, so ",,," needs a second pass
-        body = body.replace(",,", ",nan,").replace(",,", ",nan,").replace(",\n", ",nan\n")
-    try:
-        data = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2)
-    except ValueError as err:
-        raise InputError(f"{path}: unreadable table ({err})") from err
-    if data.shape[1] != len(names):
-        raise InputError(f"{path}: {data.shape[1]} values per row for {len(names)} columns")
-    return {w: data[:, k] for k, w in enumerate(names)}
-
-
-def _plan_header(path: Path) -> tuple[dict, dict]:
-    """Metadata `cdpm.plan` and attachments of plan.mcap, without reading its messages."""
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
-
-    try:
-        with open(path, "rb") as f:
-            reader = make_reader(f)
-            meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}.get("cdpm.plan", {})
-            attachments = {a.name: a.data for a in reader.iter_attachments()}
-    except FileNotFoundError as err:
-        raise InputError(f"{path}: no such file") from err
-    except (McapError, OSError, ValueError, EOFError, KeyError) as err:
-        raise InputError(f"{path}: not a readable MCAP file ({err})") from err
-    if meta.get("format") != "cdpm.plan/1":
-        raise InputError(f"{path}: not a cdpm plan (no `cdpm.plan` metadata of format cdpm.plan/1)")
-    for name in ("robot.yaml", "trajectory.yaml"):
-        if name not in attachments:
-            raise InputError(f"{path}: attachment {name} is missing")
-    return meta, attachments
-
-
-def _plan_from_tables(folder: Path, meta: dict, attachments: dict) -> Plan | None:
+def _plan_from_tables(folder: Path, head) -> Plan | None:
     """The Plan with arrays from the CSV tables (sim_pose from the columns xs_m ... gammas_rad, or xs_m, ys_m, zs_m
     alone, when present); None when a table is missing."""
-    import yaml
-
-    from ..description import robot_from_document, trajectory_from_document
-    from ..description.load import _UniqueKeyLoader
-
-    mcap_path = folder / "plan.mcap"
-    try:
-        robot = robot_from_document(yaml.load(attachments["robot.yaml"].decode(), Loader=_UniqueKeyLoader),  # noqa: S506
-                                    f"{mcap_path}:robot.yaml", meta.get("robot_sha256", ""))
-        traj = trajectory_from_document(yaml.load(attachments["trajectory.yaml"].decode(),  # noqa: S506
-                                                  Loader=_UniqueKeyLoader),
-                                        f"{mcap_path}:trajectory.yaml", meta.get("trajectory_sha256", ""))
-    except (yaml.YAMLError, UnicodeDecodeError) as err:
-        raise InputError(f"{mcap_path}: corrupt attachment ({err})") from err
+    robot = head.robot
     tables = [folder / "platform.csv"] + [folder / f"cable_{c.name}.csv" for c in robot.cables]
     if not all(p.is_file() for p in tables):
         return None
     pose_names = ("x_m", "y_m", "z_m", "alpha_rad", "beta_rad", "gamma_rad")
-    plat = _read_table(tables[0], ("t_s", *pose_names, "err_mm"))
+    plat = read_table(tables[0], ("t_s", *pose_names, "err_mm"))
     vel_names = ("vx_mps", "vy_mps", "vz_mps", "valpha_radps", "vbeta_radps", "vgamma_radps")
     n_s = plat["t_s"].shape[0]
     vel = (np.column_stack([plat[v] for v in vel_names]) if all(v in plat for v in vel_names)
@@ -110,7 +53,7 @@ def _plan_from_tables(folder: Path, meta: dict, attachments: dict) -> Plan | Non
     counts = np.zeros((n_s, robot.n_cables), dtype=np.int64)
     for i, (cable, path) in enumerate(zip(robot.cables, tables[1:])):
         wanted = keys + (("winch_rad", "winch_counts") if cable.winch is not None else ())
-        cols = _read_table(path, wanted)
+        cols = read_table(path, wanted)
         if cols["t_s"].shape != plat["t_s"].shape or not np.allclose(cols["t_s"], plat["t_s"], atol=1e-6):
             raise InputError(f"{path}: its time base differs from platform.csv's")
         for k in keys[1:]:
@@ -118,32 +61,21 @@ def _plan_from_tables(folder: Path, meta: dict, attachments: dict) -> Plan | Non
         if cable.winch is not None:
             winch_rad[:, i] = cols["winch_rad"]
             counts[:, i] = np.rint(cols["winch_counts"]).astype(np.int64)
-    options = PlanOptions(cable_model=meta.get("model", "?"), objective=meta.get("objective", "?"),
-                          dynamic=meta.get("wrench") == "dynamic",
-                          rate_hz=float(meta["rate_hz"]) if meta.get("rate_hz") else None,
-                          verify_every=int(meta["verify_every"]) if meta.get("verify_every") else None)
-    try:
-        waypoint_times = np.array(json.loads(meta.get("waypoint_times_s", "[]")), dtype=float)
-        inputs = tuple(InputFile(**d) for d in json.loads(meta.get("inputs", "[]")))
-        wall_s = float(meta.get("wall_s", "0") or 0)
-    except (ValueError, TypeError) as err:
-        raise InputError(f"{mcap_path}: corrupt `cdpm.plan` metadata ({err})") from err
     sim_pose = None
     if all(c in plat for c in SIMULATED_COLUMNS[:3]):
         sim_pose = np.column_stack([plat[c] if c in plat else np.full(n_s, np.nan) for c in SIMULATED_COLUMNS])
-    return Plan(robot=robot, trajectory=traj, options=options, t_s=plat["t_s"],
+    return Plan(robot=robot, trajectory=head.trajectory, options=head.options, t_s=plat["t_s"],
                 pose=np.column_stack([plat[k] for k in pose_names]),
                 vel=vel, acc=np.full((n_s, 6), np.nan), length_m=per_cable["L_m"], chord_m=per_cable["D_m"],
                 tx_N=per_cable["Tx_N"], tz_N=per_cable["Tz_N"], tension_platform_N=per_cable["Tplat_N"],
                 tension_anchor_N=per_cable["Tanchor_N"], winch_rad=winch_rad, winch_counts=counts,
-                err_mm=plat["err_mm"], waypoint_times_s=waypoint_times, inputs=inputs,
-                versions={k[len("version."):]: v for k, v in meta.items() if k.startswith("version.")}, wall_s=wall_s,
-                sim_pose=sim_pose)
+                err_mm=plat["err_mm"], waypoint_times_s=head.waypoint_times_s, inputs=head.inputs,
+                versions=head.versions, wall_s=head.wall_s, sim_pose=sim_pose)
 
 
 def read_plan_folder(folder: str | Path) -> PlanRun:
     """Read OUTDIR (plan.mcap, the tables, plan.json). InputError naming the folder when it holds no plan."""
-    from ..io.mcap_log import read_plan_mcap
+    from ..io.mcap_log import read_plan_header, read_plan_mcap
     from ..io.summary import plan_summary
 
     folder = Path(folder)
@@ -152,8 +84,7 @@ def read_plan_folder(folder: str | Path) -> PlanRun:
     mcap_path = folder / "plan.mcap"
     if not mcap_path.is_file():
         raise InputError(f"{folder}: no plan.mcap here; not a plan folder (write one with `cdpm plan`)")
-    meta, attachments = _plan_header(mcap_path)
-    plan = _plan_from_tables(folder, meta, attachments) or read_plan_mcap(mcap_path)
+    plan = _plan_from_tables(folder, read_plan_header(mcap_path)) or read_plan_mcap(mcap_path)
     json_path = folder / "plan.json"
     if json_path.is_file():
         try:
