@@ -12,6 +12,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "validate": ("cdpm_plan.cli.validate", "validate", "Check robot and trajectory files."),
     "cable": ("cdpm_plan.cli.cable", "cable", "Size one sagging cable, or a CSV batch of cables."),
     "plan": ("cdpm_plan.cli.plan", "plan", "Plan a trajectory: tensions, cable lengths, winch setpoints."),
+    "execute": ("cdpm_plan.cli.execute", "execute", "Stream a plan to the winch PLCs or to an emulated rig."),
 }
 
 

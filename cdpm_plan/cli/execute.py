@@ -1,0 +1,103 @@
+"""`cdpm execute PLAN.mcap`"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import click
+
+
+def _parse_faults(specs: tuple[str, ...]) -> dict:
+    """``PLC:FIELD=VALUE`` (repeatable) -> {plc: PlcFaults}; for tests and demonstrations of the emulated rig."""
+    from ..errors import InputError
+    from ..rig.emulator import PlcFaults
+
+    kinds = {f.name: f for f in dataclasses.fields(PlcFaults)}
+    out: dict = {}
+    for spec in specs:
+        plc, _, assignment = spec.partition(":")
+        name, _, value = assignment.partition("=")
+        if not plc or name not in kinds or not value:
+            raise InputError(f"--sim-fault {spec!r}: expected PLC:FIELD=VALUE with FIELD one of {', '.join(kinds)}")
+        try:
+            parsed = int(value) if kinds[name].type in ("int", "int | None") else float(value)
+        except ValueError:
+            raise InputError(f"--sim-fault {spec!r}: {value!r} is not a number") from None
+        out[plc] = dataclasses.replace(out.get(plc, PlcFaults()), **{name: parsed})
+    return out
+
+
+@click.command()
+@click.argument("plan_file", metavar="PLAN.mcap", type=click.Path(dir_okay=False))
+@click.option("--robot", "robot_file", type=click.Path(dir_okay=False), default=None,
+              help="Robot file [default: the one attached to the plan]. Must be the plan's robot; may differ in "
+                   "the PLCs' host/port/rack/slot/db only.")
+@click.option("--target", type=click.Choice(["sim", "plc"]), default="sim", show_default=True,
+              help="sim: an emulated rig on 127.0.0.1; plc: the robot's PLCs (plcs: in the robot file).")
+@click.option("-o", "--log", "log_file", type=click.Path(dir_okay=False), default=None,
+              help="Execution log [default: execute.mcap beside the plan, replaced].")
+@click.option("--buffer-s", type=float, default=None,
+              help="Setpoints kept ahead in every PLC's ring, s [default: 0.25, at least 4 samples].")
+@click.option("--watchdog-ms", type=click.IntRange(30, 65535), default=250, show_default=True,
+              help="The PLCs hold when the PC's heartbeat stops this long; the PC waits as long for a silent PLC "
+                   "(at least 0.5 s).")
+@click.option("--sim-fault", "sim_faults", multiple=True, hidden=True,
+              help="Inject a fault into an emulated PLC: PLC:FIELD=VALUE (emulator.PlcFaults).")
+@click.option("--planned-loadcell", is_flag=True, hidden=True,
+              help="Emulated load cells read the planned tensions instead of the truth simulator's.")
+def execute(plan_file: str, robot_file: str | None, target: str, log_file: str | None, buffer_s: float | None,
+            watchdog_ms: int, sim_faults: tuple[str, ...], planned_loadcell: bool) -> None:
+    """Stream PLAN.mcap to the winch PLCs (or to an emulated rig) and log planned and measured values.
+
+    Exit status 2 for an unusable plan or robot file or a setpoint beyond a winch's limits (nothing moved),
+    4 for a rig fault or Ctrl-C (every PLC told to hold; the log is complete).
+    """
+    from ..errors import RigError
+    from ..io.mcap_log import read_plan_mcap
+    from ..rig import fromplan
+    from ..rig.run import SimOptions, execute as run_execute
+    from ..rig.stream import StreamOptions
+
+    log_path = Path(log_file) if log_file else Path(plan_file).parent / "execute.mcap"
+    try:
+        plan = read_plan_mcap(plan_file)
+        robot = fromplan.robot_for_plan(plan, robot_file)
+        sp = fromplan.setpoints_from_plan(plan, robot)
+        defaults = StreamOptions()
+        lookahead = fromplan.choose_buffer_s(sp.rate_hz, defaults.cycle_s, buffer_s)
+        options = dataclasses.replace(defaults, lookahead_s=lookahead, watchdog_ms=watchdog_ms,
+                                      plc_timeout_s=max(defaults.plc_timeout_s, watchdog_ms * 1e-3))
+        faults = _parse_faults(sim_faults)
+        sim = SimOptions(ring_slots=fromplan.ring_slots_for(lookahead, sp.rate_hz), faults=faults)
+        if target == "sim" and not planned_loadcell:
+            from ..rig.loadcell import TruthLoadCell
+
+            sim = dataclasses.replace(sim, loadcell=TruthLoadCell(robot, plan.pose, plan.length_m,
+                                                                  noise_N=sim.noise_N, seed=sim.seed))
+        try:
+            res = run_execute(robot, sp, target, log_path, options=options, sim=sim)
+        except RigError as err:
+            text = str(err)
+            raise RigError(text if str(log_path) in text else f"{text}; log {log_path}") from None
+    except KeyboardInterrupt:
+        raise RigError("execution aborted by Ctrl-C before streaming; nothing moved") from None
+    from ..rig.log import read_execution_log
+
+    stats = fromplan.tracking_stats(read_execution_log(log_path))
+    click.echo(format_summary(plan_file, target, res, lookahead, sp.rate_hz, robot.cable_names, stats))
+
+
+def format_summary(plan_file: str, target: str, res, buffer_s: float, rate_hz: float, cables: tuple[str, ...],
+                   stats: dict) -> str:
+    """One screen: what ran, how well it kept time, how well the winches and load cells followed the plan."""
+    ms = 1e3
+    lines = [f"executed {plan_file} on {target}: {res.samples} samples at {rate_hz:g} Hz in {res.duration_s:.2f} s, "
+             f"{res.cycles} PC cycles, buffer {buffer_s:g} s",
+             f"underruns {res.underruns}; cycle latency p50 {res.latency_p50_s * ms:.2f} ms, "
+             f"p99 {res.latency_p99_s * ms:.2f} ms, max {res.latency_max_s * ms:.2f} ms"
+             + ("" if res.min_buffer_s is None else f"; least buffer left {res.min_buffer_s * ms:.0f} ms"),
+             f"{'cable':<8}{'max tracking err mm':>20}{'max load-cell dev N':>21}"]
+    for name, e, d in zip(cables, stats["tracking_m"], stats["load_dev_N"]):
+        lines.append(f"{name:<8}{e * 1e3:>20.3f}{d:>21.2f}")
+    lines.append(f"wrote {res.log_path}")
+    return "\n".join(lines)
