@@ -1,0 +1,156 @@
+"""`cdpm execute`: a planned prototype path streamed to the emulated rig (and to test PLCs through --target plc),
+a fault, Ctrl-C, and the input errors. Loopback only; every server is stopped; each run is bounded in time."""
+from __future__ import annotations
+
+import _thread
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from cdpm_plan.cli.main import cli
+from cdpm_plan.io.mcap_log import read_plan_mcap
+from cdpm_plan.rig import EmulatedRig, read_execution_log
+from cdpm_plan.rig.loadcell import TruthLoadCell
+from cdpm_plan.rig.protocol import PlcState
+
+ROOT = Path(__file__).resolve().parents[2]
+PROTO = ROOT / "robots" / "paper_prototype.yaml"
+TIMEOUTS = ["--watchdog-ms", "800", "--buffer-s", "0.5"]    # a 2-core machine shared with other test runs
+
+
+def invoke(*args):
+    return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
+
+
+@pytest.fixture(scope="module")
+def planned(tmp_path_factory) -> Path:
+    """plan.mcap of a 2.4 s hop of the prototype at 100 Hz, made with `cdpm plan`."""
+    d = tmp_path_factory.mktemp("execute")
+    doc = {"name": "hop", "generator": "quintic", "rate": 100, "start": [0, 0, 1.5, 0, 0, 0],
+           "limits": {"velocity": [0.2] * 3 + [0.1] * 3, "acceleration": [0.2] * 3 + [0.1] * 3},
+           "waypoints": [{"pose": [0.04, 0.03, 1.47, 0, 0, 0], "dwell": 0.2}, {"pose": [0, 0, 1.5, 0, 0, 0]}]}
+    (d / "hop.yaml").write_text(yaml.safe_dump(doc))
+    res = invoke("plan", PROTO, d / "hop.yaml", "-o", d / "out")
+    assert res.exit_code == 0, res.output
+    return d / "out" / "plan.mcap"
+
+
+def check_normal_log(log_path: Path, plan_path: Path) -> None:
+    plan = read_plan_mcap(plan_path)
+    log = read_execution_log(log_path)
+    assert log.complete and log.summary["outcome"] == "done" and log.summary["underruns"] == 0
+    assert (log.underruns == 0).all() and (log.plc_state[-1] == "DONE").all()
+    run = (log.sample >= 0).all(axis=1)
+    assert log.sample[run].max() == plan.n_samples - 1
+    np.testing.assert_array_equal(log.length_planned_m[run], np.take_along_axis(plan.length_m, log.sample[run], 0))
+    # at the end, at rest on the last setpoint, the truth load cells read the plan's anchor tensions (noise 0.5 N)
+    last = log.tension_measured_N[-10:]
+    np.testing.assert_allclose(last.mean(axis=0), plan.tension_anchor_N[-1], atol=4 * 0.5 / np.sqrt(10) + 0.05)
+
+
+def test_execute_streams_the_plan_to_the_emulated_rig(planned):
+    t0 = time.monotonic()
+    res = invoke("execute", planned, *TIMEOUTS)
+    assert res.exit_code == 0, res.output
+    assert time.monotonic() - t0 < 15
+    log_path = planned.parent / "execute.mcap"          # beside the plan, where `cdpm report OUTDIR` looks
+    check_normal_log(log_path, planned)
+    out = res.output
+    assert "underruns 0;" in out and "p50" in out and "p99" in out and f"wrote {log_path}" in out
+    assert "samples at 100 Hz" in out and "buffer 0.5 s" in out
+    # the per-cable table matches the log, recomputed here
+    log = read_execution_log(log_path)
+    run = (log.sample >= 0).all(axis=1)
+    err_mm = np.abs(log.length_measured_m[run] - log.length_planned_m[run]).max(axis=0) * 1e3
+    dev_N = np.abs(log.tension_measured_N[run] - log.tension_planned_N[run]).max(axis=0)
+    rows = {line.split()[0]: line.split()[1:] for line in out.splitlines() if line.split()[0] in log.cable_names}
+    for i, name in enumerate(log.cable_names):
+        assert float(rows[name][0]) == pytest.approx(err_mm[i], abs=6e-4)
+        assert float(rows[name][1]) == pytest.approx(dev_N[i], abs=6e-3)
+    assert len(out.splitlines()) <= 24
+
+
+def test_execute_to_plcs_named_by_a_robot_file(planned, tmp_path):
+    """--target plc with a robot file that points the PLCs at servers this test runs on free loopback ports."""
+    plan = read_plan_mcap(planned)
+    rig = EmulatedRig(plan.robot, TruthLoadCell(plan.robot, plan.pose, plan.length_m), plan.length_m[0])
+    with rig:
+        doc = yaml.safe_load(PROTO.read_text())
+        ports = {p.name: p.port for p in rig.plcs}
+        for p in doc["plcs"]:
+            p.update(host="127.0.0.1", port=ports[p["name"]])
+        robot_file = tmp_path / "rig.yaml"
+        robot_file.write_text(yaml.safe_dump(doc))
+        res = invoke("execute", planned, "--target", "plc", "--robot", robot_file, "-o", tmp_path / "log.mcap",
+                     *TIMEOUTS)
+        assert res.exit_code == 0, res.output
+        assert set(rig.states().values()) == {PlcState.DONE}
+    check_normal_log(tmp_path / "log.mcap", planned)
+    assert read_execution_log(tmp_path / "log.mcap").metadata["target"] == "plc"
+
+
+def check_fault(res, log_path: Path, match: str) -> None:
+    assert res.exit_code == 4, res.output
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and match in lines[0]
+    assert str(log_path) in lines[0] and "Traceback" not in res.output
+    log = read_execution_log(log_path)
+    assert log.complete and log.summary["outcome"] in ("fault", "aborted")
+    assert any("stopping all PLCs" in e["text"] for e in log.events)
+
+
+def test_a_plc_that_disconnects_ends_in_exit_4_and_a_complete_log(planned, tmp_path):
+    t0 = time.monotonic()
+    res = invoke("execute", planned, "-o", tmp_path / "f.mcap", "--sim-fault", "plc3:disconnect_after_s=0.4",
+                 *TIMEOUTS)
+    assert time.monotonic() - t0 < 10
+    check_fault(res, tmp_path / "f.mcap", "plc3 (127.0.0.1:")
+
+
+def test_ctrl_c_ends_in_exit_4_and_a_complete_log(planned, tmp_path):
+    timer = threading.Timer(0.8, _thread.interrupt_main)
+    timer.start()
+    try:
+        res = invoke("execute", planned, "-o", tmp_path / "c.mcap", *TIMEOUTS)
+    finally:
+        timer.cancel()
+    check_fault(res, tmp_path / "c.mcap", "aborted by Ctrl-C")
+    assert read_execution_log(tmp_path / "c.mcap").summary["outcome"] == "aborted"
+
+
+def test_a_robot_file_with_other_geometry_is_refused(planned, tmp_path):
+    doc = yaml.safe_load(PROTO.read_text())
+    doc["platform"]["mass"] = 55.0
+    (tmp_path / "heavy.yaml").write_text(yaml.safe_dump(doc))
+    res = invoke("execute", planned, "--robot", tmp_path / "heavy.yaml", "-o", tmp_path / "x.mcap")
+    assert res.exit_code == 2
+    line, = res.stderr.strip().splitlines()
+    plan = read_plan_mcap(planned)
+    assert plan.robot.sha256[:12] in line and "physical description differs" in line
+    assert not (tmp_path / "x.mcap").exists()                 # refused before anything was started
+
+
+@pytest.mark.parametrize("content", [None, b"", b"not an mcap file\n"])
+def test_a_missing_or_corrupt_plan_is_exit_2(tmp_path, content):
+    path = tmp_path / "plan.mcap"
+    if content is not None:
+        path.write_bytes(content)
+    res = invoke("execute", path)
+    assert res.exit_code == 2
+    line, = res.stderr.strip().splitlines()
+    assert line.startswith(f"error: {path}: ")
+    assert not (tmp_path / "execute.mcap").exists()
+
+
+def test_bad_options_are_exit_2(planned, tmp_path):
+    res = invoke("execute", planned, "--buffer-s", "0.001", "-o", tmp_path / "x.mcap")
+    assert res.exit_code == 2 and "--buffer-s 0.001 is below" in res.stderr
+    res = invoke("execute", planned, "--watchdog-ms", "5", "-o", tmp_path / "x.mcap")
+    assert res.exit_code == 2
+    res = invoke("execute", planned, "--sim-fault", "plc9", "-o", tmp_path / "x.mcap")
+    assert res.exit_code == 2 and "PLC:FIELD=VALUE" in res.stderr
