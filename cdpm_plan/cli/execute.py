@@ -52,7 +52,7 @@ def execute(plan_file: str, robot_file: str | None, target: str, log_file: str |
     Exit status 2 for an unusable plan or robot file or a setpoint beyond a winch's limits (nothing moved),
     4 for a rig fault or Ctrl-C (every PLC told to hold; the log is complete).
     """
-    from ..errors import RigError
+    from ..errors import InputError, RigError
     from ..io.mcap_log import read_plan_mcap
     from ..rig import fromplan
     from ..rig.run import SimOptions, execute as run_execute
@@ -68,6 +68,8 @@ def execute(plan_file: str, robot_file: str | None, target: str, log_file: str |
         options = dataclasses.replace(defaults, lookahead_s=lookahead, watchdog_ms=watchdog_ms,
                                       plc_timeout_s=max(defaults.plc_timeout_s, watchdog_ms * 1e-3))
         faults = _parse_faults(sim_faults)
+        if faults and target != "sim":
+            raise InputError("--sim-fault needs --target sim: faults are injected into the emulated PLCs")
         sim = SimOptions(ring_slots=fromplan.ring_slots_for(lookahead, sp.rate_hz), faults=faults)
         if target == "sim" and not planned_loadcell:
             from ..rig.loadcell import TruthLoadCell

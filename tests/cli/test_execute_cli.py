@@ -154,3 +154,6 @@ def test_bad_options_are_exit_2(planned, tmp_path):
     assert res.exit_code == 2
     res = invoke("execute", planned, "--sim-fault", "plc9", "-o", tmp_path / "x.mcap")
     assert res.exit_code == 2 and "PLC:FIELD=VALUE" in res.stderr
+    res = invoke("execute", planned, "--target", "plc", "--sim-fault", "plc1:slow_spike_s=0.05", "-o", tmp_path / "x.mcap")
+    assert res.exit_code == 2 and "needs --target sim" in res.stderr
+    assert not (tmp_path / "x.mcap").exists()
