@@ -15,6 +15,8 @@ _EXPORTS = {
     "StreamOptions": "stream", "ExecutionResult": "stream",
     "read_execution_log": "log", "ExecutionLog": "log",
     "EmulatedRig": "emulator", "PlcFaults": "emulator", "PlannedLoadCell": "emulator",
+    "TruthLoadCell": "loadcell", "equilibrium_sensitivity": "loadcell",
+    "robot_for_plan": "fromplan", "setpoints_from_plan": "fromplan", "physical_sha256": "fromplan",
 }
 
 __all__ = sorted(_EXPORTS)
