@@ -13,6 +13,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "cable": ("cdpm_plan.cli.cable", "cable", "Size one sagging cable, or a CSV batch of cables."),
     "plan": ("cdpm_plan.cli.plan", "plan", "Plan a trajectory: tensions, cable lengths, winch setpoints."),
     "report": ("cdpm_plan.cli.report", "report", "Write an HTML report with figures of a plan folder."),
+    "execute": ("cdpm_plan.cli.execute", "execute", "Stream a plan to the winch PLCs or to an emulated rig."),
 }
 
 
