@@ -6,7 +6,6 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 CDPM = [sys.executable, "-m", "cdpm_plan"]
 
 
@@ -16,22 +15,23 @@ def run(*args: str) -> None:
 
 
 def main() -> None:
-    from cdpm_plan.cli.main import COMMANDS
-
     run("validate", "robots/paper_prototype.yaml", "robots/cogiro_sim.yaml", "robots/ipanema_sim.yaml",
         "trajectories/paper_sim.yaml", "trajectories/paper_static_poses.yaml")
     run("cable", "--span", "10", "--dz", "-4", "--rho", "0.067", "--E", "2e9", "--area", "2e-6", "--tx", "200")
     run("plan", "robots/cogiro_sim.yaml", "trajectories/paper_sim.yaml", "-o", "outputs/paper-sim", "--force")
     run("plan", "robots/cogiro_sim.yaml", "trajectories/paper_sim.yaml", "-o", "outputs/paper-sim-paper-model",
         "--model", "paper", "--force")
-    if "execute" in COMMANDS:
-        run("plan", "robots/paper_prototype.yaml", "trajectories/paper_static_poses.yaml", "-o",
-            "outputs/paper-static-poses", "--force")
-        run("execute", "outputs/paper-static-poses/plan.mcap")
-    if "report" in COMMANDS:
-        run("report", "outputs/paper-sim", "--compare", "outputs/paper-sim-paper-model")
-        if "execute" in COMMANDS:
-            run("report", "outputs/paper-static-poses")
+    run("plan", "robots/paper_prototype.yaml", "trajectories/paper_static_poses.yaml", "-o",
+        "outputs/paper-static-poses", "--force")
+    # a short hop streamed in real time to the emulated rig (4 S7 PLC emulators on 127.0.0.1)
+    run("plan", "robots/paper_prototype.yaml", "trajectories/prototype_hop.yaml", "-o", "outputs/prototype-hop",
+        "--force")
+    run("execute", "outputs/prototype-hop/plan.mcap")
+    run("report", "outputs/paper-sim", "--compare", "outputs/paper-sim-paper-model")
+    run("report", "outputs/paper-static-poses")
+    run("report", "outputs/prototype-hop")
+    print("reports: outputs/paper-sim/report.html, outputs/paper-static-poses/report.html, "
+          "outputs/prototype-hop/report.html")
 
 
 if __name__ == "__main__":
