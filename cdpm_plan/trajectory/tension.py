@@ -126,6 +126,22 @@ def _facets(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndar
     return zs, support, bound, binv, centre, np.abs(gen).max(axis=(1, 2))
 
 
+def unit_facets(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Facet pairs of the producible wrenches {H tx + offset : tx_lo <= tx <= tx_hi}: w is producible iff
+    |normal . (w - centre)| <= bound on every valid row.
+
+    H (N, dof, n), offset (N, dof), tx_lo, tx_hi (N, n). Returns unit normals (N, m, dof), bound (N, m),
+    centre (N, dof) and valid (N, m) bool (False: a degenerate subset, its row is zero), m = C(n, dof - 1).
+    """
+    zs, support, bound, binv, centre, gen_scale = _facets(H, offset, tx_lo, tx_hi)
+    normal = _sparse_dot(zs, support, binv)                                                     # rows z^T B^-1, (N, m, dof)
+    length = np.linalg.norm(normal, axis=2)
+    ok = length > 1e-12 * np.maximum(bound, 1e-300) / np.maximum(gen_scale, 1e-300)[:, None]
+    scale = np.where(ok, 1.0 / np.where(ok, length, 1.0), 0.0)
+    return normal * scale[..., None], bound * scale, centre, ok
+
+
 def zonotope_halfspaces(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray
                         ) -> tuple[np.ndarray, np.ndarray]:
     """Half-spaces F w <= g of the producible wrenches {H tx + offset : tx_lo <= tx <= tx_hi}.
@@ -133,13 +149,7 @@ def zonotope_halfspaces(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx
     H (N, dof, n), offset (N, dof), tx_lo, tx_hi (N, n). Returns F (N, 2 m, dof) with unit rows and g (N, 2 m),
     m = C(n, dof - 1); rows of degenerate subsets are zero with g = 1.
     """
-    zs, support, bound, binv, centre, gen_scale = _facets(H, offset, tx_lo, tx_hi)
-    normal = _sparse_dot(zs, support, binv)                                                     # rows z^T B^-1, (N, m, dof)
-    length = np.linalg.norm(normal, axis=2)
-    ok = length > 1e-12 * np.maximum(bound, 1e-300) / np.maximum(gen_scale, 1e-300)[:, None]
-    scale = np.where(ok, 1.0 / np.where(ok, length, 1.0), 0.0)
-    normal = normal * scale[..., None]
-    bound = bound * scale
+    normal, bound, centre, ok = unit_facets(H, offset, tx_lo, tx_hi)
     nc = np.einsum("psd,pd->ps", normal, centre)
     F = np.concatenate([normal, -normal], axis=1)
     g = np.concatenate([bound + nc, bound - nc], axis=1)

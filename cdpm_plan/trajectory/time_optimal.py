@@ -10,7 +10,7 @@ x = s_dot^2):
 - velocity |q' s_dot| <= v_max and acceleration |q' s_ddot + q'' s_dot^2| <= a_max per axis;
 - tensions (with a robot): the required wrench, inertia included, is A s_ddot + B s_dot^2 + C exactly
   (statics.wrench.path_wrench_coefficients) and must lie in the zonotope of producible wrenches given by
-  structure_fn (tension.zonotope_halfspaces), so that a tension distribution within the box exists.
+  structure_fn (tension.unit_facets, certify.grid_tension), so that a tension distribution within the box exists.
 
 toppra enforces these only at its grid points. Two measures keep them on the output samples: a margin (limits
 and tension box half-widths shrunk by MARGIN on the grid) and a check of every output sample (velocity,
@@ -35,7 +35,8 @@ from ..errors import InfeasiblePlanError, InputError, TrajectoryFileError
 from ..statics.wrench import path_wrench_coefficients, required_wrench
 from .checks import check_poses, limit_arrays, where
 from .samples import Samples, build_samples, steps
-from .tension import straight_structure, time_scale_needed, zonotope_halfspaces
+from .certify import GridTension, cell_margins, grid_tension, structure_at, toppra_rows
+from .tension import straight_structure, time_scale_needed
 
 MARGIN = 0.005          # relative margin on limits and tension half-widths at toppra's grid points
 GRID_STEP = 0.02        # path-parameter step (s at full speed) of toppra's grid
@@ -56,6 +57,7 @@ class _Piece:
     sd: np.ndarray        # s_dot at the grid
     t_grid: np.ndarray    # time at the grid points, s
     knot_index: np.ndarray  # grid index of every knot
+    tension: GridTension | None  # tension data at the grid (with a structure)
 
 
 @contextlib.contextmanager
@@ -162,8 +164,16 @@ def _solve_piece(spec, poses, first, last, limits, robot, structure_fn) -> _Piec
             constraint.JointAccelerationConstraint(
                 np.column_stack([-limits["acceleration"], limits["acceleration"]]) * shrink,
                 discretization_scheme=constraint.DiscretizationType.Interpolation)]
+    tension = None
     if structure_fn is not None:
-        cons.append(_wrench_constraint(constraint, robot, structure_fn, shrink))
+        q1, q2 = spline(grid, 1), spline(grid, 2)
+        try:
+            tension = grid_tension(robot, structure_fn, spline(grid), q1, q2, grid)
+        except InfeasiblePlanError as err:
+            raise InfeasiblePlanError(f"{where(spec)}: on the way to waypoints[{last - 1}], {err}") from None
+        rows = toppra_rows(tension, q1, q2, limits["velocity"], limits["acceleration"], shrink)
+        if rows is not None:
+            cons.append(_wrench_constraint(constraint, grid, rows))
     instance = algo.TOPPRA(cons, path, gridpoints=grid, solver_wrapper="seidel")
     sdd, sd, _ = instance.compute_parameterization(0.0, 0.0)
     if sd is None or not np.isfinite(sd).all():
@@ -177,34 +187,28 @@ def _solve_piece(spec, poses, first, last, limits, robot, structure_fn) -> _Piec
         _raise_at(spec, poses, first, knots, grid[i], spline, "the platform cannot move there within the limits")
     t_grid = np.concatenate([[0.0], np.cumsum(2.0 * ds / mean)])
     return _Piece(first=first, last=last, spline=spline, knots=knots, grid=grid, sd=sd, t_grid=t_grid,
-                  knot_index=knot_index)
+                  knot_index=knot_index, tension=tension)
 
 
-def _wrench_constraint(constraint, robot: Robot, structure_fn, shrink: float):
-    """toppra constraint: the required wrench A u + B x + C lies in the (shrunk) zonotope of producible wrenches."""
-    dof = robot.dof
+def _wrench_constraint(constraint, grid: np.ndarray, rows: tuple[np.ndarray, np.ndarray, np.ndarray]):
+    """toppra constraint a u + b x + c <= 0 per grid point (rows (N + 1, K), certify.toppra_rows): the required
+    wrench lies in the shrunk zonotope of producible wrenches."""
+    a, b, c = rows
 
     class WrenchConstraint(constraint.LinearConstraint):
         def __init__(self) -> None:
             super().__init__()
-            self.identical = False
+            self.identical = True
             self.set_discretization_type(constraint.DiscretizationType.Collocation)
             self._format_string = "    Cable tension limits (zonotope of producible wrenches)\n"
 
         def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
-            q = path(gridpoints)
-            a, b, c = path_wrench_coefficients(robot, q, path(gridpoints, 1), path(gridpoints, 2))
-            F, g = _halfspaces(structure_fn, q, dof, shrink)
-            return a[:, :dof], b[:, :dof], c[:, :dof], F, g, None, None
+            if gridpoints.shape != grid.shape or not np.array_equal(gridpoints, grid):
+                raise ValueError("the tension rows were computed on another grid")
+            k = a.shape[1]
+            return a, b, c, np.eye(k), np.zeros(k), None, None
 
     return WrenchConstraint()
-
-
-def _halfspaces(structure_fn, q: np.ndarray, dof: int, shrink: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
-    """Half-spaces (F (N, m, dof), g (N, m)) of the producible wrenches at poses q, box half-widths times shrink."""
-    H, offset, lo, hi = structure_fn(q)
-    mid, half = 0.5 * (hi + lo), 0.5 * (hi - lo) * shrink
-    return zonotope_halfspaces(H[:, :dof], offset[:, :dof], mid - half, mid + half)
 
 
 def _sample_piece(spec, piece: _Piece, rate_hz: float, limits, robot, structure_fn, target: float | None):
@@ -224,10 +228,10 @@ def _sample_piece(spec, piece: _Piece, rate_hz: float, limits, robot, structure_
     for _ in range(MAX_REFINE):
         n_steps = steps(k * T, rate_hz)
         k = n_steps / (rate_hz * T)
-        p, v, a = _evaluate(piece, np.arange(n_steps + 1) / (rate_hz * k))
+        p, v, a, cell = _evaluate(piece, np.arange(n_steps + 1) / (rate_hz * k))
         v /= k
         a /= k * k
-        need = _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k)
+        need = _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k, cell)
         if need <= 1.0 + _TOL:
             return p, v, a, k
         k *= need * (1.0 + 1e-6)
@@ -235,8 +239,9 @@ def _sample_piece(spec, piece: _Piece, rate_hz: float, limits, robot, structure_
                               f"limits between grid points after {MAX_REFINE} slow-downs")
 
 
-def _evaluate(piece: _Piece, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Pose and its first two time derivatives at toppra times tau, with constant s_ddot between grid points."""
+def _evaluate(piece: _Piece, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Pose and its first two time derivatives at toppra times tau, with constant s_ddot between grid points,
+    and each sample's cell (grid interval index)."""
     grid, sd, tg = piece.grid, piece.sd, piece.t_grid
     ds = np.diff(grid)
     sdd = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * ds)          # consistent with the grid's s_dot
@@ -251,24 +256,45 @@ def _evaluate(piece: _Piece, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
     q2 = piece.spline(s, 2)
     vel = q1 * sdot[:, None]
     acc = q2 * (sdot * sdot)[:, None] + q1 * sdd[i][:, None]
-    return q, vel, acc
+    return q, vel, acc, i
 
 
-def _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k) -> float:
-    """Smallest uniform slow-down making every sample keep the limits (1 when they already do)."""
+def _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k, cell=None) -> float:
+    """Smallest uniform slow-down making every sample keep the limits (1 when they already do).
+
+    Velocity and acceleration: every sample. Tensions: the cells certify.cell_margins certifies need nothing
+    more; the samples of the other cells are checked exactly (their own zonotope)."""
     need = max(1.0, float((np.abs(v) / limits["velocity"]).max()),
                float(np.sqrt((np.abs(a) / limits["acceleration"]).max())))
     if structure_fn is None:
         return need
+    todo = np.ones(p.shape[0], dtype=bool)
+    gt = piece.tension
+    if gt is not None and cell is not None:
+        x = piece.sd ** 2 / (k * k)
+        u = np.diff(x) / (2.0 * np.diff(piece.grid))
+        margin = cell_margins(gt, u, x[:-1], x[1:])
+        tol = 1e-9 * (1.0 + float(gt.bound.max()))
+        todo = margin[cell] <= tol
+    idx = np.flatnonzero(todo)
+    return max(need, _exact_tension_need(spec, piece, p, v, a, robot, structure_fn, rate_hz, idx))
+
+
+def _exact_tension_need(spec, piece, p, v, a, robot, structure_fn, rate_hz, idx: np.ndarray) -> float:
+    """Slow-down the samples idx need for their required wrench to be producible (exact, per sample)."""
     dof = robot.dof
-    for lo_k in range(0, p.shape[0], _CHUNK):     # chunks bound the memory of the facet arrays
-        sl = slice(lo_k, lo_k + _CHUNK)
-        H, offset, lo, hi = structure_fn(p[sl])
+    need = 1.0
+    for lo_k in range(0, idx.size, _CHUNK):     # chunks bound the memory of the facet arrays
+        sl = idx[lo_k:lo_k + _CHUNK]
+        try:
+            H, offset, lo, hi = structure_at(structure_fn, p[sl], dof)
+        except InfeasiblePlanError as err:
+            raise InfeasiblePlanError(f"{where(spec)}: on the way to waypoints[{piece.last - 1}], {err}") from None
         w = required_wrench(robot, p[sl], v[sl], a[sl], dynamic=True)[:, :dof]
         c = required_wrench(robot, p[sl])[:, :dof]
-        k2, bad = time_scale_needed(H[:, :dof], offset[:, :dof], lo, hi, c, w - c)
+        k2, bad = time_scale_needed(H, offset, lo, hi, c, w - c)
         if bad.any():
-            n = lo_k + int(np.flatnonzero(bad)[0])
+            n = int(sl[np.flatnonzero(bad)[0]])
             raise InfeasiblePlanError(
                 f"{where(spec)}: the tension limits cannot hold the platform at rest on the way to "
                 f"waypoints[{piece.last - 1}], {n / rate_hz:.3f} s into that motion, pose "
