@@ -12,6 +12,8 @@ import numpy as np
 
 from cdpm_plan.description import load_robot, load_trajectory
 from cdpm_plan.description.trajectory import Limits, TrajectorySpec, Waypoint
+import cdpm_plan.trajectory.time_optimal as to
+from cdpm_plan.statics.structure import linear_structure
 from cdpm_plan.trajectory import generate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,20 +54,25 @@ def durations_table() -> None:
                 print(f"{label:<34} {variant:<32} {out} {time.perf_counter() - t0:7.3f}")
 
 
-def long_path(minutes: float = 10.0, seed: int = 0) -> TrajectorySpec:
-    """Random waypoints in cogiro_sim's central workspace, enough for `minutes` of quintic motion."""
+def long_path(minutes: float = 10.0, seed: int = 0, fast: bool = False) -> TrajectorySpec:
+    """Random waypoints in cogiro_sim's central workspace, enough for `minutes` of quintic motion.
+    fast: limits 3 m/s, 12 m/s^2 on the positions (the tension limits then bind on downward moves)."""
     rng = np.random.default_rng(seed)
     centre = np.array([0.0, 0.0, 2.0, 0.0, 0.0, 0.0])
     half = np.array([4.0, 3.0, 1.0, 0.1, 0.1, 0.1])
     limits = Limits(velocity=(0.5, 0.5, 0.5, 0.2, 0.2, 0.2), acceleration=(0.5, 0.5, 0.5, 0.2, 0.2, 0.2),
                     jerk=(2.0, 2.0, 2.0, 1.0, 1.0, 1.0))
+    if fast:
+        limits = Limits(velocity=(3.0, 3.0, 3.0, 0.5, 0.5, 0.5), acceleration=(12.0, 12.0, 12.0, 2.0, 2.0, 2.0),
+                        jerk=(50.0, 50.0, 50.0, 10.0, 10.0, 10.0))
     wps, total = [], 0.0
     prev = centre
     while total < minutes * 60.0:
         p = centre + half * rng.uniform(-1, 1, 6)
         d = np.abs(p - prev)
         T = max(float(np.max(15 * d / (8 * np.asarray(limits.velocity)))),
-                float(np.max(np.sqrt(10 * d / (np.sqrt(3) * np.asarray(limits.acceleration))))), 1.0) * 1.05
+                float(np.max(np.sqrt(10 * d / (np.sqrt(3) * np.asarray(limits.acceleration))))),
+                float(np.max(np.cbrt(60 * d / np.asarray(limits.jerk)))), 1.0) * 1.05
         wps.append(Waypoint(pose=tuple(p), duration_s=T))
         total += T
         prev = p
@@ -80,8 +87,8 @@ def _ten_minutes(spec: TrajectorySpec, minutes: float) -> TrajectorySpec:
     return dataclasses.replace(spec, waypoints=spec.waypoints[:n])
 
 
-def timing_table(minutes: float = 10.0, repeat: int = 3) -> None:
-    spec = long_path(2 * minutes)
+def timing_table(minutes: float = 10.0, repeat: int = 3, fast: bool = False) -> None:
+    spec = long_path(2 * minutes, fast=fast)
     robot = load_robot(ROOT / "robots" / "cogiro_sim.yaml")
     free = tuple(dataclasses.replace(w, duration_s=None) for w in spec.waypoints)
     toppra_spec = _ten_minutes(dataclasses.replace(spec, generator="toppra", waypoints=free), minutes)
@@ -91,20 +98,50 @@ def timing_table(minutes: float = 10.0, repeat: int = 3) -> None:
              ("ruckig, pass", _ten_minutes(dataclasses.replace(spec, generator="ruckig", waypoints=free,
                                                                stop_at_waypoints=False), minutes), None),
              ("toppra, stop, no tension", toppra_spec, None),
-             ("toppra, stop, tension", toppra_spec, robot)]
-    print(f"\n{minutes:g}-minute paths at 1 kHz: random waypoints in cogiro_sim's workspace (best of {repeat}; "
-          f"toppra with tension: 1 run)")
-    print(f"{'generator':<28} {'waypoints':>9} {'samples':>9} {'duration_s':>10} {'gen_s':>7} {'Msamples/s':>10}")
+             ("toppra, stop, tension", toppra_spec, robot),
+             ("toppra, stop, tension, sag", toppra_spec, "exact")]
+    print(f"\n{minutes:g}-minute paths at 1 kHz: random waypoints in cogiro_sim's workspace (best of {repeat})")
+    print("'tension': straight cables; 'sag': the planner's linear_structure with the exact catenary model; "
+          "exact: samples checked exactly (not certified per grid cell)")
+    print(f"{'generator':<28} {'waypoints':>9} {'samples':>9} {'duration_s':>10} {'gen_s':>7} {'Msamples/s':>10} "
+          f"{'exact':>7}")
     for label, sp, rb in cases:
         best, s = np.inf, None
-        for _ in range(repeat if rb is None else 1):
+        fn = None
+        if isinstance(rb, str):
+            model, rb = rb, robot
+            fn = lambda poses, model=model: linear_structure(robot, poses, model)  # noqa: E731
+        for _ in range(repeat):
+            exact = _count_exact()
             t0 = time.perf_counter()
-            s = generate(sp, robot=rb)
+            s = generate(sp, robot=rb, structure_fn=fn)
             best = min(best, time.perf_counter() - t0)
+            n_exact = exact.stop()
         print(f"{label:<28} {len(sp.waypoints):>9} {s.n_samples:>9} {s.duration_s:>10.1f} {best:>7.2f} "
-              f"{s.n_samples / best / 1e6:>10.2f}")
+              f"{s.n_samples / best / 1e6:>10.2f} {n_exact:>7}")
+
+
+class _count_exact:
+    """Counts the samples toppra's tension check treats exactly (wraps time_optimal._exact_tension_need)."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.orig = to._exact_tension_need
+
+        def spy(*args):
+            self.n += args[-1].size
+            return self.orig(*args)
+
+        to._exact_tension_need = spy
+
+    def stop(self) -> int:
+        to._exact_tension_need = self.orig
+        return self.n
 
 
 if __name__ == "__main__":
-    durations_table()
+    import sys
+    if "--timing" not in sys.argv:
+        durations_table()
     timing_table()
+    timing_table(repeat=1, fast=True)
