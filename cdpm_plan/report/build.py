@@ -250,9 +250,7 @@ def build_report(outdir: str | Path, compare: str | Path | None = None, output: 
 
     log_path = outdir / "execute.mcap"
     if log_path.is_file():
-        trace, why = load_execution(log_path, run.plan)
-        body = _execution_section(trace, figs) if trace is not None else H.note(why)
-        sections.append(("execution", "Execution", body))
+        sections.append(("execution", "Execution", _execution_section(load_execution(log_path, run.plan), figs)))
     if other is not None:
         sections.append(("compare", "Comparison", _compare_section(run, other, info, _plan_numbers(other), figs)))
     figs.remove_stale()

@@ -73,14 +73,11 @@ def trace_from_log(log, plan: Plan, path: Path) -> ExecutionTrace:
                           outcome=summary.get("outcome"), message=str(summary.get("message", "") or ""))
 
 
-def load_execution(path: Path, plan: Plan) -> tuple[ExecutionTrace | None, str]:
-    """The trace of OUTDIR/execute.mcap, or (None, why not) when this build cannot read execution logs."""
-    try:
-        from ..rig import read_execution_log
-    except ImportError:
-        return None, (f"{path.name} is present but this build has no execution log reader "
-                      "(cdpm_plan.rig.read_execution_log)")
-    return trace_from_log(read_execution_log(path), plan, path), ""
+def load_execution(path: Path, plan: Plan) -> ExecutionTrace:
+    """The trace of OUTDIR/execute.mcap against its plan."""
+    from ..rig import read_execution_log
+
+    return trace_from_log(read_execution_log(path), plan, path)
 
 
 def tracking_stats(trace: ExecutionTrace) -> dict:

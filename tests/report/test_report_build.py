@@ -264,15 +264,6 @@ def test_execution_trace_from_a_written_log(tmp_path, static_plan):
             trace_from_log(read_execution_log(path), other, path)
 
 
-def test_execution_log_without_reader_is_a_note(tmp_path, monkeypatch, static_plan):
-    """A build without the rig module still reports the plan, and says why the execution is missing."""
-    from cdpm_plan.report.execution import load_execution
-
-    monkeypatch.setitem(sys.modules, "cdpm_plan.rig", None)     # import fails
-    trace, why = load_execution(tmp_path / "execute.mcap", static_plan)
-    assert trace is None and "no execution log reader" in why
-
-
 def test_cli_errors_are_one_line_exit_2(tmp_path, static_dir):
     runner = CliRunner()
     empty = tmp_path / "empty"

@@ -1,0 +1,29 @@
+"""The report of the bundled paper example, planned for real (at a reduced rate to stay quick)."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+from click.testing import CliRunner
+
+from cdpm_plan.cli.main import cli
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_report_of_the_bundled_static_pose_plan(tmp_path):
+    out = tmp_path / "static"
+    res = CliRunner().invoke(cli, ["plan", str(ROOT / "robots" / "paper_prototype.yaml"),
+                                   str(ROOT / "trajectories" / "paper_static_poses.yaml"), "-o", str(out),
+                                   "--rate", "10"])
+    assert res.exit_code == 0, res.output
+    res = CliRunner().invoke(cli, ["report", str(out)])
+    assert res.exit_code == 0, res.output
+    html = (out / "report.html").read_text()
+    assert "paper-prototype" in html and "paper-static-poses" in html and "feasible" in html.lower()
+    # Table 2's ten test positions and home, each with its simulated position and error
+    for x, y, z in [(0.22, -0.45, 1.43), (-1.08, -0.75, 2.54), (0.67, 0.52, 2.02)]:
+        assert re.search(rf"{x:.3f}.*?{y:.3f}.*?{z:.3f}", html, re.S), (x, y, z)
+    pngs = sorted(p.name for p in (out / "figures").glob("*.png"))
+    assert {"path_3d.png", "cable_quantities.png", "positioning_error.png", "tension_margins.png"} <= set(pngs)
+    assert html.count("data:image/png;base64,") == len(pngs)
