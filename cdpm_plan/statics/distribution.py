@@ -9,8 +9,10 @@ basis of H's null space (n x r), continuous along a path. The limits become 2n h
 null-space coordinates lam (constraint id 2i: cable i's lower limit, 2i + 1: its upper limit). Because N is
 orthonormal, distances in lam equal distances in t_x, so every objective is a projection in lam:
 
-* ``smooth`` (Eq. 55): lam_k = projection of the previous sample's solution onto the feasible set of sample k,
-  starting from the minimum-norm solution (lam = 0) or from ``tx_start_N``;
+* ``smooth``: lam_k = projection of (1 - a_k) q_k + a_k lam_ref,k onto the feasible set of sample k, q_k the
+  previous sample's solution (in sample k's frame) and lam_ref,k the min-norm feasible solution: a rate-bounded
+  tracker of the min-norm distribution (a_k = 0 is the paper's Eq. 55, the nearest point to the previous
+  solution), starting from the min-norm solution or from ``tx_start_N``;
 * ``min-norm``: projection of lam = 0 (the minimum-norm solution) onto the feasible set;
 * ``centroid``: the centroid of the feasible polygon (r = 2), the interval's midpoint (r = 1), the Chebyshev
   centre (r > 2).
@@ -20,7 +22,7 @@ intersections of the constraint lines), r > 2 scipy (SLSQP for projections, HiGH
 
 The smoother is sequential by nature; it is vectorized by noting that, for a guessed active face (none, one
 constraint, or a vertex) at every sample, lam_k = M_k lam_{k-1} + m_k is affine, so a window of samples is a
-prefix scan of affine maps. The guess is verified (feasibility and the sign of the KKT multipliers); at the
+prefix scan of affine maps (the pull toward the reference keeps q_k affine in lam_{k-1}). The guess is verified (feasibility and the sign of the KKT multipliers); at the
 first wrong sample the exact projection is computed and the scan restarts from there. The number of rounds is the
 number of active-set changes along the path.
 """
@@ -428,6 +430,34 @@ def _chebyshev_centre(c: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, bool]:
 
 
 # ------------------------------------------------------------------------------------------------ driver
+def _check_gain(gain: np.ndarray | float, n_s: int) -> np.ndarray:
+    g = np.broadcast_to(np.asarray(gain, float), (n_s,))
+    if not np.all((g >= 0.0) & (g <= 1.0)):
+        raise InputError(f"smooth gain must lie in [0, 1], got {g[~((g >= 0.0) & (g <= 1.0))][0]:.6g}")
+    return g
+
+
+def _project_where_needed(c: np.ndarray, d: np.ndarray, q: np.ndarray, fail: Callable[[int, str], None]
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """Projection (N, r) of q onto each sample's feasible set (q itself where feasible) and the active faces."""
+    lam = q.copy()
+    faces = np.full((q.shape[0], 2), -1)
+    out = np.any(np.einsum("kjr,kr->kj", c, lam) - d > _TOL_N, axis=1)
+    if out.any():
+        idx = np.flatnonzero(out)
+        pl, pf, feas = project(c[idx], d[idx], lam[idx])
+        if not feas.all():
+            fail(int(idx[np.argmin(feas)]), "the feasible tension set is empty")
+        lam[idx], faces[idx] = pl, pf
+    return lam, faces
+
+
+def _min_norm_lam(c: np.ndarray, d: np.ndarray, fail: Callable[[int, str], None]
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """lam of the least-norm feasible t_x: the projection of lam = 0."""
+    return _project_where_needed(c, d, np.zeros((c.shape[0], c.shape[2])), fail)
+
+
 def conflicting_cables(h: np.ndarray, rhs: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray
                        ) -> list[tuple[int, str, float]]:
     """For one infeasible sample: the cables whose limits must be relaxed the least in total (HiGHS LP).
@@ -456,11 +486,13 @@ def distribute(h: np.ndarray, offset: np.ndarray, wrench: np.ndarray, tx_lo: np.
                objective: str = "smooth", tx_start_N: np.ndarray | None = None,
                faces_guess: np.ndarray | None = None, ref_basis: np.ndarray | None = None,
                on_infeasible: Callable[[int, str], None] | None = None,
-               target_N: np.ndarray | None = None) -> Distribution:
+               target_N: np.ndarray | None = None, smooth_gain: np.ndarray | float = 0.0) -> Distribution:
     """Feasible t_x (N, n) with H t_x + offset = wrench and tx_lo <= t_x <= tx_hi, chosen by ``objective``.
 
     h (N, dof, n), offset and wrench (N, dof), tx_lo and tx_hi (N, n) in N. ``tx_start_N`` (n,) is the solution
     before the first sample (smooth); ``faces_guess`` (N, 2) a previous call's faces (speeds the smoother up).
+    ``smooth_gain`` (N,) or scalar in [0, 1]: the smoother's pull a_k toward the min-norm reference,
+    t_k = Proj_k(t_{k-1} + a_k (t_ref,k - t_{k-1})); 0 is the paper's pure Eq. 55.
     An empty feasible set calls on_infeasible(sample, reason), which must raise; without it
     InfeasiblePlanError is raised naming the sample and the conflicting cables.
     objective ``nearest`` (internal) takes the feasible point nearest to target_N (N, n) at every sample.
@@ -494,25 +526,31 @@ def distribute(h: np.ndarray, offset: np.ndarray, wrench: np.ndarray, tx_lo: np.
     c, d = constraints(tx0, basis, tx_lo, tx_hi)
     if r <= 2:
         if objective == "smooth":
+            gain = _check_gain(smooth_gain, n_s)
+            lam_ref = None
+            if tx_start_N is None or np.any(gain > 0):
+                lam_ref, _ = _min_norm_lam(c, d, fail)
             g_mat = np.zeros((n_s, r, r))
             g_vec = np.zeros((n_s, r))
             g_mat[1:] = np.swapaxes(basis[1:], 1, 2) @ basis[:-1]
             g_vec[1:] = np.einsum("kir,ki->kr", basis[1:], tx0[:-1] - tx0[1:])
-            q0 = np.zeros(r) if tx_start_N is None else basis[0].T @ (np.asarray(tx_start_N, float) - tx0[0])
+            if tx_start_N is None:
+                q0 = lam_ref[0]
+            else:
+                q0 = basis[0].T @ (np.asarray(tx_start_N, float) - tx0[0])
+                if lam_ref is not None:
+                    q0 = (1.0 - gain[0]) * q0 + gain[0] * lam_ref[0]
+            if lam_ref is not None:
+                # the tracker: q_k = (1 - a_k) (G_k lam_{k-1} + g_k) + a_k lam_ref,k, still affine in lam_{k-1}
+                keep = 1.0 - gain[1:]
+                g_mat[1:] *= keep[:, None, None]
+                g_vec[1:] = keep[:, None] * g_vec[1:] + gain[1:, None] * lam_ref[1:]
             lam, faces = smooth_chain(c, d, g_mat, g_vec, q0, faces_guess,
                                       lambda k: fail(k, "the feasible tension set is empty"))
         elif objective in ("min-norm", "nearest"):
-            if objective == "nearest":
-                lam = np.einsum("kir,ki->kr", basis, np.asarray(target_N, float) - tx0)
-            else:
-                lam = np.zeros((n_s, r))
-            out = np.any(np.einsum("kjr,kr->kj", c, lam) - d > _TOL_N, axis=1)
-            if out.any():
-                idx = np.flatnonzero(out)
-                pl, pf, feas = project(c[idx], d[idx], lam[idx])
-                if not feas.all():
-                    fail(int(idx[np.argmin(feas)]), "the feasible tension set is empty")
-                lam[idx], faces[idx] = pl, pf
+            q = (np.einsum("kir,ki->kr", basis, np.asarray(target_N, float) - tx0) if objective == "nearest"
+                 else np.zeros((n_s, r)))
+            lam, faces = _project_where_needed(c, d, q, fail)
         else:
             if r == 1:
                 a = c[..., 0]
@@ -529,6 +567,7 @@ def distribute(h: np.ndarray, offset: np.ndarray, wrench: np.ndarray, tx_lo: np.
     else:
         lam = np.zeros((n_s, r))
         prev = None if tx_start_N is None else np.asarray(tx_start_N, float)
+        gain = _check_gain(smooth_gain, n_s)
         for k in range(n_s):
             if objective == "centroid":
                 x, feas = _chebyshev_centre(c[k], d[k])
@@ -536,6 +575,9 @@ def distribute(h: np.ndarray, offset: np.ndarray, wrench: np.ndarray, tx_lo: np.
                 if objective == "nearest":
                     prev = np.asarray(target_N[k], float)
                 q = np.zeros(r) if (objective == "min-norm" or prev is None) else basis[k].T @ (prev - tx0[k])
+                if objective == "smooth" and prev is not None and gain[k] > 0:
+                    ref, feas = _project_nd(c[k], d[k], np.zeros(r))
+                    q = (1.0 - gain[k]) * q + gain[k] * ref
                 x, feas = _project_nd(c[k], d[k], q)
             if not feas:
                 fail(k, "the feasible tension set is empty")

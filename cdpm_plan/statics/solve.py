@@ -23,6 +23,29 @@ MODELS = ("exact", "paper", "parabolic", "straight")
 WRENCH_TOL = 1e-7        # N and N m: the exact equilibrium (issue goal 1e-6)
 LIMIT_TOL_N = 1e-6       # tension limits, N
 POLISH_AFTER = 2         # objective iterations before the nearest-point polish
+SMOOTH_TAU_S = 0.5       # default time constant of the smooth objective's pull toward the min-norm reference
+DEFAULT_DT_S = 0.01      # sample period assumed without t_s (the paper's 100 Hz)
+
+
+def smooth_gains(n_samples: int, t_s: np.ndarray | None, tau_s: float) -> np.ndarray:
+    """Per-sample pull a_k = 1 - exp(-dt_k / tau) (n_samples,) of the smooth tracker; dt_k = t_k - t_{k-1}, the
+    first sample takes the first interval (uniform sampling across chunks), DEFAULT_DT_S without t_s.
+    tau = inf gives a = 0: the paper's pure Eq. 55."""
+    if not (tau_s > 0):                               # also rejects NaN
+        raise InputError(f"smooth_tau_s {tau_s!r} must be positive (inf: the paper's pure Eq. 55)")
+    if np.isinf(tau_s):
+        return np.zeros(n_samples)
+    if t_s is None or n_samples < 2:
+        dt = np.full(n_samples, DEFAULT_DT_S)
+    else:
+        t = np.asarray(t_s, float)
+        dt = np.empty(n_samples)
+        dt[1:] = np.diff(t)
+        dt[0] = dt[1]
+        if not np.all(np.isfinite(dt) & (dt >= 0)):
+            k = int(np.argmin(np.isfinite(dt) & (dt >= 0)))
+            raise InputError(f"t_s must be non-decreasing: sample {k} has t = {t[k]:.6g} s")
+    return -np.expm1(-dt / tau_s)
 
 
 @dataclass(frozen=True)
@@ -67,12 +90,15 @@ def _describe(robot: Robot, poses: np.ndarray, t_s: np.ndarray | None, k: int) -
 
 def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_name: str = "exact",
                   objective: str = "smooth", t_s: np.ndarray | None = None, tx_start_N: np.ndarray | None = None,
-                  max_iterations: int = 8, eq54_margin_N: float = 0.0) -> StaticsResult:
+                  max_iterations: int = 8, eq54_margin_N: float = 0.0, smooth_tau_s: float = SMOOTH_TAU_S
+                  ) -> StaticsResult:
     """Feasible, balanced tensions and unstrained lengths for every pose.
 
     poses (N, 6) [x, y, z, alpha, beta, gamma] (m, rad); wrenches (N, 6) the required wrench about P (N, N m,
-    ``wrench.required_wrench``); t_s (N,) times for messages; tx_start_N (n,) the solution before the first
-    sample (to continue a smooth series). Eq. 54 (Tx >= -b/|a| + eq54_margin_N) applies to the ``paper`` model.
+    ``wrench.required_wrench``); t_s (N,) sample times (s) for messages and the smoother's rate; tx_start_N (n,)
+    the solution before the first sample (to continue a smooth series). Eq. 54 (Tx >= -b/|a| + eq54_margin_N)
+    applies to the ``paper`` model. ``smooth``: t_k = Proj_k(t_{k-1} + a_k (t_ref,k - t_{k-1})) with t_ref the
+    min-norm feasible solution and a_k = 1 - exp(-dt_k / smooth_tau_s); smooth_tau_s = inf is the paper's Eq. 55.
     Raises InfeasiblePlanError naming the time, pose and conflicting cables of the first infeasible sample.
     """
     from ..cable import catenary
@@ -90,6 +116,7 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
     w_req = wrenches[:, :dof]
     margin = eq54_margin_N if model_name == "paper" else None
     names = robot.cable_names
+    gain = smooth_gains(len(poses), t_s, smooth_tau_s)
 
     def infeasible(h, offset, lo, hi):
         def report(k: int, reason: str) -> None:
@@ -124,7 +151,7 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
         polish = iterations >= POLISH_AFTER
         try:
             dist = distribute(h, offset, w_req, lo, hi, "nearest" if polish else objective, tx_start_N, faces, ref,
-                              infeasible(h, offset, lo, hi), target_N=tx if polish else None)
+                              infeasible(h, offset, lo, hi), target_N=tx if polish else None, smooth_gain=gain)
         except _Retry as retry:
             if len(fixed_lo) > 50 or retry.k in fixed_lo:
                 raise InfeasiblePlanError(f"{_describe(robot, poses, t_s, retry.k)}: the tension limits are "
