@@ -34,6 +34,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import InfeasiblePlanError, InputError
+from .polygon import edges_centroid, edges_vertices, polygon_edges, project_onto_polygon, strip_edges
 
 OBJECTIVES = ("smooth", "min-norm", "centroid")
 
@@ -187,12 +188,42 @@ def _feasible(c: np.ndarray, d: np.ndarray, pts: np.ndarray, tol: float = _TOL_N
     return (viol.max(axis=2) <= tol) & np.isfinite(pts).all(axis=2)
 
 
-def project(c: np.ndarray, d: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Exact projection of q (M, r) onto {lam: C lam <= d} for r in {1, 2}, by enumerating the faces.
+def _edges(c: np.ndarray, d: np.ndarray, lines: np.ndarray | None = None):
+    """The polygon's edges (on ``lines``); the cheaper strip form when the rows come in cable pairs
+    (``constraints``)."""
+    m = c.shape[1]
+    paired = m % 2 == 0 and np.array_equal(c[:, 0::2], -c[:, 1::2]) and bool(np.all(-d[:, 0::2] <= d[:, 1::2]))
+    return strip_edges(c, d, lines) if paired else polygon_edges(c, d, lines)
 
-    Returns (lam (M, r), faces (M, 2), feasible (M,)). The projection lies on the face (interior, edge or vertex)
-    whose candidate point is feasible and nearest to q.
+
+def project(c: np.ndarray, d: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact projection of q (M, r) onto {lam: C lam <= d} for r in {1, 2} (C, d from ``constraints``).
+
+    Returns (lam (M, r), faces (M, 2), feasible (M,)). r = 2: the polygon's edges (``polygon.py``) and the nearest
+    point on them; polygons empty to round-off and r = 1: enumeration of the faces (the feasible candidate point
+    nearest to q, feasibility to _TOL_N).
     """
+    if c.shape[2] == 2:
+        # The projection of an outside q lies on an edge of a line that q violates (at a vertex
+        # q - lam = mu_j c_j + mu_k c_k, mu >= 0, and |q - lam|^2 = sum mu_j (c_j q - d_j) > 0): only those lines.
+        viol = np.einsum("kjr,kr->kj", c, q) - d
+        bad = viol > _TOL_N
+        inside = ~bad.any(axis=1)
+        n_lines = max(int(bad.sum(axis=1).max(initial=0)), 1)
+        lines = np.argsort(-viol, axis=1, kind="stable")[:, :n_lines]
+        edges = _edges(c, d, lines)
+        edges.exists[:] &= np.take_along_axis(bad, lines, axis=1)
+        lam, faces = project_onto_polygon(edges, q, inside)
+        feas = edges.nonempty | inside
+        if not feas.all():          # empty, or thinner than round-off: the enumeration's tolerance decides
+            idx = np.flatnonzero(~feas)
+            lam[idx], faces[idx], feas[idx] = _project_enumerate(c[idx], d[idx], q[idx])
+        return lam, faces, feas
+    return _project_enumerate(c, d, q)
+
+
+def _project_enumerate(c: np.ndarray, d: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``project`` by enumerating the faces: the feasible candidate nearest to q (O(m^2) candidates)."""
     m_s, m, r = c.shape
     lam = np.zeros((m_s, r))
     faces = np.full((m_s, 2), -1)
@@ -219,7 +250,14 @@ def project(c: np.ndarray, d: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np
 
 
 def feasible_polygon(c: np.ndarray, d: np.ndarray) -> Polygon:
-    """Vertices of the 2-D feasible polygons {lam: C lam <= d}, C (N, m, 2), counter-clockwise."""
+    """Vertices of the 2-D feasible polygons {lam: C lam <= d}, C (N, m, 2), counter-clockwise (from the edges,
+    ``polygon.py``; lines through an existing vertex add none)."""
+    verts, cnt = edges_vertices(_edges(c, d))
+    return Polygon(vertices=verts, count=cnt)
+
+
+def _feasible_polygon_enumerate(c: np.ndarray, d: np.ndarray) -> Polygon:
+    """``feasible_polygon`` from the feasible pairwise intersections of the constraint lines (O(m^2))."""
     n_s, m, _ = c.shape
     out_v, out_c = [], []
     for s0 in range(0, n_s, _CHUNK):
@@ -262,6 +300,14 @@ def feasible_polygon(c: np.ndarray, d: np.ndarray) -> Polygon:
     verts = np.concatenate([np.concatenate([v, np.repeat(v[:, -1:], vmax - v.shape[1], axis=1)], axis=1)
                             for v in out_v])
     return Polygon(vertices=verts, count=np.concatenate(out_c))
+
+
+def _enumerated_centroids(c: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centroids of polygons too thin for the edge construction (feasible only to _TOL_N)."""
+    poly = _feasible_polygon_enumerate(c, d)
+    if np.any(poly.count == 0):
+        raise InfeasiblePlanError(f"sample {int(np.argmin(poly.count))}: the feasible tension set is empty")
+    return polygon_centroid(poly), poly.count
 
 
 def polygon_centroid(poly: Polygon) -> np.ndarray:
@@ -560,10 +606,16 @@ def distribute(h: np.ndarray, offset: np.ndarray, wrench: np.ndarray, tx_lo: np.
                     fail(int(np.argmax(lo > hi + _TOL_N)), "the feasible tension set is empty")
                 lam = (0.5 * (lo + hi))[:, None]
             else:
-                poly = feasible_polygon(c, d)
-                if np.any(poly.count == 0):
-                    fail(int(np.argmin(poly.count)), "the feasible tension set is empty")
-                lam = polygon_centroid(poly)
+                edges = _edges(c, d)
+                empty = ~edges.nonempty
+                if empty.any():
+                    k = int(np.argmax(empty))
+                    if not _project_enumerate(c[k:k + 1], d[k:k + 1], np.zeros((1, 2)))[2][0]:
+                        fail(k, "the feasible tension set is empty")
+                    lam_e, _ = _enumerated_centroids(c[empty], d[empty])
+                lam, _ = edges_centroid(edges)
+                if empty.any():
+                    lam[empty] = lam_e
     else:
         lam = np.zeros((n_s, r))
         prev = None if tx_start_N is None else np.asarray(tx_start_N, float)
