@@ -439,8 +439,8 @@ def smooth_chain(c: np.ndarray, d: np.ndarray, g_mat: np.ndarray, g_vec: np.ndar
         lam[k] = pk[0]
         # the new face replaces the rest of the wrong guess's run
         old = faces[k].copy()
-        run = np.all(faces[k:end] == old, axis=1)
-        stop = k + (int(np.argmin(run)) if not run.all() else end - k)
+        run = np.all(faces[k:] == old, axis=1)          # the whole run, also past this window
+        stop = k + (int(np.argmin(run)) if not run.all() else n_s - k)
         faces[k:stop] = fk[0]
         x_prev = pk[0]
         start = k + 1

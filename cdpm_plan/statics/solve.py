@@ -62,7 +62,8 @@ class StaticsResult:
     wrench_residual            (N,) max |w(t_x, exact Tz) - w_required| over the dof components (N, N m)
     closure_m                  (N,) max over cables of |exact catenary end position - actual end| for (Tx, Tz, L)
                                (round-off for ``exact``; the model's own error otherwise)
-    lam, faces                 null-space coordinates and active limits of the distribution
+    lam, faces                 null-space coordinates of the last distribution solve (before the final Newton
+                               polish steps, which move t_x by ~1e-3 N) and the active limits
     """
 
     model: str
@@ -135,20 +136,51 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
                                       cables=[names[i] for i, _, _ in conflicts])
         return report
 
-    tangent = first_order_tangent(geo, robot)
+    tangent = first_order_tangent(geo, robot, elastic=model_name == "exact")
     lo_t, hi_t = tangent_limits(tangent, robot, margin)
     fixed_lo: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     faces = ref = None
     dist = None
     iterations = 0
+    newton_ok = True
     for it in range(max_iterations + 1):
         h, offset = structure_matrix(geo, tangent.slope, tangent.intercept_N, dof)
         lo, hi = lo_t.copy(), hi_t.copy()
         for k, (lk, hk) in fixed_lo.items():
             lo[k], hi[k] = lk, hk
         # Two iterations place the objective on the tangent structure; the next ones only move each sample to the
-        # nearest point of the updated structure (Newton on the exact balance: quadratic, no objective drift).
+        # nearest point of the updated structure (Newton on the exact balance: quadratic, no objective drift),
+        # first with the active limits held (a closed-form step), else by a full projection.
         polish = iterations >= POLISH_AFTER
+        if polish and newton_ok:
+            tx_new = _newton_step(h, offset, w_req, tx, faces, lo, hi)
+            out = ~np.all((tx_new >= lo - LIMIT_TOL_N) & (tx_new <= hi + LIMIT_TOL_N) & np.isfinite(tx_new), axis=1)
+            newton_ok = out.sum() <= max(16, len(poses) // 8)
+            if newton_ok and out.any():        # a limit became active: those samples get the full projection
+                idx = np.flatnonzero(out)
+                report = infeasible(h, offset, lo, hi)
+                try:
+                    sub = distribute(h[idx], offset[idx], w_req[idx], lo[idx], hi[idx], "nearest",
+                                     on_infeasible=lambda k, why: report(int(idx[k]), why), target_N=tx[idx])
+                except _Retry as retry:
+                    if len(fixed_lo) > 50 or retry.k in fixed_lo:
+                        raise InfeasiblePlanError(f"{_describe(robot, poses, t_s, retry.k)}: the tension limits "
+                                                  f"are met only within round-off", sample=retry.k) from None
+                    fixed_lo[retry.k] = (retry.lo, retry.hi)
+                    continue
+                tx_new[idx] = sub.tx_N
+                faces = faces.copy()
+                faces[idx] = sub.faces
+            if newton_ok:
+                iterations += 1
+                tx = np.maximum(tx_new, 1e-9)
+                tangent = evaluate_model(model, geo, robot, tx)
+                resid = np.abs(cable_wrench(geo, tx, tangent.tz_N)[:, :dof] - w_req).max(axis=1)
+                lo_t, hi_t = tangent_limits(tangent, robot, margin)
+                limits_ok = np.all((tx >= lo_t - LIMIT_TOL_N) & (tx <= hi_t + LIMIT_TOL_N))
+                if resid.max() <= WRENCH_TOL and limits_ok:
+                    break
+                continue
         try:
             dist = distribute(h, offset, w_req, lo, hi, "nearest" if polish else objective, tx_start_N, faces, ref,
                               infeasible(h, offset, lo, hi), target_N=tx if polish else None, smooth_gain=gain)
@@ -182,7 +214,29 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
                          chord_m=geo.chord_m, tension_platform_N=np.hypot(tx, tz),
                          tension_anchor_N=np.hypot(tx, tz + w * length), tx_lo_N=lo_t, tx_hi_N=hi_t,
                          iterations=iterations, wrench_residual=resid, closure_m=closure, lam=dist.lam,
-                         faces=dist.faces)
+                         faces=faces)
+
+
+def _newton_step(h: np.ndarray, offset: np.ndarray, w_req: np.ndarray, tx: np.ndarray, faces: np.ndarray,
+                 lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The nearest balanced t_x (N, n) to tx with the active limits of ``faces`` held: cables on a face move to
+    that limit, the free ones by the least change, min |d_free| s.t. H (tx + d) + offset = w_req (one dof x dof
+    solve per sample). On the tangent structure at tx this is a Newton step of the exact balance."""
+    n_s, dof, n = h.shape
+    rows = np.arange(n_s)
+    delta = np.zeros_like(tx)
+    free = np.ones(tx.shape, dtype=bool)
+    for col in range(faces.shape[1]):
+        f = faces[:, col]
+        on = f >= 0
+        i = np.where(on, f // 2, 0)
+        bound = np.where(f % 2 == 1, hi[rows, i], lo[rows, i])
+        delta[rows[on], i[on]] = bound[on] - tx[rows[on], i[on]]
+        free[rows[on], i[on]] = False
+    rhs = w_req - offset - np.einsum("kdi,ki->kd", h, tx + delta)
+    hf = h * free[:, None, :]
+    y = np.linalg.solve(hf @ np.swapaxes(h, 1, 2), rhs[..., None])[..., 0]
+    return tx + delta + np.einsum("kdi,kd->ki", hf, y)
 
 
 class _Retry(Exception):

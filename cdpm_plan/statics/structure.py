@@ -57,14 +57,19 @@ def evaluate_model(model, geometry: CableGeometry, robot: Robot, tx_N: np.ndarra
                    intercept_N=tz - a * tx_N, dlength_dtx=np.asarray(st.dlength_dtx, float))
 
 
-def first_order_tangent(geometry: CableGeometry, robot: Robot) -> Tangent:
-    """The shallow-cable relation Tz = tan(beta) Tx - w D / 2 with L = D (Eq. 28-30): a start needing no model."""
+def first_order_tangent(geometry: CableGeometry, robot: Robot, elastic: bool = False) -> Tangent:
+    """The shallow-cable relation Tz = tan(beta) Tx - w D / 2 with L = D (Eq. 28-30): a start needing no model.
+    elastic: with the first-order elastic stretch L = D (1 - T / EA) (a start closer to the exact catenary)."""
     span = np.where(geometry.span_m > 0, geometry.span_m, 1e-12)
-    a = -geometry.dz_m / span
-    b = -0.5 * robot.weight_per_length_Npm[None, :] * geometry.chord_m
+    w = robot.weight_per_length_Npm[None, :]
+    chord = geometry.chord_m
+    # elastic stretch to first order: L = D (1 - T / EA), T = Tx D / span, so Tz = -w L / 2 + tan(beta) Tx gains
+    # the slope w D^2 / (2 EA span)
+    dl = -chord * chord / (robot.stiffness_N[None, :] * span) if elastic else np.zeros_like(chord)
+    a = -geometry.dz_m / span - 0.5 * w * dl
+    b = -0.5 * w * chord
     tx = np.zeros_like(a)
-    return Tangent(tx_N=tx, tz_N=b, length_m=geometry.chord_m.copy(), slope=a, intercept_N=b,
-                   dlength_dtx=np.zeros_like(a))
+    return Tangent(tx_N=tx, tz_N=b, length_m=chord.copy(), slope=a, intercept_N=b, dlength_dtx=dl)
 
 
 def structure_matrix(geometry: CableGeometry, slope: np.ndarray, intercept_N: np.ndarray, dof: int
