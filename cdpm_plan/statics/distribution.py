@@ -206,15 +206,35 @@ def project(c: np.ndarray, d: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np
     if c.shape[2] == 2:
         # The projection of an outside q lies on an edge of a line that q violates (at a vertex
         # q - lam = mu_j c_j + mu_k c_k, mu >= 0, and |q - lam|^2 = sum mu_j (c_j q - d_j) > 0): only those lines.
-        viol = np.einsum("kjr,kr->kj", c, q) - d
+        viol = c[..., 0] * q[:, None, 0] + c[..., 1] * q[:, None, 1] - d
         bad = viol > _TOL_N
-        inside = ~bad.any(axis=1)
-        n_lines = max(int(bad.sum(axis=1).max(initial=0)), 1)
-        lines = np.argsort(-viol, axis=1, kind="stable")[:, :n_lines]
-        edges = _edges(c, d, lines)
-        edges.exists[:] &= np.take_along_axis(bad, lines, axis=1)
-        lam, faces = project_onto_polygon(edges, q, inside)
-        feas = edges.nonempty | inside
+        lam = q.copy()
+        faces = np.full((q.shape[0], 2), -1)
+        feas = np.ones(q.shape[0], dtype=bool)
+        out = np.flatnonzero(bad.any(axis=1))
+        if out.size == 0:
+            return lam, faces, feas
+        # A feasible foot of q on a violated line is the projection (the polygon lies in that half-plane, so no
+        # point of it is nearer): the most violated line first, in closed form.
+        cv, dv, qv, vv = c[out], d[out], q[out], viol[out]
+        j = np.argmax(vv / np.sqrt(np.maximum((cv * cv).sum(-1), 1e-300)), axis=1)
+        cj = cv[np.arange(out.size), j]
+        foot = qv - cj * (vv[np.arange(out.size), j] / np.maximum((cj * cj).sum(-1), 1e-300))[:, None]
+        ok = np.all(cv[..., 0] * foot[:, None, 0] + cv[..., 1] * foot[:, None, 1] - dv <= _TOL_N, axis=1)
+        lam[out[ok]] = foot[ok]
+        faces[out[ok], 0] = j[ok]
+        rest = out[~ok]
+        if rest.size == 0:
+            return lam, faces, feas
+        # Otherwise it lies on an edge of a line that q violates (at a vertex q - lam = mu_j c_j + mu_k c_k,
+        # mu >= 0, and |q - lam|^2 = sum mu_j (c_j q - d_j) > 0): only those lines' edges are built.
+        cr, dr, qr, br = c[rest], d[rest], q[rest], bad[rest]
+        n_lines = max(int(br.sum(axis=1).max(initial=0)), 1)
+        lines = np.argsort(-viol[rest], axis=1, kind="stable")[:, :n_lines]
+        edges = _edges(cr, dr, lines)
+        edges.exists[:] &= np.take_along_axis(br, lines, axis=1)
+        lam[rest], faces[rest] = project_onto_polygon(edges, qr, np.zeros(rest.size, dtype=bool))
+        feas[rest] = edges.nonempty
         if not feas.all():          # empty, or thinner than round-off: the enumeration's tolerance decides
             idx = np.flatnonzero(~feas)
             lam[idx], faces[idx], feas[idx] = _project_enumerate(c[idx], d[idx], q[idx])
@@ -357,6 +377,8 @@ def _face_maps(c: np.ndarray, d: np.ndarray, faces: np.ndarray) -> tuple[np.ndar
 
 def _scan_affine(a: np.ndarray, b: np.ndarray, x0: np.ndarray) -> np.ndarray:
     """x_k = a_k x_{k-1} + b_k for k = 0..M-1 from x_{-1} = x0 (r,), as a Hillis-Steele prefix scan."""
+    if a.shape[1] == 2:
+        return _scan_affine_2(a, b, x0)
     a = a.copy()
     b = b.copy()
     m = a.shape[0]
@@ -367,6 +389,26 @@ def _scan_affine(a: np.ndarray, b: np.ndarray, x0: np.ndarray) -> np.ndarray:
         a[step:] = a[step:] @ a_prev
         step *= 2
     return np.einsum("kij,j->ki", a, x0) + b
+
+
+def _scan_affine_2(a: np.ndarray, b: np.ndarray, x0: np.ndarray) -> np.ndarray:
+    """``_scan_affine`` for 2 x 2 maps, written out by components (numpy's stacked tiny matmuls are slow)."""
+    a00, a01, a10, a11 = (a[:, i, j].copy() for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)))
+    b0, b1 = b[:, 0].copy(), b[:, 1].copy()
+    m = a.shape[0]
+    step = 1
+    while step < m:
+        p00, p01, p10, p11, q0, q1 = (x[:-step].copy() for x in (a00, a01, a10, a11, b0, b1))
+        c00, c01, c10, c11 = a00[step:], a01[step:], a10[step:], a11[step:]
+        b0[step:] += c00 * q0 + c01 * q1
+        b1[step:] += c10 * q0 + c11 * q1
+        n00 = c00 * p00 + c01 * p10
+        n01 = c00 * p01 + c01 * p11
+        n10 = c10 * p00 + c11 * p10
+        n11 = c10 * p01 + c11 * p11
+        a00[step:], a01[step:], a10[step:], a11[step:] = n00, n01, n10, n11
+        step *= 2
+    return np.stack([a00 * x0[0] + a01 * x0[1] + b0, a10 * x0[0] + a11 * x0[1] + b1], axis=1)
 
 
 def _verify(c, d, faces, q, lam, tol=_TOL_N) -> np.ndarray:

@@ -142,26 +142,31 @@ def _strip_chunk(c: np.ndarray, d: np.ndarray, lines: np.ndarray) -> Edges:
     val = np.where(upper, hi[rows, strip], lo[rows, strip]) / np.where(n2i > 0, n2i, 1.0)
     px, py = nxi * val, nyi * val
     alpha = nx[:, None, :] * ux[..., None] + ny[:, None, :] * uy[..., None]          # (K, V, n)
-    g = (nx[:, None, :] * nxi[..., None] + ny[:, None, :] * nyi[..., None]) * val[..., None]
+    gram = nx[:, None, :] * nxi[..., None] + ny[:, None, :] * nyi[..., None]
+    g = gram * val[..., None]
     own = strip[..., None] == np.arange(nx.shape[1])[None, None, :]
     par = (np.abs(alpha) <= 1e-12 * np.sqrt(n2)[:, None, :]) & ~own
     bad = ~np.all(np.isfinite(lo), axis=1) | np.any(n2 <= 0, axis=1)
     scale = 1.0 + np.abs(np.where(np.isfinite(d), d, 0.0)).max(axis=1)
     free = own
     dead = np.zeros(lines.shape, dtype=bool)
-    if par.any():
+    n_par = par.sum(axis=2)
+    if n_par.any():
         # a parallel strip keeps all of the line or none of it; a line on one of its limit lines with the same
-        # feasible side and a higher id is a duplicate of that line
+        # feasible side and a higher id is a duplicate of that line. One parallel strip per line is handled on
+        # (K, V) arrays, more of them on the full (K, V, n) ones.
         free = own | par
-        r_i, v_i, k_i = np.nonzero(par)
-        g_p, lo_p, hi_p, tol_p = g[r_i, v_i, k_i], lo[r_i, k_i], hi[r_i, k_i], 1e-10 * scale[r_i]
-        j_p = lines[r_i, v_i]
-        side = np.where(upper[r_i, v_i], 1.0, -1.0) * (nxi[r_i, v_i] * nx[r_i, k_i] + nyi[r_i, v_i] * ny[r_i, k_i])
-        out = (g_p < lo_p - tol_p) | (g_p > hi_p + tol_p)
-        dup = ((np.abs(g_p - lo_p) <= tol_p) & (-side > 0) & (2 * k_i < j_p)) | \
-              ((np.abs(g_p - hi_p) <= tol_p) & (side > 0) & (2 * k_i + 1 < j_p))
-        hit = out | dup
-        dead[r_i[hit], v_i[hit]] = True
+        if n_par.max() == 1:
+            k_p = np.argmax(par, axis=2)
+            g_p = np.take_along_axis(g, k_p[..., None], axis=2)[..., 0]
+            side = np.where(upper, 1.0, -1.0) * np.take_along_axis(gram, k_p[..., None], axis=2)[..., 0]
+            dead |= (n_par == 1) & _parallel_hit(g_p, lo[rows, k_p], hi[rows, k_p], 1e-10 * scale[:, None], side,
+                                                 k_p, lines)
+        else:                 # e.g. the crossed CoGiRo layout: two groups of four parallel strips
+            side = np.where(upper, 1.0, -1.0)[..., None] * gram
+            hit = _parallel_hit(g, lo[:, None, :], hi[:, None, :], 1e-10 * scale[:, None, None], side,
+                                np.arange(nx.shape[1])[None, None, :], lines[..., None])
+            dead |= (par & hit).any(axis=2)
     r = 1.0 / np.where(free, 1.0, alpha)
     b1 = (lo[:, None, :] - g) * r
     b2 = (hi[:, None, :] - g) * r
@@ -184,6 +189,14 @@ def _strip_chunk(c: np.ndarray, d: np.ndarray, lines: np.ndarray) -> Edges:
         for f in _FIELDS:
             getattr(e, f)[idx] = getattr(sub, f)
     return e
+
+
+def _parallel_hit(g, lo, hi, tol, side, k, j):
+    """A parallel strip k removes line j: the line lies outside the strip, or on one of its limit lines with the
+    same feasible side (``side`` > 0: k's upper line) and that line's id is lower (a duplicate)."""
+    out = (g < lo - tol) | (g > hi + tol)
+    dup = ((np.abs(g - lo) <= tol) & (side < 0) & (2 * k < j)) | ((np.abs(g - hi) <= tol) & (side > 0) & (2 * k + 1 < j))
+    return out | dup
 
 
 def project_onto_polygon(edges: Edges, q: np.ndarray, inside: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

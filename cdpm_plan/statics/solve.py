@@ -15,7 +15,7 @@ import numpy as np
 from ..description.robot import Robot
 from ..errors import InfeasiblePlanError, InputError
 from .distribution import OBJECTIVES, conflicting_cables, distribute
-from .geometry import cable_geometry, cable_wrench
+from .geometry import cable_geometry
 from .structure import (evaluate_model, exact_limits, first_order_tangent, structure_matrix,
                         tangent_limits)
 
@@ -143,8 +143,18 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
     dist = None
     iterations = 0
     newton_ok = True
-    for it in range(max_iterations + 1):
+    h, offset = structure_matrix(geo, tangent.slope, tangent.intercept_N, dof)
+
+    def advance(tx):
+        """The model's tangents at tx, the next structure (exact at tx: its residual is the exact one), limits."""
+        tangent = evaluate_model(model, geo, robot, tx)
         h, offset = structure_matrix(geo, tangent.slope, tangent.intercept_N, dof)
+        resid = np.abs(np.einsum("kdi,ki->kd", h, tx) + offset - w_req).max(axis=1)
+        lo_t, hi_t = tangent_limits(tangent, robot, margin)
+        limits_ok = np.all((tx >= lo_t - LIMIT_TOL_N) & (tx <= hi_t + LIMIT_TOL_N))
+        return tangent, h, offset, resid, lo_t, hi_t, resid.max() <= WRENCH_TOL and limits_ok
+
+    for it in range(max_iterations + 1):
         lo, hi = lo_t.copy(), hi_t.copy()
         for k, (lk, hk) in fixed_lo.items():
             lo[k], hi[k] = lk, hk
@@ -174,11 +184,8 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
             if newton_ok:
                 iterations += 1
                 tx = np.maximum(tx_new, 1e-9)
-                tangent = evaluate_model(model, geo, robot, tx)
-                resid = np.abs(cable_wrench(geo, tx, tangent.tz_N)[:, :dof] - w_req).max(axis=1)
-                lo_t, hi_t = tangent_limits(tangent, robot, margin)
-                limits_ok = np.all((tx >= lo_t - LIMIT_TOL_N) & (tx <= hi_t + LIMIT_TOL_N))
-                if resid.max() <= WRENCH_TOL and limits_ok:
+                tangent, h, offset, resid, lo_t, hi_t, done = advance(tx)
+                if done:
                     break
                 continue
         try:
@@ -194,11 +201,8 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
         faces = dist.faces
         ref = dist.null_basis if dist.null_basis.shape[2] > 0 else None
         tx = np.maximum(dist.tx_N, 1e-9)
-        tangent = evaluate_model(model, geo, robot, tx)
-        resid = np.abs(cable_wrench(geo, tx, tangent.tz_N)[:, :dof] - w_req).max(axis=1)
-        lo_t, hi_t = tangent_limits(tangent, robot, margin)
-        limits_ok = np.all((tx >= lo_t - LIMIT_TOL_N) & (tx <= hi_t + LIMIT_TOL_N))
-        if resid.max() <= WRENCH_TOL and limits_ok:
+        tangent, h, offset, resid, lo_t, hi_t, done = advance(tx)
+        if done:
             break
     else:
         k = int(np.argmax(resid))
