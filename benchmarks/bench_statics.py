@@ -1,7 +1,7 @@
 """Throughput of the sag-aware statics: tension distribution + IK (poses/s) and the truth simulator (ms/pose).
 
 Poses: the bundled paper_sim rectangle (z = 1.5 m) sampled densely, as a planner sees a trajectory.
-Run: .venv/bin/python benchmarks/bench_statics.py [n_poses]
+Run: OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_statics.py [n_poses]
 """
 from __future__ import annotations
 
@@ -14,7 +14,10 @@ import numpy as np
 
 from cdpm_plan.description import load_robot
 from cdpm_plan.errors import InputError
+from cdpm_plan.statics.distribution import _project_enumerate, constraints, particular_and_null, project
+from cdpm_plan.statics.polygon import edges_centroid, strip_edges
 from cdpm_plan.statics.simulate import simulate_equilibrium
+from cdpm_plan.statics.structure import linear_structure
 from cdpm_plan.statics.solve import solve_statics
 from cdpm_plan.statics.wrench import required_wrench
 
@@ -62,6 +65,18 @@ def main() -> None:
                       f"{count / el:>9.0f} {res.wrench_residual.max():>9.1e}")
         if ("paper", "smooth") in per_model:
             print(f"{name:<12} exact / paper (smooth): {per_model['exact', 'smooth'] / per_model['paper', 'smooth']:.2f}x")
+        # the r = 2 polygon alone, on this robot's paper-model structures: projection of the min-norm point,
+        # full polygon + centroid, and the brute-force enumeration they replaced
+        m = min(n, 20_000)
+        h, off, lo, hi = linear_structure(robot, poses[:m], "paper")
+        t0, basis, _ = particular_and_null(h, wr[:m, :robot.dof] - off)
+        c, d = constraints(t0, basis, lo, hi)
+        q = np.zeros((m, 2))
+        t_proj = best_of(lambda: project(c, d, q))
+        t_cen = best_of(lambda: edges_centroid(strip_edges(c, d)))
+        t_enum = best_of(lambda: _project_enumerate(c, d, q), 1)
+        print(f"{name:<12} polygon ({m} poses): min-norm projection {t_proj / m * 1e6:.2f} us/pose, edges + "
+              f"centroid {t_cen / m * 1e6:.2f} us/pose, face enumeration (before) {t_enum / m * 1e6:.1f} us/pose")
         # simulator: warm (start at the desired pose with the planned forces) and cold (1 cm off, forces from L)
         m = 2000
         sub = poses[:: max(1, n // m)][:m]
