@@ -9,8 +9,10 @@ basis of H's null space (n x r), continuous along a path. The limits become 2n h
 null-space coordinates lam (constraint id 2i: cable i's lower limit, 2i + 1: its upper limit). Because N is
 orthonormal, distances in lam equal distances in t_x, so every objective is a projection in lam:
 
-* ``smooth`` (Eq. 55): lam_k = projection of the previous sample's solution onto the feasible set of sample k,
-  starting from the minimum-norm solution (lam = 0) or from ``tx_start_N``;
+* ``smooth``: lam_k = projection of (1 - a_k) q_k + a_k lam_ref,k onto the feasible set of sample k, q_k the
+  previous sample's solution (in sample k's frame) and lam_ref,k the min-norm feasible solution: a rate-bounded
+  tracker of the min-norm distribution (a_k = 0 is the paper's Eq. 55, the nearest point to the previous
+  solution), starting from the min-norm solution or from ``tx_start_N``;
 * ``min-norm``: projection of lam = 0 (the minimum-norm solution) onto the feasible set;
 * ``centroid``: the centroid of the feasible polygon (r = 2), the interval's midpoint (r = 1), the Chebyshev
   centre (r > 2).
@@ -20,7 +22,7 @@ intersections of the constraint lines), r > 2 scipy (SLSQP for projections, HiGH
 
 The smoother is sequential by nature; it is vectorized by noting that, for a guessed active face (none, one
 constraint, or a vertex) at every sample, lam_k = M_k lam_{k-1} + m_k is affine, so a window of samples is a
-prefix scan of affine maps. The guess is verified (feasibility and the sign of the KKT multipliers); at the
+prefix scan of affine maps (the pull toward the reference keeps q_k affine in lam_{k-1}). The guess is verified (feasibility and the sign of the KKT multipliers); at the
 first wrong sample the exact projection is computed and the scan restarts from there. The number of rounds is the
 number of active-set changes along the path.
 """
@@ -32,6 +34,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import InfeasiblePlanError, InputError
+from .polygon import edges_centroid, edges_vertices, polygon_edges, project_onto_polygon, strip_edges
 
 OBJECTIVES = ("smooth", "min-norm", "centroid")
 
@@ -185,12 +188,62 @@ def _feasible(c: np.ndarray, d: np.ndarray, pts: np.ndarray, tol: float = _TOL_N
     return (viol.max(axis=2) <= tol) & np.isfinite(pts).all(axis=2)
 
 
-def project(c: np.ndarray, d: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Exact projection of q (M, r) onto {lam: C lam <= d} for r in {1, 2}, by enumerating the faces.
+def _edges(c: np.ndarray, d: np.ndarray, lines: np.ndarray | None = None):
+    """The polygon's edges (on ``lines``); the cheaper strip form when the rows come in cable pairs
+    (``constraints``)."""
+    m = c.shape[1]
+    paired = m % 2 == 0 and np.array_equal(c[:, 0::2], -c[:, 1::2]) and bool(np.all(-d[:, 0::2] <= d[:, 1::2]))
+    return strip_edges(c, d, lines) if paired else polygon_edges(c, d, lines)
 
-    Returns (lam (M, r), faces (M, 2), feasible (M,)). The projection lies on the face (interior, edge or vertex)
-    whose candidate point is feasible and nearest to q.
+
+def project(c: np.ndarray, d: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact projection of q (M, r) onto {lam: C lam <= d} for r in {1, 2} (C, d from ``constraints``).
+
+    Returns (lam (M, r), faces (M, 2), feasible (M,)). r = 2: the polygon's edges (``polygon.py``) and the nearest
+    point on them; polygons empty to round-off and r = 1: enumeration of the faces (the feasible candidate point
+    nearest to q, feasibility to _TOL_N).
     """
+    if c.shape[2] == 2:
+        # The projection of an outside q lies on an edge of a line that q violates (at a vertex
+        # q - lam = mu_j c_j + mu_k c_k, mu >= 0, and |q - lam|^2 = sum mu_j (c_j q - d_j) > 0): only those lines.
+        viol = c[..., 0] * q[:, None, 0] + c[..., 1] * q[:, None, 1] - d
+        bad = viol > _TOL_N
+        lam = q.copy()
+        faces = np.full((q.shape[0], 2), -1)
+        feas = np.ones(q.shape[0], dtype=bool)
+        out = np.flatnonzero(bad.any(axis=1))
+        if out.size == 0:
+            return lam, faces, feas
+        # A feasible foot of q on a violated line is the projection (the polygon lies in that half-plane, so no
+        # point of it is nearer): the most violated line first, in closed form.
+        cv, dv, qv, vv = c[out], d[out], q[out], viol[out]
+        j = np.argmax(vv / np.sqrt(np.maximum((cv * cv).sum(-1), 1e-300)), axis=1)
+        cj = cv[np.arange(out.size), j]
+        foot = qv - cj * (vv[np.arange(out.size), j] / np.maximum((cj * cj).sum(-1), 1e-300))[:, None]
+        ok = np.all(cv[..., 0] * foot[:, None, 0] + cv[..., 1] * foot[:, None, 1] - dv <= _TOL_N, axis=1)
+        lam[out[ok]] = foot[ok]
+        faces[out[ok], 0] = j[ok]
+        rest = out[~ok]
+        if rest.size == 0:
+            return lam, faces, feas
+        # Otherwise it lies on an edge of a line that q violates (at a vertex q - lam = mu_j c_j + mu_k c_k,
+        # mu >= 0, and |q - lam|^2 = sum mu_j (c_j q - d_j) > 0): only those lines' edges are built.
+        cr, dr, qr, br = c[rest], d[rest], q[rest], bad[rest]
+        n_lines = max(int(br.sum(axis=1).max(initial=0)), 1)
+        lines = np.argsort(-viol[rest], axis=1, kind="stable")[:, :n_lines]
+        edges = _edges(cr, dr, lines)
+        edges.exists[:] &= np.take_along_axis(br, lines, axis=1)
+        lam[rest], faces[rest] = project_onto_polygon(edges, qr, np.zeros(rest.size, dtype=bool))
+        feas[rest] = edges.nonempty
+        if not feas.all():          # empty, or thinner than round-off: the enumeration's tolerance decides
+            idx = np.flatnonzero(~feas)
+            lam[idx], faces[idx], feas[idx] = _project_enumerate(c[idx], d[idx], q[idx])
+        return lam, faces, feas
+    return _project_enumerate(c, d, q)
+
+
+def _project_enumerate(c: np.ndarray, d: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``project`` by enumerating the faces: the feasible candidate nearest to q (O(m^2) candidates)."""
     m_s, m, r = c.shape
     lam = np.zeros((m_s, r))
     faces = np.full((m_s, 2), -1)
@@ -217,7 +270,14 @@ def project(c: np.ndarray, d: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np
 
 
 def feasible_polygon(c: np.ndarray, d: np.ndarray) -> Polygon:
-    """Vertices of the 2-D feasible polygons {lam: C lam <= d}, C (N, m, 2), counter-clockwise."""
+    """Vertices of the 2-D feasible polygons {lam: C lam <= d}, C (N, m, 2), counter-clockwise (from the edges,
+    ``polygon.py``; lines through an existing vertex add none)."""
+    verts, cnt = edges_vertices(_edges(c, d))
+    return Polygon(vertices=verts, count=cnt)
+
+
+def _feasible_polygon_enumerate(c: np.ndarray, d: np.ndarray) -> Polygon:
+    """``feasible_polygon`` from the feasible pairwise intersections of the constraint lines (O(m^2))."""
     n_s, m, _ = c.shape
     out_v, out_c = [], []
     for s0 in range(0, n_s, _CHUNK):
@@ -260,6 +320,14 @@ def feasible_polygon(c: np.ndarray, d: np.ndarray) -> Polygon:
     verts = np.concatenate([np.concatenate([v, np.repeat(v[:, -1:], vmax - v.shape[1], axis=1)], axis=1)
                             for v in out_v])
     return Polygon(vertices=verts, count=np.concatenate(out_c))
+
+
+def _enumerated_centroids(c: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centroids of polygons too thin for the edge construction (feasible only to _TOL_N)."""
+    poly = _feasible_polygon_enumerate(c, d)
+    if np.any(poly.count == 0):
+        raise InfeasiblePlanError(f"sample {int(np.argmin(poly.count))}: the feasible tension set is empty")
+    return polygon_centroid(poly), poly.count
 
 
 def polygon_centroid(poly: Polygon) -> np.ndarray:
@@ -309,6 +377,8 @@ def _face_maps(c: np.ndarray, d: np.ndarray, faces: np.ndarray) -> tuple[np.ndar
 
 def _scan_affine(a: np.ndarray, b: np.ndarray, x0: np.ndarray) -> np.ndarray:
     """x_k = a_k x_{k-1} + b_k for k = 0..M-1 from x_{-1} = x0 (r,), as a Hillis-Steele prefix scan."""
+    if a.shape[1] == 2:
+        return _scan_affine_2(a, b, x0)
     a = a.copy()
     b = b.copy()
     m = a.shape[0]
@@ -319,6 +389,26 @@ def _scan_affine(a: np.ndarray, b: np.ndarray, x0: np.ndarray) -> np.ndarray:
         a[step:] = a[step:] @ a_prev
         step *= 2
     return np.einsum("kij,j->ki", a, x0) + b
+
+
+def _scan_affine_2(a: np.ndarray, b: np.ndarray, x0: np.ndarray) -> np.ndarray:
+    """``_scan_affine`` for 2 x 2 maps, written out by components (numpy's stacked tiny matmuls are slow)."""
+    a00, a01, a10, a11 = (a[:, i, j].copy() for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)))
+    b0, b1 = b[:, 0].copy(), b[:, 1].copy()
+    m = a.shape[0]
+    step = 1
+    while step < m:
+        p00, p01, p10, p11, q0, q1 = (x[:-step].copy() for x in (a00, a01, a10, a11, b0, b1))
+        c00, c01, c10, c11 = a00[step:], a01[step:], a10[step:], a11[step:]
+        b0[step:] += c00 * q0 + c01 * q1
+        b1[step:] += c10 * q0 + c11 * q1
+        n00 = c00 * p00 + c01 * p10
+        n01 = c00 * p01 + c01 * p11
+        n10 = c10 * p00 + c11 * p10
+        n11 = c10 * p01 + c11 * p11
+        a00[step:], a01[step:], a10[step:], a11[step:] = n00, n01, n10, n11
+        step *= 2
+    return np.stack([a00 * x0[0] + a01 * x0[1] + b0, a10 * x0[0] + a11 * x0[1] + b1], axis=1)
 
 
 def _verify(c, d, faces, q, lam, tol=_TOL_N) -> np.ndarray:
@@ -391,8 +481,8 @@ def smooth_chain(c: np.ndarray, d: np.ndarray, g_mat: np.ndarray, g_vec: np.ndar
         lam[k] = pk[0]
         # the new face replaces the rest of the wrong guess's run
         old = faces[k].copy()
-        run = np.all(faces[k:end] == old, axis=1)
-        stop = k + (int(np.argmin(run)) if not run.all() else end - k)
+        run = np.all(faces[k:] == old, axis=1)          # the whole run, also past this window
+        stop = k + (int(np.argmin(run)) if not run.all() else n_s - k)
         faces[k:stop] = fk[0]
         x_prev = pk[0]
         start = k + 1
@@ -428,6 +518,34 @@ def _chebyshev_centre(c: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, bool]:
 
 
 # ------------------------------------------------------------------------------------------------ driver
+def _check_gain(gain: np.ndarray | float, n_s: int) -> np.ndarray:
+    g = np.broadcast_to(np.asarray(gain, float), (n_s,))
+    if not np.all((g >= 0.0) & (g <= 1.0)):
+        raise InputError(f"smooth gain must lie in [0, 1], got {g[~((g >= 0.0) & (g <= 1.0))][0]:.6g}")
+    return g
+
+
+def _project_where_needed(c: np.ndarray, d: np.ndarray, q: np.ndarray, fail: Callable[[int, str], None]
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """Projection (N, r) of q onto each sample's feasible set (q itself where feasible) and the active faces."""
+    lam = q.copy()
+    faces = np.full((q.shape[0], 2), -1)
+    out = np.any(np.einsum("kjr,kr->kj", c, lam) - d > _TOL_N, axis=1)
+    if out.any():
+        idx = np.flatnonzero(out)
+        pl, pf, feas = project(c[idx], d[idx], lam[idx])
+        if not feas.all():
+            fail(int(idx[np.argmin(feas)]), "the feasible tension set is empty")
+        lam[idx], faces[idx] = pl, pf
+    return lam, faces
+
+
+def _min_norm_lam(c: np.ndarray, d: np.ndarray, fail: Callable[[int, str], None]
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """lam of the least-norm feasible t_x: the projection of lam = 0."""
+    return _project_where_needed(c, d, np.zeros((c.shape[0], c.shape[2])), fail)
+
+
 def conflicting_cables(h: np.ndarray, rhs: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray
                        ) -> list[tuple[int, str, float]]:
     """For one infeasible sample: the cables whose limits must be relaxed the least in total (HiGHS LP).
@@ -456,11 +574,13 @@ def distribute(h: np.ndarray, offset: np.ndarray, wrench: np.ndarray, tx_lo: np.
                objective: str = "smooth", tx_start_N: np.ndarray | None = None,
                faces_guess: np.ndarray | None = None, ref_basis: np.ndarray | None = None,
                on_infeasible: Callable[[int, str], None] | None = None,
-               target_N: np.ndarray | None = None) -> Distribution:
+               target_N: np.ndarray | None = None, smooth_gain: np.ndarray | float = 0.0) -> Distribution:
     """Feasible t_x (N, n) with H t_x + offset = wrench and tx_lo <= t_x <= tx_hi, chosen by ``objective``.
 
     h (N, dof, n), offset and wrench (N, dof), tx_lo and tx_hi (N, n) in N. ``tx_start_N`` (n,) is the solution
     before the first sample (smooth); ``faces_guess`` (N, 2) a previous call's faces (speeds the smoother up).
+    ``smooth_gain`` (N,) or scalar in [0, 1]: the smoother's pull a_k toward the min-norm reference,
+    t_k = Proj_k(t_{k-1} + a_k (t_ref,k - t_{k-1})); 0 is the paper's pure Eq. 55.
     An empty feasible set calls on_infeasible(sample, reason), which must raise; without it
     InfeasiblePlanError is raised naming the sample and the conflicting cables.
     objective ``nearest`` (internal) takes the feasible point nearest to target_N (N, n) at every sample.
@@ -494,25 +614,31 @@ def distribute(h: np.ndarray, offset: np.ndarray, wrench: np.ndarray, tx_lo: np.
     c, d = constraints(tx0, basis, tx_lo, tx_hi)
     if r <= 2:
         if objective == "smooth":
+            gain = _check_gain(smooth_gain, n_s)
+            lam_ref = None
+            if tx_start_N is None or np.any(gain > 0):
+                lam_ref, _ = _min_norm_lam(c, d, fail)
             g_mat = np.zeros((n_s, r, r))
             g_vec = np.zeros((n_s, r))
             g_mat[1:] = np.swapaxes(basis[1:], 1, 2) @ basis[:-1]
             g_vec[1:] = np.einsum("kir,ki->kr", basis[1:], tx0[:-1] - tx0[1:])
-            q0 = np.zeros(r) if tx_start_N is None else basis[0].T @ (np.asarray(tx_start_N, float) - tx0[0])
+            if tx_start_N is None:
+                q0 = lam_ref[0]
+            else:
+                q0 = basis[0].T @ (np.asarray(tx_start_N, float) - tx0[0])
+                if lam_ref is not None:
+                    q0 = (1.0 - gain[0]) * q0 + gain[0] * lam_ref[0]
+            if lam_ref is not None:
+                # the tracker: q_k = (1 - a_k) (G_k lam_{k-1} + g_k) + a_k lam_ref,k, still affine in lam_{k-1}
+                keep = 1.0 - gain[1:]
+                g_mat[1:] *= keep[:, None, None]
+                g_vec[1:] = keep[:, None] * g_vec[1:] + gain[1:, None] * lam_ref[1:]
             lam, faces = smooth_chain(c, d, g_mat, g_vec, q0, faces_guess,
                                       lambda k: fail(k, "the feasible tension set is empty"))
         elif objective in ("min-norm", "nearest"):
-            if objective == "nearest":
-                lam = np.einsum("kir,ki->kr", basis, np.asarray(target_N, float) - tx0)
-            else:
-                lam = np.zeros((n_s, r))
-            out = np.any(np.einsum("kjr,kr->kj", c, lam) - d > _TOL_N, axis=1)
-            if out.any():
-                idx = np.flatnonzero(out)
-                pl, pf, feas = project(c[idx], d[idx], lam[idx])
-                if not feas.all():
-                    fail(int(idx[np.argmin(feas)]), "the feasible tension set is empty")
-                lam[idx], faces[idx] = pl, pf
+            q = (np.einsum("kir,ki->kr", basis, np.asarray(target_N, float) - tx0) if objective == "nearest"
+                 else np.zeros((n_s, r)))
+            lam, faces = _project_where_needed(c, d, q, fail)
         else:
             if r == 1:
                 a = c[..., 0]
@@ -522,13 +648,20 @@ def distribute(h: np.ndarray, offset: np.ndarray, wrench: np.ndarray, tx_lo: np.
                     fail(int(np.argmax(lo > hi + _TOL_N)), "the feasible tension set is empty")
                 lam = (0.5 * (lo + hi))[:, None]
             else:
-                poly = feasible_polygon(c, d)
-                if np.any(poly.count == 0):
-                    fail(int(np.argmin(poly.count)), "the feasible tension set is empty")
-                lam = polygon_centroid(poly)
+                edges = _edges(c, d)
+                empty = ~edges.nonempty
+                if empty.any():
+                    k = int(np.argmax(empty))
+                    if not _project_enumerate(c[k:k + 1], d[k:k + 1], np.zeros((1, 2)))[2][0]:
+                        fail(k, "the feasible tension set is empty")
+                    lam_e, _ = _enumerated_centroids(c[empty], d[empty])
+                lam, _ = edges_centroid(edges)
+                if empty.any():
+                    lam[empty] = lam_e
     else:
         lam = np.zeros((n_s, r))
         prev = None if tx_start_N is None else np.asarray(tx_start_N, float)
+        gain = _check_gain(smooth_gain, n_s)
         for k in range(n_s):
             if objective == "centroid":
                 x, feas = _chebyshev_centre(c[k], d[k])
@@ -536,6 +669,9 @@ def distribute(h: np.ndarray, offset: np.ndarray, wrench: np.ndarray, tx_lo: np.
                 if objective == "nearest":
                     prev = np.asarray(target_N[k], float)
                 q = np.zeros(r) if (objective == "min-norm" or prev is None) else basis[k].T @ (prev - tx0[k])
+                if objective == "smooth" and prev is not None and gain[k] > 0:
+                    ref, feas = _project_nd(c[k], d[k], np.zeros(r))
+                    q = (1.0 - gain[k]) * q + gain[k] * ref
                 x, feas = _project_nd(c[k], d[k], q)
             if not feas:
                 fail(k, "the feasible tension set is empty")

@@ -15,7 +15,7 @@ import numpy as np
 from ..description.robot import Robot
 from ..errors import InfeasiblePlanError, InputError
 from .distribution import OBJECTIVES, conflicting_cables, distribute
-from .geometry import cable_geometry, cable_wrench
+from .geometry import cable_geometry
 from .structure import (evaluate_model, exact_limits, first_order_tangent, structure_matrix,
                         tangent_limits)
 
@@ -23,6 +23,29 @@ MODELS = ("exact", "paper", "parabolic", "straight")
 WRENCH_TOL = 1e-7        # N and N m: the exact equilibrium (issue goal 1e-6)
 LIMIT_TOL_N = 1e-6       # tension limits, N
 POLISH_AFTER = 2         # objective iterations before the nearest-point polish
+SMOOTH_TAU_S = 0.5       # default time constant of the smooth objective's pull toward the min-norm reference
+DEFAULT_DT_S = 0.01      # sample period assumed without t_s (the paper's 100 Hz)
+
+
+def smooth_gains(n_samples: int, t_s: np.ndarray | None, tau_s: float) -> np.ndarray:
+    """Per-sample pull a_k = 1 - exp(-dt_k / tau) (n_samples,) of the smooth tracker; dt_k = t_k - t_{k-1}, the
+    first sample takes the first interval (uniform sampling across chunks), DEFAULT_DT_S without t_s.
+    tau = inf gives a = 0: the paper's pure Eq. 55."""
+    if not (tau_s > 0):                               # also rejects NaN
+        raise InputError(f"smooth_tau_s {tau_s!r} must be positive (inf: the paper's pure Eq. 55)")
+    if np.isinf(tau_s):
+        return np.zeros(n_samples)
+    if t_s is None or n_samples < 2:
+        dt = np.full(n_samples, DEFAULT_DT_S)
+    else:
+        t = np.asarray(t_s, float)
+        dt = np.empty(n_samples)
+        dt[1:] = np.diff(t)
+        dt[0] = dt[1]
+        if not np.all(np.isfinite(dt) & (dt >= 0)):
+            k = int(np.argmin(np.isfinite(dt) & (dt >= 0)))
+            raise InputError(f"t_s must be non-decreasing: sample {k} has t = {t[k]:.6g} s")
+    return -np.expm1(-dt / tau_s)
 
 
 @dataclass(frozen=True)
@@ -39,7 +62,8 @@ class StaticsResult:
     wrench_residual            (N,) max |w(t_x, exact Tz) - w_required| over the dof components (N, N m)
     closure_m                  (N,) max over cables of |exact catenary end position - actual end| for (Tx, Tz, L)
                                (round-off for ``exact``; the model's own error otherwise)
-    lam, faces                 null-space coordinates and active limits of the distribution
+    lam, faces                 null-space coordinates of the last distribution solve (before the final Newton
+                               polish steps, which move t_x by ~1e-3 N) and the active limits
     """
 
     model: str
@@ -67,12 +91,15 @@ def _describe(robot: Robot, poses: np.ndarray, t_s: np.ndarray | None, k: int) -
 
 def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_name: str = "exact",
                   objective: str = "smooth", t_s: np.ndarray | None = None, tx_start_N: np.ndarray | None = None,
-                  max_iterations: int = 8, eq54_margin_N: float = 0.0) -> StaticsResult:
+                  max_iterations: int = 8, eq54_margin_N: float = 0.0, smooth_tau_s: float = SMOOTH_TAU_S
+                  ) -> StaticsResult:
     """Feasible, balanced tensions and unstrained lengths for every pose.
 
     poses (N, 6) [x, y, z, alpha, beta, gamma] (m, rad); wrenches (N, 6) the required wrench about P (N, N m,
-    ``wrench.required_wrench``); t_s (N,) times for messages; tx_start_N (n,) the solution before the first
-    sample (to continue a smooth series). Eq. 54 (Tx >= -b/|a| + eq54_margin_N) applies to the ``paper`` model.
+    ``wrench.required_wrench``); t_s (N,) sample times (s) for messages and the smoother's rate; tx_start_N (n,)
+    the solution before the first sample (to continue a smooth series). Eq. 54 (Tx >= -b/|a| + eq54_margin_N)
+    applies to the ``paper`` model. ``smooth``: t_k = Proj_k(t_{k-1} + a_k (t_ref,k - t_{k-1})) with t_ref the
+    min-norm feasible solution and a_k = 1 - exp(-dt_k / smooth_tau_s); smooth_tau_s = inf is the paper's Eq. 55.
     Raises InfeasiblePlanError naming the time, pose and conflicting cables of the first infeasible sample.
     """
     from ..cable import catenary
@@ -90,6 +117,7 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
     w_req = wrenches[:, :dof]
     margin = eq54_margin_N if model_name == "paper" else None
     names = robot.cable_names
+    gain = smooth_gains(len(poses), t_s, smooth_tau_s)
 
     def infeasible(h, offset, lo, hi):
         def report(k: int, reason: str) -> None:
@@ -108,23 +136,61 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
                                       cables=[names[i] for i, _, _ in conflicts])
         return report
 
-    tangent = first_order_tangent(geo, robot)
+    tangent = first_order_tangent(geo, robot, elastic=model_name == "exact")
     lo_t, hi_t = tangent_limits(tangent, robot, margin)
     fixed_lo: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     faces = ref = None
     dist = None
     iterations = 0
-    for it in range(max_iterations + 1):
+    newton_ok = True
+    h, offset = structure_matrix(geo, tangent.slope, tangent.intercept_N, dof)
+
+    def advance(tx):
+        """The model's tangents at tx, the next structure (exact at tx: its residual is the exact one), limits."""
+        tangent = evaluate_model(model, geo, robot, tx)
         h, offset = structure_matrix(geo, tangent.slope, tangent.intercept_N, dof)
+        resid = np.abs(np.einsum("kdi,ki->kd", h, tx) + offset - w_req).max(axis=1)
+        lo_t, hi_t = tangent_limits(tangent, robot, margin)
+        limits_ok = np.all((tx >= lo_t - LIMIT_TOL_N) & (tx <= hi_t + LIMIT_TOL_N))
+        return tangent, h, offset, resid, lo_t, hi_t, resid.max() <= WRENCH_TOL and limits_ok
+
+    for it in range(max_iterations + 1):
         lo, hi = lo_t.copy(), hi_t.copy()
         for k, (lk, hk) in fixed_lo.items():
             lo[k], hi[k] = lk, hk
         # Two iterations place the objective on the tangent structure; the next ones only move each sample to the
-        # nearest point of the updated structure (Newton on the exact balance: quadratic, no objective drift).
+        # nearest point of the updated structure (Newton on the exact balance: quadratic, no objective drift),
+        # first with the active limits held (a closed-form step), else by a full projection.
         polish = iterations >= POLISH_AFTER
+        if polish and newton_ok:
+            tx_new = _newton_step(h, offset, w_req, tx, faces, lo, hi)
+            out = ~np.all((tx_new >= lo - LIMIT_TOL_N) & (tx_new <= hi + LIMIT_TOL_N) & np.isfinite(tx_new), axis=1)
+            newton_ok = out.sum() <= max(16, len(poses) // 8)
+            if newton_ok and out.any():        # a limit became active: those samples get the full projection
+                idx = np.flatnonzero(out)
+                report = infeasible(h, offset, lo, hi)
+                try:
+                    sub = distribute(h[idx], offset[idx], w_req[idx], lo[idx], hi[idx], "nearest",
+                                     on_infeasible=lambda k, why: report(int(idx[k]), why), target_N=tx[idx])
+                except _Retry as retry:
+                    if len(fixed_lo) > 50 or retry.k in fixed_lo:
+                        raise InfeasiblePlanError(f"{_describe(robot, poses, t_s, retry.k)}: the tension limits "
+                                                  f"are met only within round-off", sample=retry.k) from None
+                    fixed_lo[retry.k] = (retry.lo, retry.hi)
+                    continue
+                tx_new[idx] = sub.tx_N
+                faces = faces.copy()
+                faces[idx] = sub.faces
+            if newton_ok:
+                iterations += 1
+                tx = np.maximum(tx_new, 1e-9)
+                tangent, h, offset, resid, lo_t, hi_t, done = advance(tx)
+                if done:
+                    break
+                continue
         try:
             dist = distribute(h, offset, w_req, lo, hi, "nearest" if polish else objective, tx_start_N, faces, ref,
-                              infeasible(h, offset, lo, hi), target_N=tx if polish else None)
+                              infeasible(h, offset, lo, hi), target_N=tx if polish else None, smooth_gain=gain)
         except _Retry as retry:
             if len(fixed_lo) > 50 or retry.k in fixed_lo:
                 raise InfeasiblePlanError(f"{_describe(robot, poses, t_s, retry.k)}: the tension limits are "
@@ -135,11 +201,8 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
         faces = dist.faces
         ref = dist.null_basis if dist.null_basis.shape[2] > 0 else None
         tx = np.maximum(dist.tx_N, 1e-9)
-        tangent = evaluate_model(model, geo, robot, tx)
-        resid = np.abs(cable_wrench(geo, tx, tangent.tz_N)[:, :dof] - w_req).max(axis=1)
-        lo_t, hi_t = tangent_limits(tangent, robot, margin)
-        limits_ok = np.all((tx >= lo_t - LIMIT_TOL_N) & (tx <= hi_t + LIMIT_TOL_N))
-        if resid.max() <= WRENCH_TOL and limits_ok:
+        tangent, h, offset, resid, lo_t, hi_t, done = advance(tx)
+        if done:
             break
     else:
         k = int(np.argmax(resid))
@@ -155,7 +218,29 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
                          chord_m=geo.chord_m, tension_platform_N=np.hypot(tx, tz),
                          tension_anchor_N=np.hypot(tx, tz + w * length), tx_lo_N=lo_t, tx_hi_N=hi_t,
                          iterations=iterations, wrench_residual=resid, closure_m=closure, lam=dist.lam,
-                         faces=dist.faces)
+                         faces=faces)
+
+
+def _newton_step(h: np.ndarray, offset: np.ndarray, w_req: np.ndarray, tx: np.ndarray, faces: np.ndarray,
+                 lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The nearest balanced t_x (N, n) to tx with the active limits of ``faces`` held: cables on a face move to
+    that limit, the free ones by the least change, min |d_free| s.t. H (tx + d) + offset = w_req (one dof x dof
+    solve per sample). On the tangent structure at tx this is a Newton step of the exact balance."""
+    n_s, dof, n = h.shape
+    rows = np.arange(n_s)
+    delta = np.zeros_like(tx)
+    free = np.ones(tx.shape, dtype=bool)
+    for col in range(faces.shape[1]):
+        f = faces[:, col]
+        on = f >= 0
+        i = np.where(on, f // 2, 0)
+        bound = np.where(f % 2 == 1, hi[rows, i], lo[rows, i])
+        delta[rows[on], i[on]] = bound[on] - tx[rows[on], i[on]]
+        free[rows[on], i[on]] = False
+    rhs = w_req - offset - np.einsum("kdi,ki->kd", h, tx + delta)
+    hf = h * free[:, None, :]
+    y = np.linalg.solve(hf @ np.swapaxes(h, 1, 2), rhs[..., None])[..., 0]
+    return tx + delta + np.einsum("kdi,kd->ki", hf, y)
 
 
 class _Retry(Exception):
