@@ -127,7 +127,7 @@ def toppra_rows(gt: GridTension, q1: np.ndarray, q2: np.ndarray, v_max: np.ndarr
     (which contains the kinematic feasible set), the row's maximum |a| U + max(b X, 0) + c is <= 0. Dropping such
     rows leaves toppra's feasible sets unchanged."""
     c = np.where(gt.valid, -(gt.gamma - (1.0 - shrink) * gt.bound), -1.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):   # an unbounded axis gives inf: no bound
         aq1 = np.abs(q1)
         X = np.min(np.where(aq1 > 0, (shrink * v_max / aq1) ** 2, np.inf), axis=1)
         U = np.min(np.where(aq1 > 0, (shrink * a_max + np.abs(q2) * X[:, None]) / aq1, np.inf), axis=1)
