@@ -162,7 +162,7 @@ def path_3d(plan: Plan, samples: np.ndarray | None = None):
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_zlabel("z (m)")
-        what = "elastic catenaries" if sagging else "straight chords: no cable model in this build"
+        what = "elastic catenaries" if sagging else "straight chords (the planned numbers have no catenary)"
         ax.set_title(f"Path; platform and cables ({what}) at t = "
                      + ", ".join(f"{plan.t_s[k]:.1f}" for k in samples) + " s")
         from matplotlib.lines import Line2D
