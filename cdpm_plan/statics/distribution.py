@@ -77,6 +77,16 @@ class Polygon:
 
 
 # --------------------------------------------------------------------------------------------------- algebra
+def bmv(a: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Batched a_k x_k: a (N, p, q), x (N, q) -> (N, p) (matmul: einsum is ~10x slower on tiny stacks)."""
+    return (a @ x[..., None])[..., 0]
+
+
+def bmtv(a: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Batched a_k^T x_k: a (N, p, q), x (N, p) -> (N, q)."""
+    return (x[:, None, :] @ a)[:, 0, :]
+
+
 def particular_and_null(h: np.ndarray, rhs: np.ndarray, ref_basis: np.ndarray | None = None
                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Minimum-norm solution t0 (N, n) of H t = rhs and an orthonormal null basis (N, n, r), r = n - rank.
@@ -88,7 +98,7 @@ def particular_and_null(h: np.ndarray, rhs: np.ndarray, ref_basis: np.ndarray | 
     n_s, dof, n = h.shape
     r = n - dof
     s = h @ np.swapaxes(h, 1, 2)                                            # (N, dof, dof)
-    scale = np.einsum("kii->k", s) / dof
+    scale = np.trace(s, axis1=1, axis2=2) / dof
     ok = np.isfinite(scale) & (scale > 0)
     if r <= 0:
         t0 = np.zeros((n_s, n))
@@ -107,12 +117,12 @@ def particular_and_null(h: np.ndarray, rhs: np.ndarray, ref_basis: np.ndarray | 
     he = h @ ref                                                            # (N, dof, r)
     rhs_all = np.concatenate([he, rhs[..., None]], axis=2)
     try:
-        sol = np.linalg.solve(np.where(ok[:, None, None], s, np.eye(dof)[None]), rhs_all)
+        sol = spd_solve(np.where(ok[:, None, None], s, np.eye(dof)[None]), rhs_all)
     except np.linalg.LinAlgError:
         ok &= np.linalg.cond(np.where(ok[:, None, None], s, np.eye(dof)[None])) < 1e14
         sol = np.linalg.solve(np.where(ok[:, None, None], s, np.eye(dof)[None]), rhs_all)
     pe = ref - np.swapaxes(h, 1, 2) @ sol[..., :r]                          # (N, n, r)
-    t0 = np.einsum("kdi,kd->ki", h, sol[..., r])
+    t0 = bmtv(h, sol[..., r])
     if r == 2:     # Gram-Schmidt in closed form
         g11 = (pe[..., 0] ** 2).sum(-1)
         g12 = (pe[..., 0] * pe[..., 1]).sum(-1)
@@ -135,12 +145,42 @@ def particular_and_null(h: np.ndarray, rhs: np.ndarray, ref_basis: np.ndarray | 
         vt = np.linalg.svd(h[bad])[2]
         basis[bad] = np.swapaxes(vt[:, dof:, :], 1, 2)
     # rank check: t0 solves the system, and H H^T is not numerically singular
-    res = np.abs(np.einsum("kdi,ki->kd", h, t0) - rhs).max(axis=1)
+    res = np.abs(bmv(h, t0) - rhs).max(axis=1)
     ok &= res <= 1e-8 * (1.0 + np.abs(rhs).max(axis=1))
     if bad.size:
         sv = np.linalg.svd(h[bad], compute_uv=False)
         ok[bad] &= sv[:, -1] > 1e-10 * sv[:, 0]
     return t0, basis, ok
+
+
+def spd_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve a x = b for symmetric positive definite a (N, m, m), b (N, m, p) by a Cholesky factorization written
+    out over the m x m entries and vectorized over N (LAPACK's batched solve spends ~1 us per small matrix in
+    overhead). Rows whose pivots are not positive (not SPD to round-off) go to ``numpy.linalg.solve``."""
+    n_s, m, _ = a.shape
+    col = [[None] * m for _ in range(m)]            # lower factor L[i][j] (N,)
+    good = np.ones(n_s, dtype=bool)
+    for j in range(m):
+        diag = a[:, j, j] - sum(col[j][k] * col[j][k] for k in range(j)) if j else a[:, j, j].copy()
+        good &= diag > 1e-14 * np.abs(a[:, j, j]).clip(1e-300)
+        ljj = np.sqrt(np.where(good, diag, 1.0))
+        col[j][j] = ljj
+        for i in range(j + 1, m):
+            v = a[:, i, j] - sum(col[i][k] * col[j][k] for k in range(j)) if j else a[:, i, j]
+            col[i][j] = v / ljj
+    y = [None] * m
+    for i in range(m):                               # L y = b
+        v = b[:, i] - sum(col[i][k][:, None] * y[k] for k in range(i)) if i else b[:, i]
+        y[i] = v / col[i][i][:, None]
+    x = [None] * m
+    for i in reversed(range(m)):                     # L^T x = y
+        v = y[i] - sum(col[k][i][:, None] * x[k] for k in range(i + 1, m)) if i < m - 1 else y[i]
+        x[i] = v / col[i][i][:, None]
+    out = np.stack(x, axis=1)
+    if not good.all():
+        bad = np.flatnonzero(~good)
+        out[bad] = np.linalg.solve(a[bad], b[bad])
+    return out
 
 
 def constraints(tx0: np.ndarray, basis: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray
@@ -385,7 +425,7 @@ def _scan_affine(a: np.ndarray, b: np.ndarray, x0: np.ndarray) -> np.ndarray:
     step = 1
     while step < m:
         a_prev, b_prev = a[:-step].copy(), b[:-step].copy()
-        b[step:] = np.einsum("kij,kj->ki", a[step:], b_prev) + b[step:]
+        b[step:] = bmv(a[step:], b_prev) + b[step:]
         a[step:] = a[step:] @ a_prev
         step *= 2
     return np.einsum("kij,j->ki", a, x0) + b
@@ -415,7 +455,7 @@ def _verify(c, d, faces, q, lam, tol=_TOL_N) -> np.ndarray:
     """True where lam is the projection of q onto {C lam <= d} with the given active faces (KKT)."""
     m_s = c.shape[0]
     rows = np.arange(m_s)
-    ok = np.all(np.einsum("kjr,kr->kj", c, lam) - d <= tol, axis=1)
+    ok = np.all(bmv(c, lam) - d <= tol, axis=1)
     resid = q - lam
     one = (faces[:, 0] >= 0) & (faces[:, 1] < 0)
     two = faces[:, 1] >= 0
@@ -459,10 +499,10 @@ def smooth_chain(c: np.ndarray, d: np.ndarray, g_mat: np.ndarray, g_vec: np.ndar
         sl = slice(start, end)
         fa, fb = _face_maps(c[sl], d[sl], faces[sl])
         m_a = fa @ g_mat[sl]
-        m_b = np.einsum("kij,kj->ki", fa, g_vec[sl]) + fb
+        m_b = bmv(fa, g_vec[sl]) + fb
         lw = _scan_affine(m_a, m_b, x_prev)
         prev = np.concatenate([x_prev[None], lw[:-1]])
-        q = np.einsum("kij,kj->ki", g_mat[sl], prev) + g_vec[sl]
+        q = bmv(g_mat[sl], prev) + g_vec[sl]
         good = _verify(c[sl], d[sl], faces[sl], q, lw)
         if good.all():
             lam[sl] = lw
@@ -530,7 +570,7 @@ def _project_where_needed(c: np.ndarray, d: np.ndarray, q: np.ndarray, fail: Cal
     """Projection (N, r) of q onto each sample's feasible set (q itself where feasible) and the active faces."""
     lam = q.copy()
     faces = np.full((q.shape[0], 2), -1)
-    out = np.any(np.einsum("kjr,kr->kj", c, lam) - d > _TOL_N, axis=1)
+    out = np.any(bmv(c, lam) - d > _TOL_N, axis=1)
     if out.any():
         idx = np.flatnonzero(out)
         pl, pf, feas = project(c[idx], d[idx], lam[idx])
@@ -621,7 +661,7 @@ def distribute(h: np.ndarray, offset: np.ndarray, wrench: np.ndarray, tx_lo: np.
             g_mat = np.zeros((n_s, r, r))
             g_vec = np.zeros((n_s, r))
             g_mat[1:] = np.swapaxes(basis[1:], 1, 2) @ basis[:-1]
-            g_vec[1:] = np.einsum("kir,ki->kr", basis[1:], tx0[:-1] - tx0[1:])
+            g_vec[1:] = bmtv(basis[1:], tx0[:-1] - tx0[1:])
             if tx_start_N is None:
                 q0 = lam_ref[0]
             else:
@@ -636,7 +676,7 @@ def distribute(h: np.ndarray, offset: np.ndarray, wrench: np.ndarray, tx_lo: np.
             lam, faces = smooth_chain(c, d, g_mat, g_vec, q0, faces_guess,
                                       lambda k: fail(k, "the feasible tension set is empty"))
         elif objective in ("min-norm", "nearest"):
-            q = (np.einsum("kir,ki->kr", basis, np.asarray(target_N, float) - tx0) if objective == "nearest"
+            q = (bmtv(basis, np.asarray(target_N, float) - tx0) if objective == "nearest"
                  else np.zeros((n_s, r)))
             lam, faces = _project_where_needed(c, d, q, fail)
         else:
@@ -677,5 +717,5 @@ def distribute(h: np.ndarray, offset: np.ndarray, wrench: np.ndarray, tx_lo: np.
                 fail(k, "the feasible tension set is empty")
             lam[k] = x
             prev = tx0[k] + basis[k] @ x
-    tx = tx0 + np.einsum("kir,kr->ki", basis, lam)
+    tx = tx0 + bmv(basis, lam)
     return Distribution(tx_N=tx, lam=lam, tx0_N=tx0, null_basis=basis, faces=faces)

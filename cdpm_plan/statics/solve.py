@@ -14,7 +14,7 @@ import numpy as np
 
 from ..description.robot import Robot
 from ..errors import InfeasiblePlanError, InputError
-from .distribution import OBJECTIVES, conflicting_cables, distribute
+from .distribution import OBJECTIVES, bmtv, bmv, conflicting_cables, distribute, spd_solve
 from .geometry import cable_geometry
 from .structure import (evaluate_model, exact_limits, first_order_tangent, structure_matrix,
                         tangent_limits)
@@ -149,7 +149,7 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
         """The model's tangents at tx, the next structure (exact at tx: its residual is the exact one), limits."""
         tangent = evaluate_model(model, geo, robot, tx)
         h, offset = structure_matrix(geo, tangent.slope, tangent.intercept_N, dof)
-        resid = np.abs(np.einsum("kdi,ki->kd", h, tx) + offset - w_req).max(axis=1)
+        resid = np.abs(bmv(h, tx) + offset - w_req).max(axis=1)
         lo_t, hi_t = tangent_limits(tangent, robot, margin)
         limits_ok = np.all((tx >= lo_t - LIMIT_TOL_N) & (tx <= hi_t + LIMIT_TOL_N))
         return tangent, h, offset, resid, lo_t, hi_t, resid.max() <= WRENCH_TOL and limits_ok
@@ -237,10 +237,13 @@ def _newton_step(h: np.ndarray, offset: np.ndarray, w_req: np.ndarray, tx: np.nd
         bound = np.where(f % 2 == 1, hi[rows, i], lo[rows, i])
         delta[rows[on], i[on]] = bound[on] - tx[rows[on], i[on]]
         free[rows[on], i[on]] = False
-    rhs = w_req - offset - np.einsum("kdi,ki->kd", h, tx + delta)
+    rhs = w_req - offset - bmv(h, tx + delta)
     hf = h * free[:, None, :]
-    y = np.linalg.solve(hf @ np.swapaxes(h, 1, 2), rhs[..., None])[..., 0]
-    return tx + delta + np.einsum("kdi,kd->ki", hf, y)
+    try:
+        y = spd_solve(hf @ np.swapaxes(h, 1, 2), rhs[..., None])[..., 0]
+    except np.linalg.LinAlgError:          # singular: no Newton step (the caller's limit check rejects NaN)
+        return np.full_like(tx, np.nan)
+    return tx + delta + bmtv(hf, y)
 
 
 class _Retry(Exception):

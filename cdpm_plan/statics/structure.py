@@ -90,7 +90,7 @@ def structure_matrix(geometry: CableGeometry, slope: np.ndarray, intercept_N: np
     zc = np.stack([r[..., 1], -r[..., 0]], axis=-1)                    # r x z = (r_y, -r_x, 0)
     offset = np.zeros((n_s, 6))
     offset[:, 2] = intercept_N.sum(axis=1)
-    offset[:, 3:5] = np.einsum("kn,knj->kj", intercept_N, zc)
+    offset[:, 3:5] = (intercept_N[:, None, :] @ zc)[:, 0, :]
     return h[:, :dof], offset[:, :dof]
 
 

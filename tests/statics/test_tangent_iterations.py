@@ -74,3 +74,13 @@ def test_exact_plans_converge_in_few_iterations_with_limits_active():
             assert np.all(t >= robot.tension_min_N - 1e-6) and np.all(t <= robot.tension_max_N + 1e-6)
         if objective != "centroid":
             assert np.isclose(res.tension_anchor_N, robot.tension_min_N, atol=1e-6).any()
+
+
+def test_spd_solve_matches_lapack_and_falls_back_on_indefinite_rows():
+    from cdpm_plan.statics.distribution import spd_solve
+    rng = np.random.default_rng(8)
+    g = rng.normal(size=(300, 6, 9))
+    a = g @ np.swapaxes(g, 1, 2)                                   # SPD
+    a[:5] -= 20.0 * np.eye(6)                                      # indefinite rows: the LAPACK fallback
+    b = rng.normal(size=(300, 6, 3))
+    np.testing.assert_allclose(spd_solve(a, b), np.linalg.solve(a, b), rtol=1e-9, atol=1e-12)
