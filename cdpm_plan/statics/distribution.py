@@ -521,8 +521,13 @@ def smooth_chain(c: np.ndarray, d: np.ndarray, g_mat: np.ndarray, g_vec: np.ndar
         lam[k] = pk[0]
         # the new face replaces the rest of the wrong guess's run
         old = faces[k].copy()
-        run = np.all(faces[k:] == old, axis=1)          # the whole run, also past this window
-        stop = k + (int(np.argmin(run)) if not run.all() else n_s - k)
+        stop, block = k, 1024                            # the whole run, also past this window
+        while stop < n_s:
+            run = np.all(faces[stop:stop + block] == old, axis=1)
+            if not run.all():
+                stop += int(np.argmin(run))
+                break
+            stop, block = stop + run.size, 2 * block
         faces[k:stop] = fk[0]
         x_prev = pk[0]
         start = k + 1
