@@ -17,14 +17,16 @@ orthonormal, distances in lam equal distances in t_x, so every objective is a pr
 * ``centroid``: the centroid of the feasible polygon (r = 2), the interval's midpoint (r = 1), the Chebyshev
   centre (r > 2).
 
-r = 0 is a unique solve, r = 1 an interval, r = 2 the exact polygon (its vertices are the feasible pairwise
-intersections of the constraint lines), r > 2 scipy (SLSQP for projections, HiGHS linprog for the rest).
+r = 0 is a unique solve, r = 1 an interval, r = 2 the exact polygon built edge by edge (``polygon.py``; the
+brute-force enumeration of pairwise intersections remains for sets empty to round-off), r > 2 scipy (SLSQP for
+projections, HiGHS linprog for the rest).
 
 The smoother is sequential by nature; it is vectorized by noting that, for a guessed active face (none, one
 constraint, or a vertex) at every sample, lam_k = M_k lam_{k-1} + m_k is affine, so a window of samples is a
-prefix scan of affine maps (the pull toward the reference keeps q_k affine in lam_{k-1}). The guess is verified (feasibility and the sign of the KKT multipliers); at the
-first wrong sample the exact projection is computed and the scan restarts from there. The number of rounds is the
-number of active-set changes along the path.
+prefix scan of affine maps (the pull toward the reference keeps q_k affine in lam_{k-1}). The guess is verified
+(feasibility and the sign of the KKT multipliers); at the first wrong sample the exact projection is computed, the
+new face replaces the old guess over its run and the scan restarts there. The number of rounds is the number of
+active-set changes along the path.
 """
 from __future__ import annotations
 
