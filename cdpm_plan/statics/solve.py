@@ -27,24 +27,31 @@ SMOOTH_TAU_S = 0.5       # default time constant of the smooth objective's pull 
 DEFAULT_DT_S = 0.01      # sample period assumed without t_s (the paper's 100 Hz)
 
 
-def smooth_gains(n_samples: int, t_s: np.ndarray | None, tau_s: float) -> np.ndarray:
-    """Per-sample pull a_k = 1 - exp(-dt_k / tau) (n_samples,) of the smooth tracker; dt_k = t_k - t_{k-1}, the
-    first sample takes the first interval (uniform sampling across chunks), DEFAULT_DT_S without t_s.
-    tau = inf gives a = 0: the paper's pure Eq. 55."""
+def smooth_gains(n_samples: int, t_s: np.ndarray | None, tau_s: float, t_start_s: float | None = None
+                 ) -> np.ndarray:
+    """Per-sample pull a_k = 1 - exp(-dt_k / tau) (n_samples,) of the smooth tracker; dt_k = t_k - t_{k-1}; the
+    first sample's dt is t_0 - t_start_s when given, else the first interval (uniform sampling across chunks);
+    DEFAULT_DT_S without t_s (or for a single sample without t_start_s). tau = inf gives a = 0: the paper's
+    pure Eq. 55."""
     if not (tau_s > 0):                               # also rejects NaN
         raise InputError(f"smooth_tau_s {tau_s!r} must be positive (inf: the paper's pure Eq. 55)")
     if np.isinf(tau_s):
         return np.zeros(n_samples)
-    if t_s is None or n_samples < 2:
-        dt = np.full(n_samples, DEFAULT_DT_S)
-    else:
-        t = np.asarray(t_s, float)
-        dt = np.empty(n_samples)
-        dt[1:] = np.diff(t)
+    if t_s is None:
+        return np.full(n_samples, -np.expm1(-DEFAULT_DT_S / tau_s))
+    t = np.asarray(t_s, float)
+    if t.shape != (n_samples,):
+        raise InputError(f"t_s has shape {t.shape}, expected ({n_samples},): one time per pose")
+    dt = np.full(n_samples, DEFAULT_DT_S)
+    dt[1:] = np.diff(t)
+    if t_start_s is not None and n_samples:
+        dt[0] = t[0] - float(t_start_s)
+    elif n_samples > 1:
         dt[0] = dt[1]
-        if not np.all(np.isfinite(dt) & (dt >= 0)):
-            k = int(np.argmin(np.isfinite(dt) & (dt >= 0)))
-            raise InputError(f"t_s must be non-decreasing: sample {k} has t = {t[k]:.6g} s")
+    if not np.all(np.isfinite(dt) & (dt >= 0)):
+        k = int(np.argmin(np.isfinite(dt) & (dt >= 0)))
+        raise InputError(f"t_s must be non-decreasing: sample {k} has t = {t[k]:.6g} s"
+                         + (f" (t_start_s = {t_start_s:.6g} s)" if k == 0 and t_start_s is not None else ""))
     return -np.expm1(-dt / tau_s)
 
 
@@ -91,8 +98,8 @@ def _describe(robot: Robot, poses: np.ndarray, t_s: np.ndarray | None, k: int) -
 
 def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_name: str = "exact",
                   objective: str = "smooth", t_s: np.ndarray | None = None, tx_start_N: np.ndarray | None = None,
-                  max_iterations: int = 8, eq54_margin_N: float = 0.0, smooth_tau_s: float = SMOOTH_TAU_S
-                  ) -> StaticsResult:
+                  max_iterations: int = 8, eq54_margin_N: float = 0.0, smooth_tau_s: float = SMOOTH_TAU_S,
+                  t_start_s: float | None = None) -> StaticsResult:
     """Feasible, balanced tensions and unstrained lengths for every pose.
 
     poses (N, 6) [x, y, z, alpha, beta, gamma] (m, rad); wrenches (N, 6) the required wrench about P (N, N m,
@@ -100,6 +107,7 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
     the solution before the first sample (to continue a smooth series). Eq. 54 (Tx >= -b/|a| + eq54_margin_N)
     applies to the ``paper`` model. ``smooth``: t_k = Proj_k(t_{k-1} + a_k (t_ref,k - t_{k-1})) with t_ref the
     min-norm feasible solution and a_k = 1 - exp(-dt_k / smooth_tau_s); smooth_tau_s = inf is the paper's Eq. 55.
+    t_start_s: the time of tx_start_N's sample (the first dt; default: the first interval of t_s).
     Raises InfeasiblePlanError naming the time, pose and conflicting cables of the first infeasible sample.
     """
     from ..cable import catenary
@@ -117,7 +125,7 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
     w_req = wrenches[:, :dof]
     margin = eq54_margin_N if model_name == "paper" else None
     names = robot.cable_names
-    gain = smooth_gains(len(poses), t_s, smooth_tau_s)
+    gain = smooth_gains(len(poses), t_s, smooth_tau_s, t_start_s)
 
     def infeasible(h, offset, lo, hi):
         def report(k: int, reason: str) -> None:

@@ -162,3 +162,20 @@ def test_bundled_robots_and_paths_give_stable_equilibria(robot_name, traj):
                                desired_poses=poses[idx])
     assert sim.converged.all() and sim.error_mm.max() < 1e-3
     assert sim.stable.all(), f"unstable at samples {idx[~sim.stable][:5]}"
+
+
+def test_chunks_continue_the_series_with_uneven_times():
+    """t_start_s gives the first sample's dt exactly: a split at any sample, on uneven times, changes nothing."""
+    robot = load_robot(ROOT / "robots" / "ipanema_sim.yaml")
+    poses = rectangle_poses(300)
+    t_s = np.cumsum(np.random.default_rng(2).uniform(0.005, 0.05, 300))
+    wr = required_wrench(robot, poses)
+    whole = solve_statics(robot, poses, wr, "paper", t_s=t_s).tx_N
+    first = solve_statics(robot, poses[:151], wr[:151], "paper", t_s=t_s[:151]).tx_N
+    one = solve_statics(robot, poses[151:152], wr[151:152], "paper", t_s=t_s[151:152], tx_start_N=first[-1],
+                        t_start_s=t_s[150]).tx_N
+    rest = solve_statics(robot, poses[152:], wr[152:], "paper", t_s=t_s[152:], tx_start_N=one[-1],
+                         t_start_s=t_s[151]).tx_N
+    np.testing.assert_allclose(np.vstack([first, one, rest]), whole, atol=1e-8)
+    with pytest.raises(InputError, match="t_start_s"):
+        solve_statics(robot, poses[152:], wr[152:], "paper", t_s=t_s[152:], tx_start_N=one[-1], t_start_s=t_s[160])
