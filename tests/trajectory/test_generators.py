@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ from hypothesis import strategies as st
 
 from cdpm_plan.description import load_robot, load_trajectory
 from cdpm_plan.description.trajectory import Limits, TrajectorySpec, Waypoint
+from cdpm_plan.errors import InfeasiblePlanError
 from cdpm_plan.trajectory import generate
 
 from .checks import assert_trajectory_ok
@@ -79,6 +81,32 @@ def test_random_waypoints(generator, robot_file):
               suppress_health_check=[HealthCheck.too_slow])
     @given(specs(generator))
     def check(spec):
-        _check(spec, generate(spec, robot=robot))
+        try:
+            samples = generate(spec, robot=robot)
+        except InfeasiblePlanError as err:
+            # a random path may leave the workspace (a spline bulges past its waypoints); accept the refusal only
+            # when an independent LP confirms that the reported pose cannot be held even at rest
+            assert generator == "toppra" and "at rest" in str(err), err
+            pose = np.array([float(v) for v in re.search(r"pose \[([^\]]*)\]", str(err)).group(1).split(",")])
+            assert not _statically_feasible(robot, pose), f"{err}: but an LP holds it"
+            return
+        _check(spec, samples)
 
     check()
+
+
+def _statically_feasible(robot, pose) -> bool:
+    """Straight cables within [tension_min, tension_max] can hold the platform's weight at pose (scipy linprog)."""
+    from scipy.optimize import linprog
+
+    from cdpm_plan.statics.geometry import cable_geometry
+    from cdpm_plan.statics.wrench import required_wrench
+
+    geo = cable_geometry(robot, pose[None])
+    b = geo.attach_world_m[0]
+    u = robot.anchor_world_m - b
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    w = np.vstack([u.T, np.cross(geo.arm_world_m[0], u).T])
+    lp = linprog(np.zeros(robot.n_cables), A_eq=w, b_eq=required_wrench(robot, pose[None])[0],
+                 bounds=list(zip(robot.tension_min_N, robot.tension_max_N)), method="highs")
+    return lp.status == 0
