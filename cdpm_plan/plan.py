@@ -93,7 +93,8 @@ def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(
         pose, vel, acc = samples.pose[sl], samples.vel[sl], samples.acc[sl]
         wrench = required_wrench(robot, pose, vel, acc, dynamic=options.dynamic)
         res = solve_statics(robot, pose, wrench, options.cable_model, options.objective,
-                            t_s=samples.t_s[sl], tx_start_N=tx_prev)
+                            t_s=samples.t_s[sl], tx_start_N=tx_prev,
+                            t_start_s=float(samples.t_s[start - 1]) if start else None)
         for k in out:
             out[k][sl] = getattr(res, k)
         tx_prev = res.tx_N[-1]

@@ -111,7 +111,7 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
     Raises InfeasiblePlanError naming the time, pose and conflicting cables of the first infeasible sample.
     """
     from ..cable import catenary
-    from ._models import get_model
+    from ..cable import get_model
 
     if model_name not in MODELS:
         raise InputError(f"cable model {model_name!r} is not one of {', '.join(MODELS)}")

@@ -157,7 +157,7 @@ def linear_structure(robot: Robot, poses: np.ndarray, model_name: str, tx_N: np.
     (N, n): the interval where tension_min <= tension <= tension_max holds at both ends (exact for the model;
     tx_hi < tx_lo where no Tx satisfies them). Eq. 54 applies to the ``paper`` model.
     """
-    from ._models import get_model
+    from ..cable import get_model
 
     model = get_model(model_name)
     geo = cable_geometry(robot, poses)

@@ -9,20 +9,7 @@ import numpy as np
 import pytest
 
 from cdpm_plan.cable import catenary
-from cdpm_plan.errors import InputError
-from cdpm_plan.statics._models import get_model
-
-
-def have(model):
-    try:
-        get_model(model)
-        return True
-    except InputError:
-        return False
-
-
-needs = {m: pytest.mark.skipif(not have(m), reason=f"cable model {m} not merged yet")
-         for m in ("exact", "paper", "parabolic", "straight")}
+from cdpm_plan.cable import get_model
 
 from scipy.integrate import quad
 
@@ -91,7 +78,6 @@ def test_exact_plan_returns_the_desired_pose_in_the_truth_simulator(sim_robot, o
     np.testing.assert_allclose(sim.tx_N, res.tx_N, atol=1e-5)
 
 
-@needs["paper"]
 def test_paper_model_plan_errors_are_millimetres(sim_robot):
     """The paper's approximate model has a few mm of positioning error (its Section 7.1: within about 6 mm)."""
     poses = rectangle_poses(24)
@@ -102,8 +88,7 @@ def test_paper_model_plan_errors_are_millimetres(sim_robot):
     assert 0.1 < sim.error_mm.max() < 20.0
 
 
-@pytest.mark.parametrize("model", [pytest.param(m, marks=needs[m]) for m in ("exact", "paper", "parabolic",
-                                                                               "straight")])
+@pytest.mark.parametrize("model", ["exact", "paper", "parabolic", "straight"])
 def test_linear_structure_and_tension_interval(model):
     robot = load_robot(ROOT / "robots" / "ipanema_sim.yaml")
     poses = rectangle_poses(8)
