@@ -151,3 +151,34 @@ def test_interrupted_plan_leaves_nothing(tmp_path, short_path, monkeypatch, exc)
     assert res.exit_code != 0
     assert not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["short.yaml"]
+
+
+def test_ctrl_c_leaves_no_result(tmp_path):
+    """A real SIGINT to a running `cdpm plan` process: it stops, and neither the result nor a temporary folder stays."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    doc = {"name": "long", "generator": "quintic", "rate": 1000, "start": [0, 0, 1.5, 0, 0, 0],
+           "waypoints": [{"pose": [2.0, 1.0, 1.5, 0, 0, 0], "duration": 60.0},
+                         {"pose": [-2.0, -1.0, 1.8, 0, 0, 0], "duration": 60.0}]}
+    path = tmp_path / "long.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    out = tmp_path / "o"
+    proc = subprocess.Popen([sys.executable, "-m", "cdpm_plan", "plan", COGIRO, str(path), "-o", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 30
+        # wait until the planner has started working (the import phase ends quickly), then interrupt it
+        time.sleep(1.5)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=max(1.0, deadline - time.monotonic()))
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode != 0
+    assert "Traceback" not in err
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["long.yaml"]
