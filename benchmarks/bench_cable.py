@@ -19,6 +19,7 @@ import numpy as np  # noqa: E402
 from scipy.optimize import fsolve  # noqa: E402
 
 from cdpm_plan.cable import catenary, paper, parabolic, straight  # noqa: E402
+from machine import cpu_model  # noqa: E402  (benchmarks/machine.py)
 
 G = 9.81
 W, EA = 0.067 * G, 2e9 * 2e-6
@@ -57,16 +58,6 @@ def naive_fsolve(span, dz, length, w, ea):
         out[k] = fsolve(res, [t0 * s / d, -t0 * z / d], xtol=1e-12)
     return out
 
-
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "unknown CPU"
 
 
 def main() -> None:

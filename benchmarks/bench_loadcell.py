@@ -27,6 +27,7 @@ from cdpm_plan.rig import PlannedLoadCell, SimOptions, StreamOptions, execute, r
 from cdpm_plan.rig.fromplan import choose_buffer_s, ring_slots_for, setpoints_from_plan
 from cdpm_plan.rig.loadcell import TruthLoadCell
 from cdpm_plan.statics.simulate import simulate_equilibrium
+from machine import cpu_model  # noqa: E402  (benchmarks/machine.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 TICK_S = 0.002
@@ -43,15 +44,6 @@ def per_call(fn, reps: int) -> float:
         fn()
     return (time.perf_counter() - t0) / reps
 
-
-def cpu_model() -> str:
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "?"
 
 
 def main() -> None:

@@ -21,6 +21,7 @@ import numpy as np
 from cdpm_plan.description import load_robot
 from cdpm_plan.errors import RigError
 from cdpm_plan.rig import StreamOptions, execute, read_execution_log, synthetic_setpoints
+from machine import cpu_model  # noqa: E402  (benchmarks/machine.py)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -38,15 +39,6 @@ def sleep_floor(seconds: float, period_s: float) -> np.ndarray:
         late.append(time.perf_counter() - t_next)
     return np.array(late)
 
-
-def cpu_model() -> str:
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "?"
 
 
 def main() -> None:

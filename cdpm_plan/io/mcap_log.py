@@ -296,6 +296,11 @@ def _header(path: Path, meta: dict, attachments: dict) -> PlanHeader:
         raise InputError(f"{path}: corrupt `cdpm.plan` metadata ({err})") from err
 
 
+def _read_header(path: Path, reader) -> PlanHeader:
+    meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}.get("cdpm.plan", {})
+    return _header(path, meta, {a.name: a.data for a in reader.iter_attachments()})
+
+
 def read_plan_header(path: str | Path) -> PlanHeader:
     """The robot, trajectory, options and provenance of a plan.mcap, read without decoding its messages."""
     from mcap.exceptions import McapError
@@ -304,12 +309,9 @@ def read_plan_header(path: str | Path) -> PlanHeader:
     path = Path(path)
     try:
         with open(path, "rb") as f:
-            reader = make_reader(f)
-            meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}.get("cdpm.plan", {})
-            attachments = {a.name: a.data for a in reader.iter_attachments()}
+            return _read_header(path, make_reader(f))
     except (McapError, OSError, ValueError, EOFError, KeyError) as err:
         raise _open_error(path, err) from err
-    return _header(path, meta, attachments)
 
 
 def read_plan_mcap(path: str | Path) -> Plan:
@@ -325,9 +327,7 @@ def read_plan_mcap(path: str | Path) -> Plan:
     try:
         with open(path, "rb") as f:
             reader = make_reader(f)
-            meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}.get("cdpm.plan", {})
-            attachments = {a.name: a.data for a in reader.iter_attachments()}
-            head = _header(path, meta, attachments)
+            head = _read_header(path, reader)
             plat, cab = [], []
             for _, channel, message in reader.iter_messages(topics=["/plan/platform", "/plan/cables"],
                                                             log_time_order=False):
