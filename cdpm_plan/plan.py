@@ -30,6 +30,8 @@ def _check_options(robot: Robot, spec: TrajectorySpec, o: PlanOptions) -> None:
         raise InputError(f"--rate {o.rate_hz:g} Hz must be positive")
     if o.verify_every is not None and o.verify_every < 1:
         raise InputError(f"--verify-every {o.verify_every} must be at least 1")
+    if not o.smooth_tau_s > 0:
+        raise InputError(f"--smooth-tau {o.smooth_tau_s:g} s must be positive (inf for the paper's Eq. 55)")
     if robot.platform.type == "point":
         poses = spec.poses()
         bad = np.flatnonzero(np.any(poses[:, 3:] != 0.0, axis=1))
@@ -94,7 +96,8 @@ def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(
         wrench = required_wrench(robot, pose, vel, acc, dynamic=options.dynamic)
         res = solve_statics(robot, pose, wrench, options.cable_model, options.objective,
                             t_s=samples.t_s[sl], tx_start_N=tx_prev,
-                            t_start_s=float(samples.t_s[start - 1]) if start else None)
+                            t_start_s=float(samples.t_s[start - 1]) if start else None,
+                            smooth_tau_s=options.smooth_tau_s)
         for k in out:
             out[k][sl] = getattr(res, k)
         tx_prev = res.tx_N[-1]

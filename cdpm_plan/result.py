@@ -11,6 +11,7 @@ import numpy as np
 
 from .description.robot import Robot
 from .description.trajectory import TrajectorySpec
+from .statics.solve import SMOOTH_TAU_S
 
 CABLE_MODELS = ("exact", "paper", "parabolic", "straight")
 OBJECTIVES = ("smooth", "min-norm", "centroid")
@@ -25,6 +26,7 @@ class PlanOptions:
     dynamic: bool = False
     rate_hz: float | None = None        # None: the trajectory file's rate
     verify_every: int | None = None     # None: enough to cover the path (at least 200 samples, or all)
+    smooth_tau_s: float = SMOOTH_TAU_S  # time constant of the smooth objective's pull toward min-norm; inf: Eq. 55
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,7 @@ from pathlib import Path
 import click
 
 from ..result import CABLE_MODELS, OBJECTIVES
+from ..statics.solve import SMOOTH_TAU_S
 
 
 @click.command()
@@ -22,9 +23,13 @@ from ..result import CABLE_MODELS, OBJECTIVES
 @click.option("--rate", "rate_hz", type=float, default=None, help="Sample rate, Hz [default: the file's].")
 @click.option("--verify-every", type=int, default=None,
               help="Verify every N-th sample with the exact simulator [default: >= 200 samples, or all].")
+@click.option("--smooth-tau", "smooth_tau_s", type=float, default=SMOOTH_TAU_S, show_default=True,
+              help="Time constant (s) of the smooth objective's pull toward the min-norm tensions; "
+                   "inf: the paper's Eq. 55 (nearest to the previous sample only).")
 @click.option("--force", is_flag=True, help="Replace an existing output folder.")
 def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, objective: str,
-         quasi_static: bool, rate_hz: float | None, verify_every: int | None, force: bool) -> None:
+         quasi_static: bool, rate_hz: float | None, verify_every: int | None, smooth_tau_s: float,
+         force: bool) -> None:
     """Plan PATH.yaml on ROBOT.yaml: tensions, unstrained lengths and winch setpoints, verified.
 
     Writes platform.csv, cable_<name>.csv, plan.mcap and plan.json into the output folder, atomically.
@@ -42,7 +47,7 @@ def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, 
     target = Path(outdir) if outdir else Path("outputs") / spec.name
     check_target(target, force)
     options = PlanOptions(cable_model=cable_model, objective=objective, dynamic=not quasi_static,
-                          rate_hz=rate_hz, verify_every=verify_every)
+                          rate_hz=rate_hz, verify_every=verify_every, smooth_tau_s=smooth_tau_s)
     bar = Progress()
     try:
         result = run_plan(robot, spec, options, progress=bar)

@@ -225,6 +225,7 @@ def _metadata(plan: Plan) -> dict[str, str]:
     meta = {"format": "cdpm.plan/1", "model": o.cable_model, "objective": o.objective,
             "wrench": "dynamic" if o.dynamic else "quasi-static", "rate_hz": "" if o.rate_hz is None else repr(o.rate_hz),
             "verify_every": "" if o.verify_every is None else str(o.verify_every),
+            "smooth_tau_s": repr(float(o.smooth_tau_s)),
             "robot_name": plan.robot.name, "robot_sha256": plan.robot.sha256,
             "trajectory_name": plan.trajectory.name, "trajectory_sha256": plan.trajectory.sha256,
             "cables": ",".join(plan.robot.cable_names), "samples": str(plan.n_samples),
@@ -254,7 +255,8 @@ def _options(path: Path, meta: dict) -> PlanOptions:
         return PlanOptions(cable_model=meta["model"], objective=meta["objective"],
                            dynamic=meta.get("wrench") == "dynamic",
                            rate_hz=float(meta["rate_hz"]) if meta.get("rate_hz") else None,
-                           verify_every=int(meta["verify_every"]) if meta.get("verify_every") else None)
+                           verify_every=int(meta["verify_every"]) if meta.get("verify_every") else None,
+                           smooth_tau_s=float(meta.get("smooth_tau_s", "0.5")))
     except (KeyError, ValueError) as err:
         raise InputError(f"{path}: corrupt `cdpm.plan` metadata ({err})") from err
 

@@ -25,6 +25,7 @@ def plan_summary(plan: Plan) -> dict:
         "trajectory": plan.trajectory.name,
         "model": plan.options.cable_model,
         "objective": plan.options.objective,
+        "smooth_tau_s": plan.options.smooth_tau_s if np.isfinite(plan.options.smooth_tau_s) else "inf",
         "wrench": "dynamic" if plan.options.dynamic else "quasi-static",
         "rate_hz": float(1.0 / np.median(np.diff(plan.t_s))) if plan.n_samples > 1 else None,
         "samples": plan.n_samples,

@@ -76,7 +76,7 @@ def test_plan_writes_consistent_tables(tmp_path, short_path):
 @pytest.mark.parametrize("args", [
     ["--model", "paper"], ["--model", "parabolic"], ["--model", "straight"],
     ["--objective", "min-norm"], ["--objective", "centroid"], ["--dynamic"], ["--rate", "10"],
-    ["--verify-every", "3"],
+    ["--verify-every", "3"], ["--smooth-tau", "inf"], ["--smooth-tau", "2.0"],
 ])
 def test_plan_options(tmp_path, short_path, args):
     out = tmp_path / "o"
@@ -94,6 +94,8 @@ def test_plan_options(tmp_path, short_path, args):
         assert js["positioning_error_mm"]["max"] < 1e-6
     if "--rate" in args:
         assert js["rate_hz"] == pytest.approx(10.0)
+    if "--smooth-tau" in args:
+        assert str(js["smooth_tau_s"]) == ("inf" if args[1] == "inf" else "2.0")
     if "--verify-every" in args:
         n = js["samples"]
         assert js["positioning_error_mm"]["verified_samples"] <= n // 3 + 4
