@@ -129,9 +129,12 @@ def test_jacobian_matches_finite_differences(tx, tz, length, w, ea):
     d_tz = _fd(lambda v: cat.end_position(tx, v, length, w, ea), tz, hz)
     d_l = _fd(lambda v: cat.end_position(tx, tz, v, w, ea), length, hl)
     scale = np.abs(jac).max()
-    np.testing.assert_allclose(jac[:, 0], d_tx, atol=1e-6 * scale)
-    np.testing.assert_allclose(jac[:, 1], d_tz, atol=1e-6 * scale)
-    np.testing.assert_allclose(dpos, d_l, atol=1e-6 * np.abs(dpos).max())
+    # a central difference carries a round-off error of about eps |position| / h besides its O(h^2) error
+    size = np.abs(np.asarray(cat.end_position(tx, tz, length, w, ea))).max()
+    eps = np.finfo(float).eps
+    np.testing.assert_allclose(jac[:, 0], d_tx, atol=1e-6 * scale + 4 * eps * size / ht)
+    np.testing.assert_allclose(jac[:, 1], d_tz, atol=1e-6 * scale + 4 * eps * size / hz)
+    np.testing.assert_allclose(dpos, d_l, atol=1e-6 * np.abs(dpos).max() + 4 * eps * size / hl)
     flex = jac @ np.diag([1.0, -1.0])
     np.testing.assert_allclose(flex, flex.T, rtol=0, atol=1e-14 * scale)
     assert np.all(np.linalg.eigvalsh(flex) > 0)
