@@ -36,6 +36,10 @@ def control(link, hb, command, period_us=10_000, watchdog_ms=100, end=100):
     link.write(p.CONTROL_OFFSET, p.encode_control(p.Control(hb, command, watchdog_ms, period_us, 0, end, 42)))
 
 
+HB_WATCHDOG_MS = 1000   # while this test keeps the heartbeat going: generous, so that a loaded machine's stall
+#                         of this polling loop is not taken for a lost PC (the watchdog has its own test)
+
+
 def wait_for(link, pred, timeout_s=3.0, hb=None):
     """Poll the status until pred(status) (bounded); with ``hb`` keep the heartbeat going."""
     t_end = time.monotonic() + timeout_s
@@ -43,7 +47,7 @@ def wait_for(link, pred, timeout_s=3.0, hb=None):
     while True:
         if hb is not None:
             k += 1
-            link.write(p.CONTROL_OFFSET, p.encode_control(p.Control(k, hb, 100, 10_000, 0, 100, 42)))
+            link.write(p.CONTROL_OFFSET, p.encode_control(p.Control(k, hb, HB_WATCHDOG_MS, 10_000, 0, 100, 42)))
         st, _, _ = link.status()
         if pred(st):
             return st
