@@ -239,6 +239,8 @@ def is_trajectory_document(doc: Any) -> bool:
 def load_robot(path: str | Path) -> Robot:
     """Read and validate a robot YAML file. Raises RobotFileError listing every problem, one per line."""
     doc, digest = read_yaml(path)
+    if is_trajectory_document(doc) and not is_robot_document(doc):
+        raise RobotFileError(f"{path}: is a trajectory file (it has `waypoints:` or `generator:`), not a robot file")
     return robot_from_document(doc, str(path), digest)
 
 
@@ -446,6 +448,9 @@ _NEEDS: dict[str, tuple[str, ...]] = {"ruckig": ("velocity", "acceleration", "je
 def load_trajectory(path: str | Path) -> TrajectorySpec:
     """Read and validate a trajectory YAML file. Raises TrajectoryFileError listing every problem."""
     doc, digest = read_yaml(path)
+    if is_robot_document(doc) and not is_trajectory_document(doc):
+        raise TrajectoryFileError(f"{path}: is a robot file (it has `cables:`, `platform:` or `frame:`), "
+                                  f"not a trajectory file")
     return trajectory_from_document(doc, str(path), digest)
 
 

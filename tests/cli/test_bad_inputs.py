@@ -1,0 +1,51 @@
+"""Bad input paths of every command: one `error:` line naming the file or option, exit 2, never a traceback."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from cdpm_plan.cli.main import cli
+
+ROOT = Path(__file__).resolve().parents[2]
+PROTO = str(ROOT / "robots" / "paper_prototype.yaml")
+HOP = str(ROOT / "trajectories" / "prototype_hop.yaml")
+
+
+def invoke(*args):
+    return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
+
+
+def one_error(res, *words: str) -> str:
+    """The single `error:` line of an exit-2 result, checked to contain every word."""
+    assert res.exit_code == 2, res.output
+    assert "Traceback" not in res.output
+    lines = [ln for ln in res.output.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), res.output
+    for w in words:
+        assert w in lines[0], lines[0]
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def planned(tmp_path_factory) -> Path:
+    """A plan folder of a 1 s move of the prototype at 20 Hz."""
+    d = tmp_path_factory.mktemp("bad_inputs")
+    doc = {"name": "tiny", "generator": "quintic", "rate": 20, "start": [0, 0, 1.5, 0, 0, 0],
+           "waypoints": [{"pose": [0.02, 0.0, 1.5, 0, 0, 0], "duration": 1.0}]}
+    (d / "tiny.yaml").write_text(yaml.safe_dump(doc))
+    res = invoke("plan", PROTO, d / "tiny.yaml", "-o", d / "out")
+    assert res.exit_code == 0, res.output
+    return d / "out"
+
+
+def test_plan_with_the_files_swapped(tmp_path):
+    one_error(invoke("plan", HOP, PROTO, "-o", tmp_path / "o"), HOP, "trajectory file", "not a robot file")
+    one_error(invoke("plan", PROTO, PROTO, "-o", tmp_path / "o"), PROTO, "robot file", "not a trajectory file")
+    assert not (tmp_path / "o").exists()
+
+
+def test_execute_with_a_trajectory_as_robot(planned):
+    one_error(invoke("execute", planned / "plan.mcap", "--robot", HOP), HOP, "not a robot file")
