@@ -28,9 +28,12 @@ def atomic_folder(outdir: Path, force: bool = False) -> Iterator[Path]:
     """Yield a temporary folder; on success it becomes OUTDIR, on any error or interrupt it is removed."""
     outdir = Path(outdir)
     check_target(outdir, force)
-    outdir.parent.mkdir(parents=True, exist_ok=True)
     tmp = outdir.parent / f".{outdir.name}.tmp-{os.getpid()}-{uuid.uuid4().hex[:8]}"
-    tmp.mkdir()
+    try:
+        outdir.parent.mkdir(parents=True, exist_ok=True)
+        tmp.mkdir()
+    except OSError as err:
+        raise InputError(f"{outdir}: cannot create the output folder ({err.strerror or err})") from err
     try:
         yield tmp
         check_target(outdir, force)

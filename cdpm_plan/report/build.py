@@ -1,6 +1,7 @@
 """Assemble the report of a plan folder: numbers, figures (OUTDIR/figures/*.png) and the HTML page."""
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 
@@ -266,6 +267,7 @@ def build_report(outdir: str | Path, compare: str | Path | None = None, output: 
         tmp.write_text(text, encoding="utf-8")
         os.replace(tmp, target)
     except OSError as err:
-        tmp.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):   # e.g. the folder does not exist: nothing to remove
+            tmp.unlink(missing_ok=True)
         raise InputError(f"{target}: cannot write the report ({err.strerror})") from err
     return target

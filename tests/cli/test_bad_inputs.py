@@ -49,3 +49,16 @@ def test_plan_with_the_files_swapped(tmp_path):
 
 def test_execute_with_a_trajectory_as_robot(planned):
     one_error(invoke("execute", planned / "plan.mcap", "--robot", HOP), HOP, "not a robot file")
+
+
+def test_plan_into_a_folder_below_a_file(tmp_path):
+    (tmp_path / "afile").write_text("x")
+    target = tmp_path / "afile" / "sub"
+    one_error(invoke("plan", PROTO, HOP, "-o", target), str(target), "cannot create the output folder")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
+
+
+def test_report_into_a_folder_below_a_file(planned, tmp_path):
+    (tmp_path / "afile").write_text("x")
+    target = tmp_path / "afile" / "r.html"
+    one_error(invoke("report", planned, "-o", target), str(target), "cannot write the report")
