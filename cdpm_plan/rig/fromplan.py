@@ -25,6 +25,7 @@ from .setpoints import Setpoints
 
 DEFAULT_BUFFER_S = 0.25     # StreamOptions.lookahead_s: a dedicated PC on a wired or good wireless link
 MIN_BUFFER_SAMPLES = 4      # below this a sample period or two of jitter empties a ring
+MAX_RING_SLOTS = 65535      # the DB header's ring_slots is a UINT (protocol.IDENTITY)
 
 
 def physical_sha256(robot: Robot) -> str:
@@ -72,13 +73,19 @@ def choose_buffer_s(rate_hz: float, cycle_s: float, requested_s: float | None = 
 
     Default: DEFAULT_BUFFER_S, raised to MIN_BUFFER_SAMPLES samples and to 3 PC cycles for slow plans. A requested
     buffer is taken as given if it holds at least 2 PC cycles plus 1 sample (else InputError: the rings would run
-    dry on every cycle).
+    dry on every cycle) and fits a ring of the protocol's at most MAX_RING_SLOTS slots (else InputError).
     """
     period = 1.0 / rate_hz
     if requested_s is None:
         return max(DEFAULT_BUFFER_S, MIN_BUFFER_SAMPLES * period, 3.0 * cycle_s)
+    if not math.isfinite(requested_s):
+        raise InputError(f"--buffer-s {requested_s} is not a finite number of seconds")
     floor = 2.0 * cycle_s + period
-    if not (math.isfinite(requested_s) and requested_s >= floor):
+    need = math.ceil(requested_s * rate_hz)
+    if need + 2 > MAX_RING_SLOTS:    # ring_slots_for's slots
+        raise InputError(f"--buffer-s {requested_s:g} needs {need} samples at {rate_hz:g} Hz, more than the "
+                         f"{MAX_RING_SLOTS - 2} a ring holds (ring_slots is a UINT: at most {MAX_RING_SLOTS} slots)")
+    if requested_s < floor:
         raise InputError(f"--buffer-s {requested_s:g} is below 2 PC cycles + 1 sample = {floor:g} s at "
                          f"{rate_hz:g} Hz: the rings would run dry")
     return float(requested_s)

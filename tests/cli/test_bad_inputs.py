@@ -62,3 +62,13 @@ def test_report_into_a_folder_below_a_file(planned, tmp_path):
     (tmp_path / "afile").write_text("x")
     target = tmp_path / "afile" / "r.html"
     one_error(invoke("report", planned, "-o", target), str(target), "cannot write the report")
+
+
+@pytest.mark.parametrize("value, words", [("nan", ["--buffer-s nan", "not a finite"]),
+                                          ("inf", ["--buffer-s inf", "not a finite"]),
+                                          ("-1", ["--buffer-s -1", "below"]),
+                                          ("0", ["--buffer-s 0", "below"]),
+                                          ("1e9", ["--buffer-s 1e+09", "ring"])])
+def test_execute_bad_buffer(planned, tmp_path, value, words):
+    one_error(invoke("execute", planned / "plan.mcap", "--buffer-s", value, "-o", tmp_path / "l.mcap"), *words)
+    assert not (tmp_path / "l.mcap").exists()
