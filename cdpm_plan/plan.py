@@ -27,7 +27,7 @@ def _check_options(robot: Robot, spec: TrajectorySpec, o: PlanOptions) -> None:
     if o.objective not in OBJECTIVES:
         raise InputError(f"--objective {o.objective!r} is not one of {', '.join(OBJECTIVES)}")
     if o.rate_hz is not None and not (np.isfinite(o.rate_hz) and o.rate_hz > 0):
-        raise InputError(f"--rate {o.rate_hz:g} Hz must be positive")
+        raise InputError(f"--rate {o.rate_hz:g} Hz must be positive and finite")
     if o.verify_every is not None and o.verify_every < 1:
         raise InputError(f"--verify-every {o.verify_every} must be at least 1")
     if robot.platform.type == "point":

@@ -11,8 +11,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InputError
+
 # Durations within this many sample periods of a whole number are not rounded up (float noise of T * rate).
 _STEP_TOL = 1e-6
+# A plan takes about 2 kB per sample (docs/performance.md): a segment beyond this is a typo in a rate or duration,
+# refused before anything is allocated.
+MAX_SAMPLES = 50_000_000
 
 
 @dataclass(frozen=True)
@@ -57,8 +62,14 @@ class Samples:
 
 
 def steps(duration_s: float, rate_hz: float) -> int:
-    """Whole sample periods covering duration_s (rounded up, at least 1 for a positive duration)."""
+    """Whole sample periods covering duration_s (rounded up, at least 1 for a positive duration).
+
+    InputError when that is more than MAX_SAMPLES.
+    """
     x = duration_s * rate_hz
+    if not x <= MAX_SAMPLES:
+        raise InputError(f"{duration_s:g} s at rate {rate_hz:g} Hz is {x:.3g} samples, more than the "
+                         f"{MAX_SAMPLES:,} a plan can hold: lower the rate")
     n = math.floor(x + _STEP_TOL)
     if x - n > _STEP_TOL:
         n += 1
