@@ -160,11 +160,12 @@ def _single(span: float, dz: float, rho: float, young: float, area: float, lengt
     values = {"model": model, "span_m": span, "dz_m": dz, "w_Npm": w, "EA_N": ea}
     values.update({k: float(res[k][0]) for k in ("L_m", "Tx_N", "Tz_N", "Tplat_N", "Tanchor_N", "sag_m")})
     values["status"] = "ok"
-    if as_json:
-        click.echo(json.dumps(values))
+    if as_json:   # strict JSON: an inextensible cable's EA_N = inf becomes null
+        click.echo(json.dumps({k: None if isinstance(v, float) and not math.isfinite(v) else v
+                               for k, v in values.items()}, allow_nan=False))
         return
     for key, value in values.items():
-        click.echo(f"{key:<10} {value if isinstance(value, str) else _fmt(value)}")
+        click.echo(f"{key:<10} {value if isinstance(value, str) else _fmt(value) or f'{value:g}'}")
 
 
 @click.command()

@@ -87,3 +87,25 @@ def test_ruckig_and_toppra_refuse_a_huge_rate(tmp_path):
     for name in ("paper_sim_ruckig.yaml", "paper_sim_toppra.yaml"):
         one_error(invoke("plan", ROOT / "robots" / "cogiro_sim.yaml", ROOT / "trajectories" / name,
                          "--rate", "1e12", "-o", tmp_path / "o"), "rate 1e+12 Hz", "samples, more than")
+
+
+def test_cable_json_of_an_inextensible_cable_is_strict_json():
+    """--E inf: EA_N is null in strict JSON (no Infinity), and L is the inextensible catenary's closed form."""
+    import json
+    import math
+
+    res = invoke("cable", "--span", "10", "--dz", "-4", "--rho", "0.067", "--E", "inf", "--area", "2e-6",
+                 "--tx", "200", "--json")
+    assert res.exit_code == 0, res.output
+
+    def refuse(name):
+        raise AssertionError(f"non-standard JSON constant {name}")
+
+    v = json.loads(res.output, parse_constant=refuse)
+    assert v["EA_N"] is None
+    w, h = 0.067 * 9.81, 200.0   # the default --gravity
+    expected = math.hypot(4.0, 2 * h / w * math.sinh(w * 10.0 / (2 * h)))
+    assert abs(v["L_m"] - expected) < 1e-9 * expected
+    text = invoke("cable", "--span", "10", "--dz", "-4", "--rho", "0.067", "--E", "inf", "--area", "2e-6",
+                  "--tx", "200")
+    assert "EA_N       inf" in text.output
