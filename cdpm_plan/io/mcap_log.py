@@ -75,10 +75,6 @@ def _ns(t_s: np.ndarray) -> np.ndarray:
     return np.rint(np.asarray(t_s) * 1e9).astype(np.int64)
 
 
-def _num(x: float) -> str:
-    return repr(float(x))
-
-
 _SEP = "\x1e"   # record separator: never appears in the JSON text of numbers
 
 
@@ -275,7 +271,8 @@ class PlanHeader:
 def _open_error(path: Path, err: Exception) -> InputError:
     if isinstance(err, FileNotFoundError):
         return InputError(f"{path}: no such file")
-    return InputError(f"{path}: not a readable MCAP file ({err})")
+    detail = str(err) or f"{type(err).__name__}: the file is empty or truncated"
+    return InputError(f"{path}: not a readable MCAP file ({detail})")
 
 
 def _header(path: Path, meta: dict, attachments: dict) -> PlanHeader:

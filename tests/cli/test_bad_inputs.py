@@ -109,3 +109,16 @@ def test_cable_json_of_an_inextensible_cable_is_strict_json():
     text = invoke("cable", "--span", "10", "--dz", "-4", "--rho", "0.067", "--E", "inf", "--area", "2e-6",
                   "--tx", "200")
     assert "EA_N       inf" in text.output
+
+
+def test_empty_or_truncated_plan_mcap(planned, tmp_path):
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"")
+    one_error(invoke("execute", empty), str(empty), "not a readable MCAP file", "empty or truncated")
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    (folder / "plan.mcap").write_bytes(b"")
+    one_error(invoke("report", folder), "plan.mcap", "empty or truncated")
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes((planned / "plan.mcap").read_bytes()[:300])
+    one_error(invoke("execute", cut), str(cut), "not a readable MCAP file")
