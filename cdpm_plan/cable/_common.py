@@ -57,12 +57,6 @@ class CableState(NamedTuple):
     dlength_dtx: np.ndarray
 
 
-def as_arrays(*values: object) -> list[np.ndarray]:
-    """Broadcast the inputs to one shape as float64 arrays (copies, never views of the caller's data)."""
-    arrs = np.broadcast_arrays(*[np.asarray(v, dtype=float) for v in values])
-    return [np.array(a, dtype=float) for a in arrs]
-
-
 def as_float(*values: object) -> tuple[tuple[int, ...], list[np.ndarray]]:
     """The inputs as float64 arrays (not broadcast, no copy when already float64) and their broadcast shape."""
     arrs = [np.asarray(v, dtype=float) for v in values]

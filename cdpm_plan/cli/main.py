@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 import sys
+from typing import NoReturn
 
 import click
 
@@ -35,7 +36,7 @@ class LazyGroup(click.Group):
             formatter.write_dl(rows)
 
 
-def fail(err: Exception) -> "NoReturn":  # noqa: F821
+def fail(err: Exception) -> NoReturn:
     """Print a CdpmError's lines to stderr and exit with its status."""
     for line in str(err).splitlines() or [type(err).__name__]:
         click.echo(f"error: {line}", err=True)

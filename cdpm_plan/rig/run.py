@@ -5,8 +5,6 @@ import platform
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from ..description.robot import Robot
 from ..errors import InputError, RigError
 from .checks import check_setpoints

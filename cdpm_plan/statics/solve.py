@@ -150,6 +150,7 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
     faces = ref = None
     dist = None
     iterations = 0
+    tx = None              # set by the first distribution; the polish that reads it starts after POLISH_AFTER
     newton_ok = True
     h, offset = structure_matrix(geo, tangent.slope, tangent.intercept_N, dof)
 

@@ -32,7 +32,7 @@ from ..conventions import POSE_AXES
 from ..description.robot import Robot
 from ..description.trajectory import TrajectorySpec
 from ..errors import InfeasiblePlanError, InputError, TrajectoryFileError
-from ..statics.wrench import path_wrench_coefficients, required_wrench
+from ..statics.wrench import required_wrench
 from .checks import check_poses, limit_arrays, where
 from .samples import Samples, build_samples, steps
 from .certify import GridTension, cell_margins, grid_tension, structure_at, toppra_rows

@@ -7,7 +7,7 @@ from scipy.spatial import ConvexHull, HalfspaceIntersection
 
 from cdpm_plan.statics.distribution import (_feasible_polygon_enumerate, _project_enumerate, _verify,
                                             feasible_polygon, project)
-from cdpm_plan.statics.polygon import edges_centroid, polygon_edges, project_onto_polygon, strip_edges
+from cdpm_plan.statics.polygon import edges_centroid, polygon_edges, strip_edges
 
 
 def strips(rng, n_s, n=8, parallel=False, coincide=False):
