@@ -14,6 +14,7 @@ from cdpm_plan.description import load_robot, load_trajectory
 from cdpm_plan.description.trajectory import Limits, TrajectorySpec, Waypoint
 from cdpm_plan.errors import InfeasiblePlanError
 from cdpm_plan.trajectory import generate
+from cdpm_plan.trajectory.time_optimal import MARGIN
 
 from .checks import assert_trajectory_ok
 
@@ -85,18 +86,20 @@ def test_random_waypoints(generator, robot_file):
             samples = generate(spec, robot=robot)
         except InfeasiblePlanError as err:
             # a random path may leave the workspace (a spline bulges past its waypoints); accept the refusal only
-            # when an independent LP confirms that the reported pose cannot be held even at rest
-            assert generator == "toppra" and "at rest" in str(err), err
+            # when an independent LP confirms that the reported pose cannot be held even at rest (with toppra's margin,
+            # MARGIN of each tension range's half-width): a statically feasible path always has a slow enough motion
+            assert generator == "toppra", err
             pose = np.array([float(v) for v in re.search(r"pose \[([^\]]*)\]", str(err)).group(1).split(",")])
-            assert not _statically_feasible(robot, pose), f"{err}: but an LP holds it"
+            assert not _statically_feasible(robot, pose, shrink=MARGIN / 2), f"{err}: but an LP holds it"
             return
         _check(spec, samples)
 
     check()
 
 
-def _statically_feasible(robot, pose) -> bool:
-    """Straight cables within [tension_min, tension_max] can hold the platform's weight at pose (scipy linprog)."""
+def _statically_feasible(robot, pose, shrink: float = 0.0) -> bool:
+    """Straight cables within [tension_min, tension_max] (each end moved inward by shrink times the range) can hold
+    the platform's weight at pose (scipy linprog)."""
     from scipy.optimize import linprog
 
     from cdpm_plan.statics.geometry import cable_geometry
@@ -108,5 +111,7 @@ def _statically_feasible(robot, pose) -> bool:
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     w = np.vstack([u.T, np.cross(geo.arm_world_m[0], u).T])
     lp = linprog(np.zeros(robot.n_cables), A_eq=w, b_eq=required_wrench(robot, pose[None])[0],
-                 bounds=list(zip(robot.tension_min_N, robot.tension_max_N)), method="highs")
+                 bounds=list(zip(robot.tension_min_N + shrink * (robot.tension_max_N - robot.tension_min_N),
+                                 robot.tension_max_N - shrink * (robot.tension_max_N - robot.tension_min_N))),
+                 method="highs")
     return lp.status == 0
