@@ -92,8 +92,8 @@ def _platform_messages(plan: Plan) -> list[bytes]:
     out = np.empty(n, dtype=object)
     for sel, tail, extra in (
             (~verified, '"err_mm":null,"sim_pose":null}', None),
-            (verified & ~with_pose, '"err_mm":%.6g,"sim_pose":null}', [plan.err_mm]),
-            (with_pose, '"err_mm":%.6g,"sim_pose":[%.12g,%.12g,%.12g,%.12g,%.12g,%.12g]}', [plan.err_mm, *sim.T])):
+            (verified & ~with_pose, '"err_mm":%.9g,"sim_pose":null}', [plan.err_mm]),
+            (with_pose, '"err_mm":%.9g,"sim_pose":[%.12g,%.12g,%.12g,%.12g,%.12g,%.12g]}', [plan.err_mm, *sim.T])):
         idx = np.flatnonzero(sel)
         if idx.size:
             cols = rows[idx] if extra is None else np.column_stack([rows[idx], *(e[idx] for e in extra)])

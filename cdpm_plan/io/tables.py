@@ -37,7 +37,7 @@ def write_platform_table(plan: Plan, path: Path) -> None:
     """platform.csv: t_s, pose (m, rad), err_mm (empty where not verified), velocities (m/s, rad/s) and,
     when verified, the simulated equilibrium pose (xs_m ... gammas_rad, empty where not verified)."""
     cols = [plan.t_s, *plan.pose.T, plan.err_mm, *plan.vel.T]
-    fmts = ["%.6f"] + ["%.9f"] * 6 + ["%.6f"] + ["%.9f"] * 6
+    fmts = ["%.6f"] + ["%.9f"] * 6 + ["%.9g"] + ["%.9f"] * 6   # err_mm: significant digits, even at 1e-9 mm
     header = PLATFORM_COLUMNS
     if plan.sim_pose is not None:
         cols += list(plan.sim_pose.T)
