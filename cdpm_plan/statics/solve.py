@@ -182,10 +182,7 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
                     sub = distribute(h[idx], offset[idx], w_req[idx], lo[idx], hi[idx], "nearest",
                                      on_infeasible=lambda k, why: report(int(idx[k]), why), target_N=tx[idx])
                 except _Retry as retry:
-                    if len(fixed_lo) > 50 or retry.k in fixed_lo:
-                        raise InfeasiblePlanError(f"{_describe(robot, poses, t_s, retry.k)}: the tension limits "
-                                                  f"are met only within round-off", sample=retry.k) from None
-                    fixed_lo[retry.k] = (retry.lo, retry.hi)
+                    _remember_exact_bounds(fixed_lo, retry, robot, poses, t_s)
                     continue
                 tx_new[idx] = sub.tx_N
                 faces = faces.copy()
@@ -201,10 +198,7 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
             dist = distribute(h, offset, w_req, lo, hi, "nearest" if polish else objective, tx_start_N, faces, ref,
                               infeasible(h, offset, lo, hi), target_N=tx if polish else None, smooth_gain=gain)
         except _Retry as retry:
-            if len(fixed_lo) > 50 or retry.k in fixed_lo:
-                raise InfeasiblePlanError(f"{_describe(robot, poses, t_s, retry.k)}: the tension limits are "
-                                          f"met only within round-off", sample=retry.k) from None
-            fixed_lo[retry.k] = (retry.lo, retry.hi)
+            _remember_exact_bounds(fixed_lo, retry, robot, poses, t_s)
             continue
         iterations += 1
         faces = dist.faces
@@ -259,6 +253,16 @@ class _Retry(Exception):
     def __init__(self, k: int, lo: np.ndarray, hi: np.ndarray) -> None:
         super().__init__(k)
         self.k, self.lo, self.hi = k, lo, hi
+
+
+def _remember_exact_bounds(fixed: dict, retry: _Retry, robot: Robot, poses: np.ndarray,
+                           t_s: np.ndarray | None) -> None:
+    """Hold a sample's exact Tx bounds for the next solves; a sample that needs it twice is feasible only within
+    round-off (InfeasiblePlanError)."""
+    if len(fixed) > 50 or retry.k in fixed:
+        raise InfeasiblePlanError(f"{_describe(robot, poses, t_s, retry.k)}: the tension limits are met only "
+                                  f"within round-off", sample=retry.k) from None
+    fixed[retry.k] = (retry.lo, retry.hi)
 
 
 def _sample(geo, k: int):
