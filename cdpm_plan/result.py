@@ -1,6 +1,6 @@
 """The planner's options and its result, the `Plan`: what every writer, `execute` and `report` take.
 
-A Plan is immutable. Per-sample arrays are (n_samples,), per-cable ones (n_samples, n_cables), in SI units with the
+A Plan is immutable: its arrays are read-only views (writing one raises ValueError). Per-sample arrays are (n_samples,), per-cable ones (n_samples, n_cables), in SI units with the
 signs of docs/conventions.md.
 """
 from __future__ import annotations
@@ -11,6 +11,7 @@ import numpy as np
 
 from .description.robot import Robot
 from .description.trajectory import TrajectorySpec
+from .schema import plan_fields
 from .statics.solve import SMOOTH_TAU_S
 
 CABLE_MODELS = ("exact", "paper", "parabolic", "straight")
@@ -45,6 +46,7 @@ class Plan:
     length_m (N, n) unstrained lengths L; chord_m (N, n) D; tx_N, tz_N (N, n) each cable's pull on the platform;
     tension_platform_N, tension_anchor_N (N, n) tension magnitudes at both ends;
     winch_rad, winch_counts (N, n) drum angle and encoder counts (NaN / 0 where a cable has no winch);
+    (units, resolutions and file columns of every array: cdpm_plan/schema.py)
     err_mm (N,) verified positioning error |simulated - desired position| (NaN where a sample was not verified);
     sim_pose (N, 6) the simulated equilibrium pose of the verified samples (NaN elsewhere);
     waypoint_times_s (n_waypoints,) arrival time at each waypoint.
@@ -71,6 +73,14 @@ class Plan:
     versions: dict = field(default_factory=dict)
     wall_s: float = 0.0
     sim_pose: np.ndarray | None = None   # (N, 6) simulated equilibrium pose, NaN where not verified
+
+    def __post_init__(self) -> None:
+        for name in (*(f.name for f in plan_fields()), "waypoint_times_s"):
+            value = getattr(self, name)
+            if value is not None:
+                view = np.asarray(value).view()
+                view.flags.writeable = False
+                object.__setattr__(self, name, view)
 
     @property
     def n_samples(self) -> int:

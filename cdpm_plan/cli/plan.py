@@ -6,6 +6,7 @@ from pathlib import Path
 import click
 
 from ..result import CABLE_MODELS, OBJECTIVES
+from ..io.writers import table_formats
 from ..statics.solve import SMOOTH_TAU_S
 
 
@@ -26,13 +27,16 @@ from ..statics.solve import SMOOTH_TAU_S
 @click.option("--smooth-tau", "smooth_tau_s", type=float, default=SMOOTH_TAU_S, show_default=True,
               help="Time constant (s) of the smooth objective's pull toward the min-norm tensions; "
                    "inf: the paper's Eq. 55 (nearest to the previous sample only).")
+@click.option("--format", "table_format", type=click.Choice(table_formats()), default="csv", show_default=True,
+              help="Format of the per-sample tables (plan.mcap and plan.json are always written).")
 @click.option("--force", is_flag=True, help="Replace an existing output folder.")
 def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, objective: str,
          quasi_static: bool, rate_hz: float | None, verify_every: int | None, smooth_tau_s: float,
-         force: bool) -> None:
+         table_format: str, force: bool) -> None:
     """Plan PATH.yaml on ROBOT.yaml: tensions, unstrained lengths and winch setpoints, verified.
 
-    Writes platform.csv, cable_<name>.csv, plan.mcap and plan.json into the output folder, atomically.
+    Writes platform.csv, cable_<name>.csv (or .parquet), plan.mcap and plan.json into the output folder,
+    atomically.
     Exit status 2 for invalid input, 3 for an infeasible plan (no result is written).
     """
     from ..description import load_robot, load_trajectory
@@ -51,8 +55,8 @@ def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, 
     bar = Progress()
     try:
         result = run_plan(robot, spec, options, progress=bar)
-        bar("writing outputs", 0.5)
-        summary = write_plan_outputs(result, target, force=force)
+        bar("writing outputs", 0.0)
+        summary = write_plan_outputs(result, target, force=force, table_format=table_format, progress=bar)
     finally:
         bar.close()
     click.echo(format_summary(summary, target))

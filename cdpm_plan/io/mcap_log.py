@@ -1,10 +1,13 @@
-"""plan.mcap: the plan as JSON messages (Foxglove plots them), a 3D scene, the input files and provenance.
+"""plan.mcap: the plan's samples as protobuf messages (Foxglove plots them), a 3D scene, the input files and provenance.
 
 Topics (log times in integer nanoseconds from the start of the plan):
-  /plan/platform  cdpm.PlatformSample   t_s, pose [x, y, z, alpha, beta, gamma], vel, err_mm (null if not verified)
+  /plan/platform  cdpm.PlatformSample   t_s, pose [x, y, z, alpha, beta, gamma], vel, acc, err_mm and sim_pose
+                                        (absent where the sample was not verified)
   /plan/cables    cdpm.CableSamples     t_s and, per cable in the order of `cables` metadata: L_m, D_m, Tx_N, Tz_N,
                                         Tplat_N, Tanchor_N, winch_counts
-  /scene          foxglove.SceneUpdate  frame box, platform, every cable drawn as its catenary curve (<= 10 Hz)
+  /scene          foxglove.SceneUpdate  frame box, platform, every cable drawn as its catenary curve (<= 10 Hz), JSON
+The two sample topics are derived from cdpm_plan.schema (fields stored in MCAP, at their stored resolution); their
+messages have one fixed protobuf layout, encoded and decoded by columns (cdpm_plan.io.mcapio.records).
 Attachments: robot.yaml and trajectory.yaml exactly as read. Metadata `cdpm.plan`: options, hashes, versions.
 This file is what `cdpm execute` streams; `read_plan_mcap` turns it back into a Plan.
 """
@@ -15,32 +18,13 @@ from dataclasses import dataclass
 from pathlib import Path
 import numpy as np
 
-from ..errors import InputError
 from ..description.robot import Robot
 from ..description.trajectory import TrajectorySpec
+from ..errors import InputError
 from ..result import InputFile, Plan, PlanOptions
+from ..schema import TIME, plan_fields, table_fields
+from .fields import plan_from_fields
 
-PLATFORM_SCHEMA = {
-    "title": "cdpm.PlatformSample",
-    "description": "Desired platform pose (world frame, m and rad) and verified positioning error (mm)",
-    "type": "object",
-    "properties": {
-        "t_s": {"type": "number"},
-        "pose": {"type": "array", "items": {"type": "number"}, "minItems": 6, "maxItems": 6},
-        "vel": {"type": "array", "items": {"type": "number"}, "minItems": 6, "maxItems": 6},
-        "err_mm": {"type": ["number", "null"]},
-        "sim_pose": {"type": ["array", "null"], "items": {"type": "number"}},
-    },
-}
-_ARR = {"type": "array", "items": {"type": "number"}}
-CABLE_SCHEMA = {
-    "title": "cdpm.CableSamples",
-    "description": "Per cable (order: metadata `cables`): unstrained length L_m, chord D_m, pull on the platform "
-                   "Tx_N (horizontal, toward the anchor) and Tz_N (up), tensions at platform and anchor, counts",
-    "type": "object",
-    "properties": {"t_s": {"type": "number"}, "L_m": _ARR, "D_m": _ARR, "Tx_N": _ARR, "Tz_N": _ARR,
-                   "Tplat_N": _ARR, "Tanchor_N": _ARR, "winch_counts": {"type": "array", "items": {"type": "integer"}}},
-}
 _VEC3 = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
 _QUAT = {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}
 _COLOR = {"type": "object", "properties": {k: {"type": "number"} for k in "rgba"}}
@@ -80,40 +64,6 @@ _SEP = "\x1e"   # record separator: never appears in the JSON text of numbers
 
 def _split(text: str) -> list[bytes]:
     return [m.encode() for m in text.split(_SEP)[:-1]]
-
-
-def _platform_messages(plan: Plan) -> list[bytes]:
-    n = plan.n_samples
-    sim = plan.sim_pose if plan.sim_pose is not None else np.full((n, 6), np.nan)
-    verified = np.isfinite(plan.err_mm)
-    with_pose = verified & np.all(np.isfinite(sim), axis=1)
-    head = '{"t_s":%.9f,"pose":[%.12g,%.12g,%.12g,%.12g,%.12g,%.12g],"vel":[%.9g,%.9g,%.9g,%.9g,%.9g,%.9g],'
-    rows = np.column_stack([plan.t_s, plan.pose, plan.vel])
-    out = np.empty(n, dtype=object)
-    for sel, tail, extra in (
-            (~verified, '"err_mm":null,"sim_pose":null}', None),
-            (verified & ~with_pose, '"err_mm":%.9g,"sim_pose":null}', [plan.err_mm]),
-            (with_pose, '"err_mm":%.9g,"sim_pose":[%.12g,%.12g,%.12g,%.12g,%.12g,%.12g]}', [plan.err_mm, *sim.T])):
-        idx = np.flatnonzero(sel)
-        if idx.size:
-            cols = rows[idx] if extra is None else np.column_stack([rows[idx], *(e[idx] for e in extra)])
-            out[idx] = _split((head + tail + _SEP) * idx.size % tuple(cols.ravel().tolist()))
-    return list(out)
-
-
-def _cable_messages(plan: Plan) -> list[bytes]:
-    n = plan.robot.n_cables
-
-    def arr(fmt: str) -> str:
-        return "[" + ",".join([fmt] * n) + "]"
-
-    # lengths to 1e-9 m (0.001 um), forces to 1e-6 N: far below any winch's or load cell's resolution
-    template = ('{"t_s":%.9f,"L_m":' + arr("%.9f") + ',"D_m":' + arr("%.9f") + ',"Tx_N":' + arr("%.6f")
-                + ',"Tz_N":' + arr("%.6f") + ',"Tplat_N":' + arr("%.6f") + ',"Tanchor_N":' + arr("%.6f")
-                + ',"winch_counts":' + arr("%d") + '}' + _SEP)
-    values = np.column_stack([plan.t_s, plan.length_m, plan.chord_m, plan.tx_N, plan.tz_N,
-                              plan.tension_platform_N, plan.tension_anchor_N, plan.winch_counts])
-    return _split(template * plan.n_samples % tuple(values.ravel().tolist()))
 
 
 def _quaternions(angles: np.ndarray) -> np.ndarray:
@@ -187,33 +137,78 @@ def _scene_messages(plan: Plan) -> tuple[np.ndarray, list[bytes]]:
     return t_ns, _split(template * idx.size % tuple(values.ravel().tolist()))
 
 
-def write_plan_mcap(plan: Plan, path: Path, robot_yaml: bytes, trajectory_yaml: bytes) -> None:
-    """Write plan.mcap (see the module docstring)."""
-    from mcap.writer import CompressionType, Writer
+def sample_types(n_cables: int, with_optional: frozenset[str] = frozenset()):
+    """The protobuf message types of /plan/platform and /plan/cables, derived from the schema: the fields stored in
+    plan.mcap, always-present ones first, then those that may be absent (nullable or optional)."""
+    from .mcapio.records import ProtoField, ProtoMessage
 
+    def fields(table: str) -> list[ProtoField]:
+        out = []
+        for f in table_fields(table):
+            if not f.in_mcap:
+                continue
+            count = None if (table == "platform" and f.width == 1) or f is TIME else \
+                (f.width if table == "platform" else n_cables * f.width)
+            out.append(ProtoField(f.key, "sfixed64" if f.dtype == "i8" else "double", count,
+                                  optional=f.nullable or f.optional, description=f"{f.unit}: {f.description}"))
+        return sorted(out, key=lambda p: p.optional)
+
+    return (ProtoMessage("cdpm.PlatformSample", fields("platform"),
+                         "Desired platform pose (world frame, m and rad), rates, verified error (mm)"),
+            ProtoMessage("cdpm.CableSamples", fields("cable"),
+                         "Per cable (order: metadata `cables`): lengths, forces, encoder counts"))
+
+
+def _columns(plan: Plan, table: str, rows: slice) -> tuple[dict, dict]:
+    """The stored fields of one topic for a slice of samples: message key -> values, and presence masks."""
+    cols, present = {}, {}
+    for f in table_fields(table):
+        if not f.in_mcap:
+            continue
+        v = getattr(plan, f.name)
+        n = rows.stop - rows.start
+        if v is None:
+            cols[f.key] = np.zeros((n, f.width))
+            present[f.key] = np.zeros(n, dtype=bool)
+            continue
+        v = np.asarray(v[rows])
+        if table == "cable" and f is not TIME:
+            v = v.reshape(n, -1)
+        cols[f.key] = v
+        if f.nullable:
+            present[f.key] = np.all(np.isfinite(v.reshape(n, -1)), axis=1)
+    return cols, present
+
+
+MCAP_BLOCK = 50_000   # samples encoded at a time: bounded memory on long plans
+
+
+def write_plan_mcap(plan: Plan, path: Path, robot_yaml: bytes, trajectory_yaml: bytes,
+                    progress=None) -> None:
+    """Write plan.mcap (see the module docstring) from a plan at its stored resolution (`schema.quantize`).
+    progress(fraction), when given, is called as the samples are written."""
+    from .mcapio.records import JsonMessage
+    from .mcapio.writer import McapWriter
+
+    platform_t, cable_t = sample_types(plan.robot.n_cables)
     t_ns = _ns(plan.t_s)
-    with open(path, "wb") as f:
-        w = Writer(f, compression=CompressionType.ZSTD)
-        w.start(profile="", library="cdpm")
-        channels = {}
-        for topic, schema in (("/plan/platform", PLATFORM_SCHEMA), ("/plan/cables", CABLE_SCHEMA),
-                              ("/scene", SCENE_SCHEMA)):
-            sid = w.register_schema(name=schema["title"], encoding="jsonschema", data=json.dumps(schema).encode())
-            channels[topic] = w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
-        for topic, msgs, times in (("/plan/platform", _platform_messages(plan), t_ns),
-                                   ("/plan/cables", _cable_messages(plan), t_ns)):
-            ch = channels[topic]
-            for seq, (m, t) in enumerate(zip(msgs, times.tolist())):
-                w.add_message(channel_id=ch, log_time=t, data=m, publish_time=t, sequence=seq)
+    topics = {"/plan/platform": platform_t, "/plan/cables": cable_t,
+              "/scene": JsonMessage("foxglove.SceneUpdate", {k: v for k, v in SCENE_SCHEMA.items() if k != "title"})}
+    with McapWriter(path, topics) as w:
+        n = plan.n_samples
+        for start in range(0, n, MCAP_BLOCK):
+            rows = slice(start, min(n, start + MCAP_BLOCK))
+            for topic, mtype, table in (("/plan/platform", platform_t, "platform"),
+                                        ("/plan/cables", cable_t, "cable")):
+                cols, present = _columns(plan, table, rows)
+                w.add_many(topic, mtype.encode_many(cols, present), t_ns[rows].tolist())
+            if progress is not None:
+                progress(rows.stop / n)
         scene_t, scene_msgs = _scene_messages(plan)
-        for seq, (m, t) in enumerate(zip(scene_msgs, scene_t.tolist())):
-            w.add_message(channel_id=channels["/scene"], log_time=t, data=m, publish_time=t, sequence=seq)
-        w.add_attachment(create_time=0, log_time=0, name="robot.yaml", media_type="application/yaml",
-                         data=robot_yaml)
-        w.add_attachment(create_time=0, log_time=0, name="trajectory.yaml", media_type="application/yaml",
-                         data=trajectory_yaml)
-        w.add_metadata("cdpm.plan", _metadata(plan))
-        w.finish()
+        w.add_many("/scene", scene_msgs, scene_t.tolist())
+        w.attach("robot.yaml", "application/yaml", robot_yaml)
+        w.attach("trajectory.yaml", "application/yaml", trajectory_yaml)
+        w.metadata("cdpm.plan", _metadata(plan))
 
 
 def _metadata(plan: Plan) -> dict[str, str]:
@@ -270,13 +265,6 @@ class PlanHeader:
     wall_s: float
 
 
-def _open_error(path: Path, err: Exception) -> InputError:
-    if isinstance(err, FileNotFoundError):
-        return InputError(f"{path}: no such file")
-    detail = str(err) or f"{type(err).__name__}: the file is empty or truncated"
-    return InputError(f"{path}: not a readable MCAP file ({detail})")
-
-
 def _header(path: Path, meta: dict, attachments: dict) -> PlanHeader:
     from ..description import robot_from_document, trajectory_from_document
 
@@ -295,78 +283,52 @@ def _header(path: Path, meta: dict, attachments: dict) -> PlanHeader:
         raise InputError(f"{path}: corrupt `cdpm.plan` metadata ({err})") from err
 
 
-def _read_header(path: Path, reader) -> PlanHeader:
-    meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}.get("cdpm.plan", {})
-    return _header(path, meta, {a.name: a.data for a in reader.iter_attachments()})
+def _read_header(reader) -> PlanHeader:
+    return _header(reader.path, reader.metadata().get("cdpm.plan", {}), reader.attachments())
 
 
 def read_plan_header(path: str | Path) -> PlanHeader:
     """The robot, trajectory, options and provenance of a plan.mcap, read without decoding its messages."""
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
+    from .mcapio.reader import McapReader
 
-    path = Path(path)
-    try:
-        with open(path, "rb") as f:
-            return _read_header(path, make_reader(f))
-    except (McapError, OSError, ValueError, EOFError, KeyError) as err:
-        raise _open_error(path, err) from err
+    with McapReader(path) as reader:
+        return _read_header(reader)
 
 
 def read_plan_mcap(path: str | Path) -> Plan:
-    """Read a plan.mcap back into a Plan (robot and trajectory rebuilt from the attachments). InputError if unusable.
-
-    Messages are read in file order (the writer wrote them in time order) and decoded as one JSON document: about
-    ten times faster than one decode per message in time order.
-    """
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
+    """Read a plan.mcap back into a Plan (robot and trajectory rebuilt from the attachments), every field as
+    written (fields plan.mcap does not store are derived). InputError naming the file if it is unusable."""
+    from .mcapio.reader import McapReader
 
     path = Path(path)
-    try:
-        with open(path, "rb") as f:
-            reader = make_reader(f)
-            head = _read_header(path, reader)
-            plat, cab = [], []
-            for _, channel, message in reader.iter_messages(topics=["/plan/platform", "/plan/cables"],
-                                                            log_time_order=False):
-                (plat if channel.topic == "/plan/platform" else cab).append(message.data)
-    except (McapError, OSError, ValueError, EOFError, KeyError) as err:
-        raise _open_error(path, err) from err
+    with McapReader(path) as reader:
+        head = _read_header(reader)
+        got = reader.messages(["/plan/platform", "/plan/cables"])
     robot = head.robot
+    (plat, t_plat), (cab, t_cab) = got["/plan/platform"], got["/plan/cables"]
     if len(plat) != len(cab):
-        raise InputError(f"{path}: {len(plat)} platform samples but {len(cab)} cable samples")
+        raise InputError(f"{path}: {len(plat)} platform samples but {len(cab)} cable samples", file=str(path))
+    platform_t, cable_t = sample_types(robot.n_cables)
     try:
-        p = json.loads(b"[" + b",".join(plat) + b"]")
-        c = json.loads(b"[" + b",".join(cab) + b"]")
-        t_plat = np.array([m["t_s"] for m in p], dtype=float)
-        t_cab = np.array([m["t_s"] for m in c], dtype=float)
-        order_p, order_c = np.argsort(t_plat, kind="stable"), np.argsort(t_cab, kind="stable")
-        p = [p[k] for k in order_p]
-        c = [c[k] for k in order_c]
-        n = robot.n_cables
-        n_s = len(p)
-
-        def col(key: str, dtype=float) -> np.ndarray:
-            return np.array([m[key] for m in c], dtype=dtype).reshape(n_s, n)
-
-        err_mm = np.array([np.nan if m["err_mm"] is None else m["err_mm"] for m in p], dtype=float)
-        sim_pose = np.array([[np.nan] * 6 if m.get("sim_pose") is None else m["sim_pose"] for m in p],
-                            dtype=float).reshape(n_s, 6)
-        pose = np.array([m["pose"] for m in p], dtype=float).reshape(n_s, 6)
-        vel = np.array([m["vel"] for m in p], dtype=float).reshape(n_s, 6)
-        length = col("L_m")
-        arrays = dict(chord_m=col("D_m"), tx_N=col("Tx_N"), tz_N=col("Tz_N"), tension_platform_N=col("Tplat_N"),
-                      tension_anchor_N=col("Tanchor_N"), winch_counts=col("winch_counts", np.int64))
-    except (ValueError, KeyError, TypeError) as err:
-        raise InputError(f"{path}: corrupt message ({err})") from err
-    if not np.array_equal(t_plat[order_p], t_cab[order_c]):
-        raise InputError(f"{path}: the platform and cable messages have different time bases")
-    rad = np.full(length.shape, np.nan)
-    for i, cable in enumerate(robot.cables):
-        if cable.winch is not None:
-            rad[:, i] = length[:, i] / cable.winch.drum_radius_m
-    return Plan(robot=robot, trajectory=head.trajectory, options=head.options, t_s=t_plat[order_p], pose=pose,
-                vel=vel, acc=np.full((n_s, 6), np.nan), length_m=length, winch_rad=rad, err_mm=err_mm,
-                waypoint_times_s=head.waypoint_times_s, inputs=head.inputs, versions=head.versions,
-                wall_s=head.wall_s, sim_pose=sim_pose, **arrays)
+        p, p_here = platform_t.decode_many(plat)
+        c, c_here = cable_t.decode_many(cab)
+    except ValueError as err:
+        raise InputError(f"{path}: corrupt message ({err})", file=str(path)) from err
+    order_p, order_c = np.argsort(t_plat, kind="stable"), np.argsort(t_cab, kind="stable")
+    if not np.array_equal(np.asarray(t_plat)[order_p], np.asarray(t_cab)[order_c]):
+        raise InputError(f"{path}: the platform and cable messages have different time bases", file=str(path))
+    n_s, n = len(plat), robot.n_cables
+    arrays: dict[str, np.ndarray | None] = {}
+    for f in plan_fields():
+        if not f.in_mcap:
+            continue
+        src, present, order = (p, p_here, order_p) if f.table == "platform" else (c, c_here, order_c)
+        v = np.asarray(src[f.key])[order]
+        if f.nullable or f.optional:
+            here = present[f.key][order]
+            if f.optional and not here.any():
+                arrays[f.name] = None
+                continue
+            v = np.where(here.reshape(-1, *([1] * (v.ndim - 1))), v, np.nan)
+        arrays[f.name] = v.reshape(f.shape(n_s, n))
+    return plan_from_fields(head, arrays)

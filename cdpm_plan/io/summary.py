@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..result import Plan
+from ..schema import columns_summary
 
 
 def plan_summary(plan: Plan) -> dict:
@@ -27,7 +28,7 @@ def plan_summary(plan: Plan) -> dict:
         "objective": plan.options.objective,
         "smooth_tau_s": plan.options.smooth_tau_s if np.isfinite(plan.options.smooth_tau_s) else "inf",
         "wrench": "dynamic" if plan.options.dynamic else "quasi-static",
-        "rate_hz": float(1.0 / np.median(np.diff(plan.t_s))) if plan.n_samples > 1 else None,
+        "rate_hz": _rate_hz(plan),
         "samples": plan.n_samples,
         "duration_s": plan.duration_s,
         "cables": list(plan.robot.cable_names),
@@ -40,7 +41,16 @@ def plan_summary(plan: Plan) -> dict:
         "infeasible_samples": [],
         "versions": dict(plan.versions),
         "wall_s": float(plan.wall_s),
+        "columns": columns_summary(),
     }
+
+
+def _rate_hz(plan: Plan) -> float | None:
+    """The sample rate as given (--rate, else the trajectory file's), not recomputed from the time base."""
+    rate = plan.options.rate_hz if plan.options.rate_hz is not None else getattr(plan.trajectory, "rate_hz", None)
+    if rate is not None:
+        return float(rate)
+    return float(1.0 / np.median(np.diff(plan.t_s))) if plan.n_samples > 1 else None
 
 
 def write_summary(plan: Plan, path: Path) -> dict:

@@ -1,94 +1,242 @@
-"""Per-sample CSV tables: platform.csv and cable_<name>.csv (columns named with their units)."""
+"""Per-sample tables: platform and cable_<name> (columns named with their units), as CSV or Parquet.
+
+Headers, column order, resolution and which columns a table has all come from cdpm_plan.schema. Values are
+written at their stored resolution (the plan given is `schema.quantize`d by the caller) with pyarrow's columnar
+writers: a NaN (a value not computed, such as err_mm on samples not verified) is an empty CSV field (a null in
+Parquet), -0 is written 0, and every number is the shortest text that reads back as the same double.
+"""
 from __future__ import annotations
 
-import io
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
+from ..errors import InputError
 from ..result import Plan
+from ..schema import TIME, Field, table_fields
 
-PLATFORM_COLUMNS = ("t_s", "x_m", "y_m", "z_m", "alpha_rad", "beta_rad", "gamma_rad", "err_mm",
-                    "vx_mps", "vy_mps", "vz_mps", "valpha_radps", "vbeta_radps", "vgamma_radps")
-SIMULATED_COLUMNS = ("xs_m", "ys_m", "zs_m", "alphas_rad", "betas_rad", "gammas_rad")
-CABLE_COLUMNS = ("t_s", "L_m", "D_m", "d_m", "Tx_N", "Tz_N", "Tplat_N", "Tanchor_N")
-WINCH_COLUMNS = ("winch_rad", "winch_counts")
+CSV_BLOCK = 65_536   # rows written at a time (the progress bar moves; memory stays bounded)
 
 
-def format_rows(columns: list[np.ndarray], fmts: list[str], sep: str = ",", end: str = "\n") -> str:
-    """Rows of printf-formatted columns as one string: one %-formatting call for the whole table (C speed)."""
-    data = np.column_stack(columns)
-    if data.shape[0] == 0:
-        return ""
-    row = sep.join(fmts) + end
-    return (row * data.shape[0]) % tuple(data.ravel().tolist())
+def _present(plan: Plan, f: Field, cable_index: int | None) -> bool:
+    if f.name is not None and getattr(plan, f.name) is None:
+        return False
+    return not (f.winch_only and plan.robot.cables[cable_index].winch is None)
 
 
-def _write_csv(path: Path, header: tuple[str, ...], columns: list[np.ndarray], fmts: list[str]) -> None:
-    text = ",".join(header) + "\n" + format_rows(columns, fmts)
-    if "nan" in text:  # a value not computed (err_mm on samples not verified) is an empty field
-        while ",nan," in text:  # overlapping matches need a second pass
-            text = text.replace(",nan,", ",,")
-        text = text.replace(",nan\n", ",\n")
-    path.write_text(text)
+def table_columns(plan: Plan, table: str, cable_index: int | None = None) -> list[tuple[str, np.ndarray]]:
+    """(column name, values) of one table, in schema order: the columns this plan has."""
+    out = []
+    for f in table_fields(table):
+        if not _present(plan, f, cable_index):
+            continue
+        values = f.derive(plan) if f.name is None else getattr(plan, f.name)
+        if f.table == "cable" and f is not TIME:
+            values = values[:, cable_index]
+        values = np.asarray(values).reshape(plan.n_samples, f.width)
+        out += [(c, values[:, k]) for k, c in enumerate(f.columns)]
+    return out
+
+
+def table_names(plan: Plan) -> list[tuple[str, str, int | None]]:
+    """(file stem, table, cable index) of every table: platform, then cable_<name> in cable order."""
+    return [("platform", "platform", None)] + [(f"cable_{c.name}", "cable", i) for i, c in enumerate(plan.robot.cables)]
+
+
+def _arrow_table(columns: list[tuple[str, np.ndarray]], rows: slice):
+    import pyarrow as pa
+
+    arrays = []
+    for _, v in columns:
+        v = v[rows]
+        if v.dtype.kind == "f":
+            bad = ~np.isfinite(v)
+            arrays.append(pa.array(v, mask=bad) if bad.any() else pa.array(v))
+        else:
+            arrays.append(pa.array(v))
+    return pa.Table.from_arrays(arrays, names=[c for c, _ in columns])
+
+
+def write_csv(path: Path, columns: list[tuple[str, np.ndarray]], progress: Callable[[int], None] | None = None
+              ) -> None:
+    """One CSV table: a header line, then rows (pyarrow's writer, in blocks of CSV_BLOCK rows)."""
+    import pyarrow.csv as pcsv
+
+    n = columns[0][1].shape[0]
+    options = pcsv.WriteOptions(include_header=False, quoting_style="none")
+    with open(path, "wb") as fp:
+        fp.write((",".join(c for c, _ in columns) + "\n").encode())
+        for start in range(0, n, CSV_BLOCK):
+            rows = slice(start, min(n, start + CSV_BLOCK))
+            pcsv.write_csv(_arrow_table(columns, rows), fp, options)
+            if progress is not None:
+                progress(rows.stop - rows.start)
+
+
+def write_parquet(path: Path, columns: list[tuple[str, np.ndarray]], progress: Callable[[int], None] | None = None
+                  ) -> None:
+    """One Parquet table (zstd compressed)."""
+    import pyarrow.parquet as pq
+
+    n = columns[0][1].shape[0]
+    table = _arrow_table(columns, slice(0, n))
+    with pq.ParquetWriter(path, table.schema, compression="zstd") as w:
+        for start in range(0, n, CSV_BLOCK):
+            w.write_table(table.slice(start, CSV_BLOCK))
+            if progress is not None:
+                progress(min(CSV_BLOCK, n - start))
+        if n == 0:
+            w.write_table(table)
+
+
+WRITE = {"csv": write_csv, "parquet": write_parquet}
+
+
+def write_tables(plan: Plan, folder: Path, fmt: str = "csv",
+                 progress: Callable[[float], None] | None = None) -> list[Path]:
+    """Every table of the plan into folder as <stem>.<fmt>; returns the paths. progress(fraction of rows)."""
+    tables = table_names(plan)
+    total = max(1, plan.n_samples * len(tables))
+    done = [0]
+
+    def tick(rows: int) -> None:
+        done[0] += rows
+        if progress is not None:
+            progress(done[0] / total)
+
+    paths = []
+    for stem, table, i in tables:
+        p = Path(folder) / f"{stem}.{fmt}"
+        WRITE[fmt](p, table_columns(plan, table, i), tick)
+        paths.append(p)
+    return paths
 
 
 def write_platform_table(plan: Plan, path: Path) -> None:
-    """platform.csv: t_s, pose (m, rad), err_mm (empty where not verified), velocities (m/s, rad/s) and,
-    when verified, the simulated equilibrium pose (xs_m ... gammas_rad, empty where not verified)."""
-    cols = [plan.t_s, *plan.pose.T, plan.err_mm, *plan.vel.T]
-    fmts = ["%.6f"] + ["%.9f"] * 6 + ["%.9g"] + ["%.9f"] * 6   # err_mm: significant digits, even at 1e-9 mm
-    header = PLATFORM_COLUMNS
-    if plan.sim_pose is not None:
-        cols += list(plan.sim_pose.T)
-        fmts += ["%.9f"] * 6
-        header = PLATFORM_COLUMNS + SIMULATED_COLUMNS
-    _write_csv(path, header, cols, fmts)
+    """platform.csv (see docs/outputs.md)."""
+    write_csv(Path(path), table_columns(plan, "platform"))
 
 
 def write_cable_tables(plan: Plan, folder: Path) -> list[Path]:
     """cable_<name>.csv for every cable; returns the paths written."""
     paths = []
-    d = plan.adjusting_m
-    for i, cable in enumerate(plan.robot.cables):
-        cols = [plan.t_s, plan.length_m[:, i], plan.chord_m[:, i], d[:, i], plan.tx_N[:, i], plan.tz_N[:, i],
-                plan.tension_platform_N[:, i], plan.tension_anchor_N[:, i]]
-        fmts = ["%.6f"] + ["%.9f"] * 3 + ["%.6f"] * 4
-        header = CABLE_COLUMNS
-        if cable.winch is not None:
-            cols += [plan.winch_rad[:, i], plan.winch_counts[:, i]]
-            fmts += ["%.9f", "%d"]
-            header = CABLE_COLUMNS + WINCH_COLUMNS
-        p = folder / f"cable_{cable.name}.csv"
-        _write_csv(p, header, cols, fmts)
-        paths.append(p)
+    for stem, table, i in table_names(plan)[1:]:
+        paths.append(Path(folder) / f"{stem}.csv")
+        write_csv(paths[-1], table_columns(plan, table, i))
     return paths
 
 
 def read_table(path: Path, required: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
-    """Read one of the tables back: column name -> array (empty fields become NaN).
+    """Read one table back (CSV or, by its suffix, Parquet): column name -> array (empty fields become NaN;
+    integer columns of the schema stay int64).
 
-    InputError naming the file when a `required` column is missing or the table is malformed.
+    InputError naming the file (and the row and column pyarrow names) when a `required` column is missing or the
+    table is malformed: not text, a value that is not a number, a row of another width.
     """
-    from ..errors import InputError
+    import pyarrow as pa
 
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such file", file=str(path))
     try:
-        text = Path(path).read_text()
-    except OSError as err:
-        raise InputError(f"{path}: cannot read ({err.strerror})") from err
-    header, _, body = text.partition("\n")
-    names = header.strip().split(",")
+        if path.suffix == ".parquet":
+            import pyarrow.parquet as pq
+
+            table = pq.read_table(path)
+        else:
+            table = _read_csv(path)
+    except (pa.ArrowException, OSError, ValueError) as err:
+        detail = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise InputError(f"{path}: unreadable table ({detail})", file=str(path)) from err
+    names = list(table.column_names)
     missing = [w for w in required if w not in names]
     if missing:
-        raise InputError(f"{path}: missing column(s) {', '.join(missing)}")
-    while ",," in body:   # str.replace does not overlap: ",,," needs a second pass
-        body = body.replace(",,", ",nan,")
-    body = body.replace(",\n", ",nan\n")
+        raise InputError(f"{path}: missing column(s) {', '.join(missing)}", file=str(path), column=missing[0])
+    out = {}
+    for name in names:
+        col = table.column(name)
+        try:
+            if pa.types.is_integer(col.type) and col.null_count == 0:
+                out[name] = col.to_numpy().astype(np.int64)
+            else:
+                out[name] = col.cast(pa.float64()).to_numpy(zero_copy_only=False).astype(float)
+        except (pa.ArrowException, ValueError) as err:
+            raise InputError(f"{path}: column {name} is not numeric ({err})", file=str(path), column=name) from err
+    return out
+
+
+def _integer_columns() -> set[str]:
+    return {c for t in ("platform", "cable") for f in table_fields(t) if f.dtype == "i8" for c in f.columns}
+
+
+def _read_csv(path: Path):
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    with open(path, "rb") as fp:
+        first = fp.readline()
     try:
-        data = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2) if body.strip() \
-            else np.zeros((0, len(names)))
-    except ValueError as err:
-        raise InputError(f"{path}: unreadable table ({err})") from err
-    if data.shape[1] != len(names):
-        raise InputError(f"{path}: {data.shape[1]} values per row for {len(names)} columns")
-    return {n: data[:, k] for k, n in enumerate(names)}
+        header = first.decode("utf-8").strip().split(",")
+    except UnicodeDecodeError as err:
+        raise InputError(f"{path}: line 1: not UTF-8 text", file=str(path), line=1) from err
+    ints = _integer_columns()
+    types = {c: (pa.int64() if c in ints else pa.float64()) for c in header if c}
+    return pcsv.read_csv(path, read_options=pcsv.ReadOptions(use_threads=True),
+                         convert_options=pcsv.ConvertOptions(column_types=types, strings_can_be_null=True))
+
+
+def find_tables(folder: Path, robot) -> list[Path] | None:
+    """The table files of a plan folder (CSV, else Parquet), platform first; None when some are missing."""
+    stems = ["platform"] + [f"cable_{c.name}" for c in robot.cables]
+    for fmt in ("csv", "parquet"):
+        paths = [Path(folder) / f"{s}.{fmt}" for s in stems]
+        if all(p.is_file() for p in paths):
+            return paths
+    return None
+
+
+def read_plan_tables(folder: Path, head) -> Plan | None:
+    """The Plan of a plan folder from its tables (head: the PlanHeader of its plan.mcap); None when a table is
+    missing. Every column of the schema that the tables hold is read; what they do not hold is derived or filled
+    (`Field.fill` for cables without a winch). InputError naming the file for a malformed table."""
+    from .fields import check_shapes, plan_from_fields
+
+    robot = head.robot
+    paths = find_tables(folder, robot)
+    if paths is None:
+        return None
+    fields = [f for f in table_fields("platform") if f.name is not None]
+    plat = read_table(paths[0], tuple(c for f in fields if not f.optional for c in f.columns))
+    n_s = plat["t_s"].shape[0]
+    arrays: dict[str, np.ndarray | None] = {}
+    for f in fields:
+        if all(c in plat for c in f.columns):
+            v = np.column_stack([plat[c] for c in f.columns])
+            arrays[f.name] = v[:, 0] if f.width == 1 else v
+        elif not f.optional:
+            raise InputError(f"{paths[0]}: missing column(s) {', '.join(f.columns)}", file=str(paths[0]))
+    cable_fields = [f for f in table_fields("cable") if f.name is not None and f is not TIME
+                    and (f.derive is None or f.in_mcap)]   # what plan.mcap stores, the tables store too
+    n = robot.n_cables
+    tables = []
+    for cable, path in zip(robot.cables, paths[1:]):
+        wanted = [c for f in cable_fields if not f.optional and not (f.winch_only and cable.winch is None)
+                  for c in f.columns]
+        cols = read_table(path, ("t_s", *wanted))
+        if cols["t_s"].shape != plat["t_s"].shape or not np.array_equal(cols["t_s"], plat["t_s"]):
+            raise InputError(f"{path}: its time base differs from {paths[0].name}'s", file=str(path), column="t_s")
+        tables.append(cols)
+    for f in cable_fields:
+        values = np.full(f.shape(n_s, n), f.fill, dtype=np.int64 if f.dtype == "i8" else float)
+        found = False
+        for i, (cable, cols) in enumerate(zip(robot.cables, tables)):
+            if (f.winch_only and cable.winch is None) or not all(c in cols for c in f.columns):
+                continue
+            v = np.column_stack([cols[c] for c in f.columns])
+            values[:, i] = (v[:, 0] if f.width == 1 else v).astype(values.dtype)
+            found = True
+        arrays[f.name] = values if found or not f.optional else None
+    arrays = {k: v for k, v in arrays.items() if v is not None}
+    check_shapes(paths[0], arrays, n_s, n)
+    return plan_from_fields(head, arrays)

@@ -15,7 +15,6 @@ complete file or, up to its last whole chunk, one that was cut short.
 from __future__ import annotations
 
 import json
-import struct
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -90,33 +89,23 @@ class ExecutionLogWriter:
     """Writes ``execute.mcap``; ``close()`` (also on error) writes the summary section and closes the file."""
 
     def __init__(self, path: str | Path, metadata: dict[str, Any], *, flush_every_s: float = 0.5) -> None:
-        from mcap.writer import Writer
+        from ..io.mcapio.records import JsonMessage
+        from ..io.mcapio.writer import McapWriter
 
         self.path = Path(path)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._fp = open(self.path, "wb")
         except OSError as err:
             raise InputError(f"{self.path}: cannot write the execution log: {err.strerror or err}") from err
-        self._writer = Writer(self._fp, chunk_size=4 * 1024 * 1024)
-        self._writer.start(profile="", library="cdpm")
-        self._writer.add_metadata("cdpm.execute", {k: json.dumps(_clean(v)) for k, v in metadata.items()})
-        self._channels: dict[str, int] = {}
-        for topic, (name, schema) in SCHEMAS.items():
-            sid = self._writer.register_schema(name=name, encoding="jsonschema",
-                                               data=json.dumps({"title": name, **schema}).encode())
-            self._channels[topic] = self._writer.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+        self._types = {topic: JsonMessage(name, schema) for topic, (name, schema) in SCHEMAS.items()}
+        self._mcap = McapWriter(self.path, self._types, chunk_size=4 * 1024 * 1024)
+        self._mcap.metadata("cdpm.execute", {k: json.dumps(_clean(v)) for k, v in metadata.items()})
         self._flush_every_s = float(flush_every_s)
         self._last_flush = time.monotonic()
-        self._seq = 0
-        self._closed = False
 
     def write(self, topic: str, message: dict[str, Any]) -> None:
         """Append one message on ``topic`` (log time: now)."""
-        now = time.time_ns()
-        self._seq += 1
-        self._writer.add_message(self._channels[topic], log_time=now, publish_time=now, sequence=self._seq,
-                                 data=json.dumps(_clean(message), separators=(",", ":")).encode())
+        self._mcap.add(topic, self._types[topic].encode(_clean(message)), time.time_ns())
 
     def maybe_flush(self) -> None:
         """Flush if the last flush is ``flush_every_s`` old (the streamer calls this outside its timed I/O)."""
@@ -125,18 +114,12 @@ class ExecutionLogWriter:
 
     def flush(self) -> None:
         """End the current chunk and push it to the file."""
-        self._writer.flush()
+        self._mcap.flush()
         self._last_flush = time.monotonic()
 
     def close(self) -> None:
         """Finish the file (idempotent)."""
-        if self._closed:
-            return
-        self._closed = True
-        try:
-            self._writer.finish()
-        finally:
-            self._fp.close()
+        self._mcap.close()
 
 
 @dataclass(frozen=True)
@@ -171,62 +154,40 @@ class ExecutionLog:
     complete: bool
 
 
-def _iter_messages(path: Path):
-    """(topic, decoded message) in file order, stopping quietly where a cut-short file ends."""
-    from mcap.exceptions import McapError
-    from mcap.records import Channel, Message
-    from mcap.stream_reader import StreamReader
-
-    topics: dict[int, str] = {}
-    with open(path, "rb") as fp:
-        try:
-            for record in StreamReader(fp).records:
-                if isinstance(record, Channel):
-                    topics[record.id] = record.topic
-                elif isinstance(record, Message):
-                    yield topics.get(record.channel_id, ""), json.loads(record.data)
-        except (McapError, EOFError, struct.error, OSError):
-            return                                       # a file cut short ends here
-
-
 def read_execution_log(path: str | Path) -> ExecutionLog:
-    """Read ``execute.mcap`` into arrays (see ExecutionLog). Raises InputError for a file that is not one."""
-    from mcap.exceptions import McapError
-    from mcap.stream_reader import StreamReader
-    from mcap.records import Metadata
+    """Read ``execute.mcap`` into arrays (see ExecutionLog). Raises InputError for a file that is not one, or a
+    corrupt chunk; a file cut short is read up to its last whole chunk."""
+    from ..io.mcapio.reader import stream_records
 
     path = Path(path)
     metadata: dict[str, Any] = {}
-    try:
-        with open(path, "rb") as fp:
-            try:
-                for record in StreamReader(fp).records:
-                    if isinstance(record, Metadata) and record.name == "cdpm.execute":
-                        metadata = {k: json.loads(v) for k, v in record.metadata.items()}
-                        break
-            except (McapError, EOFError, ValueError, struct.error):
-                pass
-    except OSError as err:
-        raise InputError(f"{path}: cannot read: {err.strerror or err}") from err
-    if not metadata:
-        raise InputError(f"{path}: not a cdpm execution log (no cdpm.execute metadata)")
     cycles: list[dict] = []
     events: list[dict] = []
     batches = 0
     summary = None
     try:
-        messages = list(_iter_messages(path))
-    except ValueError as err:
-        raise InputError(f"{path}: corrupt execution log: {err}") from err
-    for topic, msg in messages:
-        if topic == "/rig/cycle":
-            cycles.append(msg)
-        elif topic == "/rig/event":
-            events.append(msg)
-        elif topic == "/rig/setpoints":
-            batches += 1
-        elif topic == "/rig/summary":
-            summary = msg
+        for topic, record in stream_records(path):
+            if topic == "metadata":
+                if record.name == "cdpm.execute":
+                    metadata = {k: json.loads(v) for k, v in record.metadata.items()}
+                continue
+            msg = json.loads(record.data)
+            if topic == "/rig/cycle":
+                cycles.append(msg)
+            elif topic == "/rig/event":
+                events.append(msg)
+            elif topic == "/rig/setpoints":
+                batches += 1
+            elif topic == "/rig/summary":
+                summary = msg
+    except (ValueError, UnicodeDecodeError) as err:
+        raise InputError(f"{path}: corrupt execution log: {err}", file=str(path)) from err
+    except InputError as err:
+        if metadata or "no such file" in str(err) or "cannot read" in str(err):
+            raise
+        raise InputError(f"{path}: not a cdpm execution log (not MCAP)", file=str(path)) from err
+    if not metadata:
+        raise InputError(f"{path}: not a cdpm execution log (no cdpm.execute metadata)", file=str(path))
     cables = tuple(metadata.get("cable_names", ()))
     plcs = tuple(metadata.get("plc_names", ()))
 

@@ -142,12 +142,12 @@ def test_invalid_files_exit_2(tmp_path, short_path):
 
 @pytest.mark.parametrize("exc", [KeyboardInterrupt, RuntimeError])
 def test_interrupted_plan_leaves_nothing(tmp_path, short_path, monkeypatch, exc):
-    import cdpm_plan.io.write as write
+    import cdpm_plan.io.mcap_log as mcap_log
 
     def boom(*args, **kwargs):
         raise exc()
 
-    monkeypatch.setattr(write, "write_plan_mcap", boom)   # after the tables are written into the temporary folder
+    monkeypatch.setattr(mcap_log, "write_plan_mcap", boom)   # after the tables are written into the temporary folder
     out = tmp_path / "o"
     res = CliRunner().invoke(cli, ["plan", COGIRO, short_path, "-o", str(out)])
     assert res.exit_code != 0

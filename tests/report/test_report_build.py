@@ -94,17 +94,19 @@ def test_report_of_a_static_pose_plan(static_dir, static_plan):
 
 
 def test_folder_reader_agrees_with_the_mcap_reader(static_dir, static_plan):
+    """The report's loader (tables) and execute's (plan.mcap) give the same Plan: the planned one at the schema's
+    stored resolution, every array exactly."""
+    from cdpm_plan.schema import plan_fields, quantize
+
     run = read_plan_folder(static_dir)
     back = read_plan_mcap(static_dir / "plan.mcap")
-    for name in ("t_s", "pose", "vel", "length_m", "chord_m", "tx_N", "tz_N", "tension_platform_N",
-                 "tension_anchor_N", "winch_counts"):
-        np.testing.assert_allclose(getattr(run.plan, name), getattr(back, name), atol=2e-6, err_msg=name)
-        np.testing.assert_allclose(getattr(run.plan, name), getattr(static_plan, name), atol=2e-6, err_msg=name)
-    np.testing.assert_array_equal(np.isnan(run.plan.err_mm), np.isnan(static_plan.err_mm))
+    expected = quantize(static_plan)
+    for f in plan_fields():
+        np.testing.assert_array_equal(getattr(run.plan, f.name), getattr(back, f.name), err_msg=f.name)
+        np.testing.assert_array_equal(getattr(run.plan, f.name), getattr(expected, f.name), err_msg=f.name)
     np.testing.assert_allclose(run.plan.waypoint_times_s, static_plan.waypoint_times_s)
     assert run.plan.options.cable_model == "exact" and run.summary["samples"] == static_plan.n_samples
-    np.testing.assert_allclose(run.simulated_m, static_plan.sim_pose[:, :3], atol=2e-9)   # NaN where not verified
-    np.testing.assert_allclose(run.plan.sim_pose, back.sim_pose, atol=2e-9)
+    np.testing.assert_allclose(run.simulated_m, static_plan.sim_pose[:, :3], atol=0.5e-9)   # NaN where not verified
 
 
 def test_simulated_positions_fill_the_static_pose_table(tmp_path, static_plan):

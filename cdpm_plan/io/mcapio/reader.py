@@ -1,0 +1,139 @@
+"""One MCAP file read: metadata, attachments, messages by topic. Every failure (no file, not MCAP, truncated, a
+corrupt compressed chunk) is an InputError naming the file, never a traceback."""
+from __future__ import annotations
+
+import contextlib
+import struct
+from pathlib import Path
+from typing import Iterator
+
+from ...errors import InputError
+
+
+def _read_errors() -> tuple[type[BaseException], ...]:
+    from mcap.exceptions import McapError
+
+    errors: list[type[BaseException]] = [McapError, EOFError, struct.error, ValueError, KeyError, IndexError,
+                                         OSError, TypeError]
+    with contextlib.suppress(ImportError):
+        import zstandard
+        errors.append(zstandard.ZstdError)
+    with contextlib.suppress(ImportError):
+        import lz4.frame  # noqa: F401
+        errors.append(RuntimeError)      # lz4.frame reports corrupt frames as RuntimeError
+    return tuple(errors)
+
+
+def _describe(path: Path, err: BaseException) -> InputError:
+    if isinstance(err, FileNotFoundError):
+        return InputError(f"{path}: no such file", file=str(path))
+    if isinstance(err, OSError) and not isinstance(err, EOFError):
+        return InputError(f"{path}: cannot read ({err.strerror or err})", file=str(path))
+    name = type(err).__name__
+    detail = str(err).splitlines()[0] if str(err) else "the file is empty or truncated"
+    if "zstd" in name.lower() or "zstd" in detail.lower() or "lz4" in detail.lower() or "frame" in detail.lower():
+        detail = f"a compressed chunk is corrupt: {detail}"
+    return InputError(f"{path}: not a readable MCAP file ({detail})", file=str(path))
+
+
+class McapReader:
+    """An MCAP file opened for reading through its summary index (`make_reader`)."""
+
+    def __init__(self, path: str | Path) -> None:
+        from mcap.reader import make_reader
+
+        self.path = Path(path)
+        self._errors = _read_errors()
+        try:
+            self._fp = open(self.path, "rb")
+        except OSError as err:
+            raise _describe(self.path, err) from err
+        try:
+            self._reader = make_reader(self._fp)
+        except self._errors as err:
+            self._fp.close()
+            raise _describe(self.path, err) from err
+
+    @contextlib.contextmanager
+    def _guard(self) -> Iterator[None]:
+        try:
+            yield
+        except InputError:
+            raise
+        except self._errors as err:
+            raise _describe(self.path, err) from err
+
+    def metadata(self) -> dict[str, dict[str, str]]:
+        """name -> metadata record."""
+        with self._guard():
+            return {m.name: dict(m.metadata) for m in self._reader.iter_metadata()}
+
+    def attachments(self) -> dict[str, bytes]:
+        """name -> data."""
+        with self._guard():
+            return {a.name: a.data for a in self._reader.iter_attachments()}
+
+    def messages(self, topics: list[str]) -> dict[str, tuple[list[bytes], list[int]]]:
+        """topic -> (message data, log times ns) in file order (writers write in time order)."""
+        out: dict[str, tuple[list[bytes], list[int]]] = {t: ([], []) for t in topics}
+        with self._guard():
+            for _, channel, message in self._reader.iter_messages(topics=topics, log_time_order=False):
+                data, times = out[channel.topic]
+                data.append(message.data)
+                times.append(message.log_time)
+        return out
+
+    def close(self) -> None:
+        self._fp.close()
+
+    def __enter__(self) -> "McapReader":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def stream_records(path: str | Path) -> Iterator[tuple[str, object]]:
+    """("metadata", Metadata) and (topic, Message) records in file order, without the summary index: a file cut
+    short (an execution log of a run that was killed) yields everything before the cut and ends quietly. A file
+    that is not MCAP at all, or a corrupt compressed chunk, raises InputError."""
+    from mcap.records import Channel, Message, Metadata
+    from mcap.stream_reader import StreamReader
+
+    path = Path(path)
+    errors = _read_errors()
+    topics: dict[int, str] = {}
+    try:
+        fp = open(path, "rb")
+    except OSError as err:
+        raise _describe(path, err) from err
+    with fp:
+        seen = False
+        records = StreamReader(fp).records
+        while True:
+            try:
+                record = next(records)
+            except StopIteration:
+                return
+            except (EOFError, struct.error) as err:
+                if seen:
+                    return                               # cut short: everything before is good
+                raise _describe(path, err) from err
+            except errors as err:
+                if seen and _truncated(err):
+                    return
+                raise _describe(path, err) from err
+            seen = True
+            if isinstance(record, Channel):
+                topics[record.id] = record.topic
+            elif isinstance(record, Message):
+                yield topics.get(record.channel_id, ""), record
+            elif isinstance(record, Metadata):
+                yield "metadata", record
+
+
+def _truncated(err: BaseException) -> bool:
+    """Whether a stream error means the file ends early (as opposed to corrupt bytes)."""
+    from mcap.exceptions import EndOfFile
+
+    return isinstance(err, EndOfFile) or "end of file" in str(err).lower() or "truncat" in str(err).lower()
