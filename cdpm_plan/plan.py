@@ -10,7 +10,8 @@ import numpy as np
 from .description.robot import Robot
 from .description.trajectory import TrajectorySpec
 from .errors import InfeasiblePlanError, InputError
-from .result import CABLE_MODELS, OBJECTIVES, InputFile, Plan, PlanOptions, winch_setpoints
+from .registry import CABLE_MODELS
+from .result import OBJECTIVES, InputFile, Plan, PlanOptions, winch_setpoints
 
 ProgressFn = Callable[[str, float], None]
 
@@ -22,8 +23,7 @@ VERIFY_START_OFFSET = np.array([0.005, -0.005, 0.005, 0.002, -0.002, 0.002])
 
 
 def _check_options(robot: Robot, spec: TrajectorySpec, o: PlanOptions) -> None:
-    if o.cable_model not in CABLE_MODELS:
-        raise InputError(f"--model {o.cable_model!r} is not one of {', '.join(CABLE_MODELS)}")
+    CABLE_MODELS.get(o.cable_model)           # InputError naming the choices (key cable_model)
     if o.objective not in OBJECTIVES:
         raise InputError(f"--objective {o.objective!r} is not one of {', '.join(OBJECTIVES)}")
     if o.rate_hz is not None and not (np.isfinite(o.rate_hz) and o.rate_hz > 0):

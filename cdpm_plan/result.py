@@ -13,7 +13,6 @@ from .description.robot import Robot
 from .description.trajectory import TrajectorySpec
 from .statics.solve import SMOOTH_TAU_S
 
-CABLE_MODELS = ("exact", "paper", "parabolic", "straight")
 OBJECTIVES = ("smooth", "min-norm", "centroid")
 
 

@@ -1,4 +1,4 @@
-"""Shared implementation of the models whose Tz is affine in Tx (paper, parabolic, straight).
+"""The models whose Tz is affine in Tx (paper, parabolic, straight): one class, ``AffineModel``, three instances.
 
 In the cable plane of docs/conventions.md, with D = |AB| and beta the chord's elevation seen from B
 (cos beta = span/D, tan beta = -dz/span):
@@ -14,13 +14,15 @@ strain e = T_mean/EA, T_mean = sqrt(Tx^2 + (Tz + w*D/2)^2) = Tx/cos(beta), and r
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
 
+from ..conventions import STANDARD_GRAVITY
 from ._common import (BAD_SPAN, BAD_TX, NAN_INPUT, NO_CONVERGENCE, OK, SLACK, VERTICAL, CableState, as_float,
                       newton_bracketed, parameter_conditions, quiet, raise_for_status, status_from)
-
+from .model import CableModel, check_gravity
 
 
 class Form(NamedTuple):
@@ -30,6 +32,63 @@ class Form(NamedTuple):
     k_sag: float
     kw: float
     mean_tension: bool
+
+
+@dataclass(frozen=True)
+class AffineModel(CableModel):
+    """A cable model with Tz = a*Tx + b at a fixed end position (module docstring), registered by name.
+
+    k_sag: K of the sag term (1); k_p_m2ps4: when given, K = k_p / g^2 instead (the paper's fitted constant, in
+    units of g^2, so the model depends on g); weight: include b = -w D/2 (False: the massless straight cable, which
+    also has no sag); mean_tension: the consistent small-sag elastic terms; eq54_margin_N: the paper's Eq. 54
+    margin (None: Eq. 54 does not apply); gravity_mps2: g, used through k_p only.
+    """
+
+    name: str
+    k_sag: float = 0.0
+    weight: bool = True
+    mean_tension: bool = True
+    k_p_m2ps4: float | None = None
+    eq54_margin_N: float | None = None
+    gravity_mps2: float = STANDARD_GRAVITY
+
+    affine = True
+    elastic_start = False
+
+    def __post_init__(self) -> None:
+        g = check_gravity(self.gravity_mps2)
+        if self.k_p_m2ps4 is not None:
+            object.__setattr__(self, "k_sag", self.k_p_m2ps4 / (g * g))
+        object.__setattr__(self, "form", Form(float(self.k_sag), 1.0 if self.weight else 0.0, self.mean_tension))
+
+    def with_gravity(self, gravity_mps2: float) -> "AffineModel":
+        g = check_gravity(gravity_mps2)
+        if self.k_p_m2ps4 is None or g == self.gravity_mps2:
+            return self
+        return replace(self, gravity_mps2=g)
+
+    def tz_coefficients(self, span_m, dz_m, w_Npm) -> tuple[np.ndarray, np.ndarray]:
+        """(a, b) with Tz = a*Tx + b: a = -dz/span (1), b = -w*D/2 (N; 0 without weight); broadcast arrays."""
+        return coefficients(span_m, dz_m, w_Npm, self.form.kw)
+
+    def tz_and_length(self, tx_N, span_m, dz_m, w_Npm, ea_N) -> CableState:
+        """Tz, L, dTz/dTx, dL/dTx (arrays of the broadcast shape; N, m, 1, m/N).
+        Raises CableModelError naming the first bad index (Tx <= 0, span = 0, bad parameters)."""
+        return tz_and_length(tx_N, span_m, dz_m, w_Npm, ea_N, self.form, f"{self.name} tz_and_length")
+
+    def tz_and_length_status(self, tx_N, span_m, dz_m, w_Npm, ea_N) -> tuple[CableState, np.ndarray]:
+        """Like tz_and_length but returns (CableState, status) instead of raising."""
+        return tz_and_length_status(tx_N, span_m, dz_m, w_Npm, ea_N, self.form)
+
+    def tx_from_length(self, length_m, span_m, dz_m, w_Npm, ea_N) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(tx_N, tz_N, status) at which the model's L equals length_m (without sag L < D is needed)."""
+        return tx_from_length(length_m, span_m, dz_m, w_Npm, ea_N, self.form)
+
+    def sag_m(self, tx_N, tz_N, length_m, span_m, dz_m, w_Npm, ea_N) -> np.ndarray:
+        """Mid-span vertical sag of the parabola through both ends, w*D*span/(8*Tx) (m); zeros without weight."""
+        if not self.weight:
+            return np.zeros(np.broadcast_shapes(*(np.shape(v) for v in (tx_N, span_m, dz_m))))
+        return sag_m(tx_N, span_m, dz_m, w_Npm, 1.0)
 
 
 def coefficients(span_m, dz_m, w_Npm, kw: float) -> tuple[np.ndarray, np.ndarray]:

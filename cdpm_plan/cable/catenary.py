@@ -29,22 +29,36 @@ which makes the root unique and the bracket safe.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from functools import partial
 from typing import NamedTuple
 
 import numpy as np
 
+from ..registry import CABLE_MODELS
+
 from ._common import (BAD_SPAN, BAD_TX, NAN_INPUT, NO_CONVERGENCE, OK, SLACK, UNREACHABLE, VERTICAL, CableState,
                       as_float, asinhc, dsinhc, newton_bracketed, parameter_conditions, quiet, raise_for_status,
                       run_selected, sinhc, status_from)
+from .model import CableModel
 
-__all__ = ["CableState", "Sag", "anchor_tension", "curve", "end_position", "end_position_jacobian", "forces",
+__all__ = ["MODEL", "CableState", "CatenaryModel", "Sag", "TOLERANCES", "Tolerances", "anchor_tension", "curve", "end_position", "end_position_jacobian", "forces",
            "forces_status", "platform_tension", "sag", "sag_m", "tx_from_length", "tz_and_length", "tz_and_length_status"]
 
 
 LAMBDA_MAX = 700.0  # cosh/sinh overflow beyond ~710: a cable that slack is out of any robot's range
-RTOL = 1e-13
-FTOL = 2e-15  # |R| at the rounding level, relative to L
-MAX_ITER = 60
+
+
+class Tolerances(NamedTuple):
+    """Stopping rules of the Newton iterations: rtol on the step (relative), ftol on |R| relative to L (its rounding
+    level), max_iter iterations per element."""
+
+    rtol: float = 1e-13
+    ftol: float = 2e-15
+    max_iter: int = 60
+
+
+TOLERANCES = Tolerances()
 
 
 # --------------------------------------------------------------------------------------------------- forward
@@ -226,7 +240,7 @@ def _guess_tx(span, dz, L, w, inv):
     return t * span / d
 
 
-def _forces_block(span, dz, L, w, inv, tx0):
+def _forces_block(span, dz, L, w, inv, tx0, tol: Tolerances = TOLERANCES):
     """Newton on F(u) = log(s*sinhc(lam)*cosh(mu)/L) in u = 1/tx: F is close to linear in u both for deep sag
     (log sinh(lam) ~ lam = w s u/2) and for taut cables, where R(tx) itself would be exponential in 1/tx."""
     span, dz, L, w, inv, tx0 = np.broadcast_arrays(span, dz, L, w, inv, tx0)
@@ -244,8 +258,8 @@ def _forces_block(span, dz, L, w, inv, tx0):
         p = r + L_
         return -np.log(p / L_), x * x * dr / p
 
-    u, ok = newton_bracketed(fun, u0, u_lo, u_hi, (span, dz, L, w, inv), RTOL, MAX_ITER, True, n_plain=2,
-                             ftol=FTOL)
+    u, ok = newton_bracketed(fun, u0, u_lo, u_hi, (span, dz, L, w, inv), tol.rtol, tol.max_iter, True, n_plain=2,
+                             ftol=tol.ftol)
     status[~ok] = NO_CONVERGENCE
     tx = 1.0 / u
     s, lam, sh, S, C, den, sig, cmu = _common_terms(tx, L, span, dz, w, inv)
@@ -255,8 +269,8 @@ def _forces_block(span, dz, L, w, inv, tx0):
 
 
 @quiet()
-def forces_status(span_m, dz_m, length_m, w_Npm, ea_N, tx0_N=None,
-                  tz0_N=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def forces_status(span_m, dz_m, length_m, w_Npm, ea_N, tx0_N=None, tz0_N=None, *,
+                  tol: Tolerances = TOLERANCES) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Like ``forces`` but never raises: returns (tx_N, tz_N, status) with status an int8 array of codes
     (cdpm_plan.cable.STATUS); tx and tz are NaN where status != 0."""
     shape, (span, dz, L, w, ea) = as_float(span_m, dz_m, length_m, w_Npm, ea_N)
@@ -275,7 +289,7 @@ def forces_status(span_m, dz_m, length_m, w_Npm, ea_N, tx0_N=None,
     status = status_from(shape, conds)
     ok = status == OK
     gen = ok & (w > 0) & (span > 0)
-    tx, tz, st = run_selected(_forces_block, shape, [span, dz, L, w, inv, tx0], gen, 3)
+    tx, tz, st = run_selected(partial(_forces_block, tol=tol), shape, [span, dz, L, w, inv, tx0], gen, 3)
     if gen.all():
         status = st.astype(np.int8)
     else:
@@ -313,7 +327,8 @@ def _special_forces(sel, tx, tz, status, span, dz, L, w, inv, d) -> None:
     status[vert] = np.where(good, OK, np.where((iv == 0) & (np.abs(dzv) > Lv), UNREACHABLE, SLACK))
 
 
-def forces(span_m, dz_m, length_m, w_Npm, ea_N, tx0_N=None, tz0_N=None) -> tuple[np.ndarray, np.ndarray]:
+def forces(span_m, dz_m, length_m, w_Npm, ea_N, tx0_N=None, tz0_N=None, *,
+           tol: Tolerances = TOLERANCES) -> tuple[np.ndarray, np.ndarray]:
     """Force (tx_N, tz_N) on the platform of a cable of unstrained length L whose ends are at (span, dz).
 
     Inputs broadcast to one shape (...), outputs have that shape (N). tx0_N optionally warm-starts the Newton
@@ -321,19 +336,20 @@ def forces(span_m, dz_m, length_m, w_Npm, ea_N, tx0_N=None, tz0_N=None) -> tuple
     CableModelError naming the first failing flat index (sample and cable for 2-D input): bad parameters,
     an inextensible cable not longer than its chord, a slack massless or folded vertical cable.
     """
-    tx, tz, status = forces_status(span_m, dz_m, length_m, w_Npm, ea_N, tx0_N, tz0_N)
+    tx, tz, status = forces_status(span_m, dz_m, length_m, w_Npm, ea_N, tx0_N, tz0_N, tol=tol)
     raise_for_status(status, "catenary forces",
                      {"span_m": span_m, "dz_m": dz_m, "L_m": length_m, "w_Npm": w_Npm, "EA_N": ea_N})
     return tx, tz
 
 
-def tx_from_length(length_m, span_m, dz_m, w_Npm, ea_N) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def tx_from_length(length_m, span_m, dz_m, w_Npm, ea_N, *,
+                   tol: Tolerances = TOLERANCES) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Model interface: (tx_N, tz_N, status) for a given unstrained length (see ``forces_status``)."""
-    return forces_status(span_m, dz_m, length_m, w_Npm, ea_N)
+    return forces_status(span_m, dz_m, length_m, w_Npm, ea_N, tol=tol)
 
 
 # ------------------------------------------------------------------------------------ Tz(Tx) and L(Tx)
-def _tz_length_block(tx, span, dz, w, inv):
+def _tz_length_block(tx, span, dz, w, inv, tol: Tolerances = TOLERANCES):
     tx, span, dz, w, inv = np.broadcast_arrays(tx, span, dz, w, inv)
     n = tx.size
     status = np.zeros(n, dtype=np.int8)
@@ -355,7 +371,7 @@ def _tz_length_block(tx, span, dz, w, inv):
     step = r / r_l
     L = L - step
     tz = tz - tz_l * step
-    conv = ((np.abs(step) <= RTOL * L) | (np.abs(r) <= FTOL * L)) & (L > 0) & (L <= hi)
+    conv = ((np.abs(step) <= tol.rtol * L) | (np.abs(r) <= tol.ftol * L)) & (L > 0) & (L <= hi)
     if not conv.all():
         e = np.flatnonzero(~conv)
 
@@ -364,7 +380,8 @@ def _tz_length_block(tx, span, dz, w, inv):
 
         start = np.where((L[e] > 0) & (L[e] < hi[e]), L[e], 0.5 * hi[e])
         le, ok = newton_bracketed(fun, start, np.zeros(e.size), hi[e] * (1 + 1e-15),
-                                  (tx[e], span[e], dz[e], w[e], inv[e]), RTOL, MAX_ITER, False, ftol=FTOL * hi[e])
+                                  (tx[e], span[e], dz[e], w[e], inv[e]), tol.rtol, tol.max_iter, False,
+                                  ftol=tol.ftol * hi[e])
         status[e[~ok]] = NO_CONVERGENCE
         _, tze, rtx, rl, tztx, tzl = _reduced_full(tx[e], le, span[e], dz[e], w[e], inv[e])
         L[e], tz[e], r_tx[e], r_l[e], tz_tx[e], tz_l[e] = le, tze, rtx, rl, tztx, tzl
@@ -375,7 +392,8 @@ def _tz_length_block(tx, span, dz, w, inv):
 
 
 @quiet()
-def tz_and_length_status(tx_N, span_m, dz_m, w_Npm, ea_N) -> tuple[CableState, np.ndarray]:
+def tz_and_length_status(tx_N, span_m, dz_m, w_Npm, ea_N, *,
+                         tol: Tolerances = TOLERANCES) -> tuple[CableState, np.ndarray]:
     """Like ``tz_and_length`` but never raises: returns (CableState, status); NaN where status != 0."""
     shape, (tx, span, dz, w, ea) = as_float(tx_N, span_m, dz_m, w_Npm, ea_N)
     conds = [(NAN_INPUT, ~np.isfinite(tx)), (NAN_INPUT, ~np.isfinite(span)), (NAN_INPUT, ~np.isfinite(dz))]
@@ -384,7 +402,7 @@ def tz_and_length_status(tx_N, span_m, dz_m, w_Npm, ea_N) -> tuple[CableState, n
               (SLACK, w * span > 2.0 * LAMBDA_MAX * tx)]
     status = status_from(shape, conds)
     ok = status == OK
-    *out, st = run_selected(_tz_length_block, shape, [tx, span, dz, w, _inv(ea)], ok, 5)
+    *out, st = run_selected(partial(_tz_length_block, tol=tol), shape, [tx, span, dz, w, _inv(ea)], ok, 5)
     if ok.all():
         return CableState(*out), st.astype(np.int8)
     status[ok] = st[ok]
@@ -395,13 +413,13 @@ def tz_and_length_status(tx_N, span_m, dz_m, w_Npm, ea_N) -> tuple[CableState, n
     return CableState(*out), status
 
 
-def tz_and_length(tx_N, span_m, dz_m, w_Npm, ea_N) -> CableState:
+def tz_and_length(tx_N, span_m, dz_m, w_Npm, ea_N, *, tol: Tolerances = TOLERANCES) -> CableState:
     """At a fixed end position, Tz and L of the exact elastic catenary as functions of Tx, with dTz/dTx, dL/dTx.
 
     Inputs broadcast to one shape (...); every field of the returned CableState has that shape (N, m, 1, m/N).
     Raises CableModelError naming the first failing index (Tx <= 0, span = 0, bad parameters).
     """
-    state, status = tz_and_length_status(tx_N, span_m, dz_m, w_Npm, ea_N)
+    state, status = tz_and_length_status(tx_N, span_m, dz_m, w_Npm, ea_N, tol=tol)
     tx, span, dz, w, ea = tx_N, span_m, dz_m, w_Npm, ea_N
     raise_for_status(status, "catenary tz_and_length",
                      {"Tx_N": tx, "span_m": span, "dz_m": dz, "w_Npm": w, "EA_N": ea})
@@ -479,3 +497,36 @@ def curve(tx_N, tz_N, length_m, w_Npm, ea_N, n_points: int = 50) -> np.ndarray:
 def sag_m(tx_N, tz_N, length_m, span_m, dz_m, w_Npm, ea_N) -> np.ndarray:
     """Model interface: the largest vertical distance below the chord (m); span and dz are implied by the force."""
     return sag(tx_N, tz_N, length_m, w_Npm, ea_N).sag_m
+
+
+# ------------------------------------------------------------------------------------------- the model object
+@dataclass(frozen=True)
+class CatenaryModel(CableModel):
+    """The exact elastic catenary as a registered cable model, carrying its Newton tolerances.
+
+    Not affine (Tz(Tx) is only nearly affine: the statics iterates the tangent), no Eq. 54, and the iteration
+    starts from the elastic first-order tangent. Gravity enters only through w = rho g.
+    """
+
+    name: str = "exact"
+    tolerances: Tolerances = TOLERANCES
+
+    affine = False
+    eq54_margin_N = None
+    elastic_start = True
+
+    def tz_and_length(self, tx_N, span_m, dz_m, w_Npm, ea_N) -> CableState:
+        """Tz, L, dTz/dTx, dL/dTx of the exact catenary (N, m, 1, m/N); raises CableModelError."""
+        return tz_and_length(tx_N, span_m, dz_m, w_Npm, ea_N, tol=self.tolerances)
+
+    def tz_and_length_status(self, tx_N, span_m, dz_m, w_Npm, ea_N) -> tuple[CableState, np.ndarray]:
+        return tz_and_length_status(tx_N, span_m, dz_m, w_Npm, ea_N, tol=self.tolerances)
+
+    def tx_from_length(self, length_m, span_m, dz_m, w_Npm, ea_N) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return forces_status(span_m, dz_m, length_m, w_Npm, ea_N, tol=self.tolerances)
+
+    def sag_m(self, tx_N, tz_N, length_m, span_m, dz_m, w_Npm, ea_N) -> np.ndarray:
+        return sag_m(tx_N, tz_N, length_m, span_m, dz_m, w_Npm, ea_N)
+
+
+MODEL: CatenaryModel = CABLE_MODELS.register(CatenaryModel())

@@ -8,18 +8,20 @@ In the project's convention (force on the platform, z up, beta the chord elevati
 
 The paper's Eq. (30) is written in a cable plane whose vertical axis points down with the force applied to the
 cable (errata 1, 3); flipping both signs gives the same expression for the force on the platform with z up.
-k_p carries units of g^2 (m^2/s^4): the model needs g, which defaults to the paper's 9.81 m/s^2.
+k_p carries units of g^2 (m^2/s^4): the model needs g, which defaults to the paper's 9.81 m/s^2; the planner binds
+the robot's g (``MODEL.for_robot(robot)``).
 """
 from __future__ import annotations
 
-import numpy as np
-
-from . import _affine
-from ._common import CableState
 from ..conventions import STANDARD_GRAVITY
+from ..registry import CABLE_MODELS
+from ._affine import AffineModel
 
 K_P = 4.385  # the paper's fitted constant, m^2/s^4 (Eq. 45)
 NAME = "paper"
+
+MODEL: AffineModel = CABLE_MODELS.register(
+    AffineModel(NAME, k_p_m2ps4=K_P, weight=True, mean_tension=False, eq54_margin_N=0.0))
 
 
 def k_sag(gravity_mps2: float = STANDARD_GRAVITY) -> float:
@@ -27,34 +29,9 @@ def k_sag(gravity_mps2: float = STANDARD_GRAVITY) -> float:
     return K_P / gravity_mps2**2
 
 
-def _form(gravity_mps2: float) -> _affine.Form:
-    return _affine.Form(k_sag(gravity_mps2), 1.0, False)
-
-
-def tz_coefficients(span_m, dz_m, w_Npm) -> tuple[np.ndarray, np.ndarray]:
-    """(a, b) with Tz = a*Tx + b: a = -dz/span, b = -w*D/2 (N). Arrays of the broadcast shape."""
-    return _affine.coefficients(span_m, dz_m, w_Npm, 1.0)
-
-
-def tz_and_length(tx_N, span_m, dz_m, w_Npm, ea_N, gravity_mps2: float = STANDARD_GRAVITY) -> CableState:
-    """Tz, L, dTz/dTx, dL/dTx of the paper's model (arrays of the broadcast shape; N, m, 1, m/N).
-
-    Raises CableModelError naming the first bad index (Tx <= 0, span = 0, bad parameters)."""
-    return _affine.tz_and_length(tx_N, span_m, dz_m, w_Npm, ea_N, _form(gravity_mps2), "paper tz_and_length")
-
-
-def tz_and_length_status(tx_N, span_m, dz_m, w_Npm, ea_N,
-                         gravity_mps2: float = STANDARD_GRAVITY) -> tuple[CableState, np.ndarray]:
-    """Like tz_and_length but returns (CableState, status) instead of raising."""
-    return _affine.tz_and_length_status(tx_N, span_m, dz_m, w_Npm, ea_N, _form(gravity_mps2))
-
-
-def tx_from_length(length_m, span_m, dz_m, w_Npm, ea_N,
-                   gravity_mps2: float = STANDARD_GRAVITY) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(tx_N, tz_N, status) at which the model's L equals length_m."""
-    return _affine.tx_from_length(length_m, span_m, dz_m, w_Npm, ea_N, _form(gravity_mps2))
-
-
-def sag_m(tx_N, tz_N, length_m, span_m, dz_m, w_Npm, ea_N) -> np.ndarray:
-    """Mid-span vertical sag of the parabola through both ends, w*D*span/(8*Tx) (m)."""
-    return _affine.sag_m(tx_N, span_m, dz_m, w_Npm, 1.0)
+# the model at the paper's g = 9.81 m/s^2 as functions (MODEL.with_gravity(g) for another g)
+tz_coefficients = MODEL.tz_coefficients
+tz_and_length = MODEL.tz_and_length
+tz_and_length_status = MODEL.tz_and_length_status
+tx_from_length = MODEL.tx_from_length
+sag_m = MODEL.sag_m

@@ -17,10 +17,10 @@ import numpy as np
 from ..cable import NO_SOLUTION, STATUS, get_model
 from ..conventions import STANDARD_GRAVITY
 from ..errors import CableModelError, InfeasiblePlanError, InputError
+from ..registry import CABLE_MODELS
 
 INPUT_COLUMNS = ("span_m", "dz_m", "rho_kgpm", "E_Pa", "A_m2", "L_m", "Tx_N")
 OUTPUT_COLUMNS = INPUT_COLUMNS + ("Tz_N", "Tplat_N", "Tanchor_N", "sag_m", "status")
-MODEL_NAMES = ("exact", "paper", "parabolic", "straight")
 
 
 def solve_cases(model_name: str, span_m, dz_m, w_Npm, ea_N, length_m, tx_N,
@@ -28,9 +28,9 @@ def solve_cases(model_name: str, span_m, dz_m, w_Npm, ea_N, length_m, tx_N,
     """Solve cables given either L (where length_m is finite) or Tx (where tx_N is finite), 1-D arrays.
 
     Returns arrays L_m, Tx_N, Tz_N, Tplat_N, Tanchor_N, sag_m (NaN where unsolved) and status (int8 codes).
+    The model (a registered name) is taken at gravity_mps2 (m/s^2), as the planner takes it at the robot's g.
     """
-    model = get_model(model_name)
-    extra = {"gravity_mps2": gravity_mps2} if model_name == "paper" else {}
+    model = get_model(model_name).with_gravity(gravity_mps2)
     span, dz, w, ea, length, tx = (np.asarray(v, dtype=float) for v in (span_m, dz_m, w_Npm, ea_N, length_m, tx_N))
     n = span.size
     out_l, out_tx, out_tz = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
@@ -38,11 +38,11 @@ def solve_cases(model_name: str, span_m, dz_m, w_Npm, ea_N, length_m, tx_N,
     by_length = np.isfinite(length)
     if by_length.any():
         i = np.flatnonzero(by_length)
-        t, z, s = model.tx_from_length(length[i], span[i], dz[i], w[i], ea[i], **extra)
+        t, z, s = model.tx_from_length(length[i], span[i], dz[i], w[i], ea[i])
         out_l[i], out_tx[i], out_tz[i], status[i] = length[i], t, z, s
     if (~by_length).any():
         i = np.flatnonzero(~by_length)
-        state, s = model.tz_and_length_status(tx[i], span[i], dz[i], w[i], ea[i], **extra)
+        state, s = model.tz_and_length_status(tx[i], span[i], dz[i], w[i], ea[i])
         out_l[i], out_tx[i], out_tz[i], status[i] = state.length_m, tx[i], state.tz_N, s
     ok = status == 0
     sag = np.full(n, np.nan)
@@ -176,7 +176,8 @@ def _single(span: float, dz: float, rho: float, young: float, area: float, lengt
 @click.option("--area", type=float, help="Cross-section (m^2).")
 @click.option("--length", type=float, help="Unstrained length L (m): solve for the forces.")
 @click.option("--tx", type=float, help="Horizontal force Tx on the platform (N): solve for L and Tz.")
-@click.option("--model", type=click.Choice(MODEL_NAMES), default="exact", show_default=True, help="Cable model.")
+@click.option("--model", type=click.Choice(CABLE_MODELS.names()), default="exact", show_default=True,
+              help="Cable model.")
 @click.option("--gravity", type=float, default=STANDARD_GRAVITY, show_default=True, help="g (m/s^2).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (single mode).")
 @click.option("--cases", type=click.Path(dir_okay=False, path_type=Path),

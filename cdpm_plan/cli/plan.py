@@ -5,7 +5,8 @@ from pathlib import Path
 
 import click
 
-from ..result import CABLE_MODELS, OBJECTIVES
+from ..registry import CABLE_MODELS
+from ..result import OBJECTIVES
 from ..statics.solve import SMOOTH_TAU_S
 
 
@@ -14,7 +15,8 @@ from ..statics.solve import SMOOTH_TAU_S
 @click.argument("path_file", metavar="PATH.yaml", type=click.Path(dir_okay=False))
 @click.option("-o", "--outdir", type=click.Path(file_okay=False), default=None,
               help="Output folder [default: outputs/<trajectory name>].")
-@click.option("--model", "cable_model", type=click.Choice(CABLE_MODELS), default="exact", show_default=True,
+@click.option("--model", "cable_model", type=click.Choice(CABLE_MODELS.names()), default="exact",
+              show_default=True,
               help="Cable model for the tensions and lengths.")
 @click.option("--objective", type=click.Choice(OBJECTIVES), default="smooth", show_default=True,
               help="Which feasible tension distribution to choose.")

@@ -2,8 +2,8 @@
 distribution and the exact forward-statics (truth) simulator."""
 
 from .simulate import SimulationResult, simulate_equilibrium
-from .solve import MODELS, StaticsResult, solve_statics
+from .solve import StaticsResult, solve_statics
 from .structure import linear_structure
 
-__all__ = ["MODELS", "SimulationResult", "StaticsResult", "linear_structure", "simulate_equilibrium",
+__all__ = ["SimulationResult", "StaticsResult", "linear_structure", "simulate_equilibrium",
            "solve_statics"]

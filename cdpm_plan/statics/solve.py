@@ -16,10 +16,9 @@ from ..description.robot import Robot
 from ..errors import InfeasiblePlanError, InputError
 from .distribution import OBJECTIVES, bmtv, bmv, conflicting_cables, distribute, spd_solve
 from .geometry import cable_geometry
-from .structure import (evaluate_model, exact_limits, first_order_tangent, structure_matrix,
+from .structure import (evaluate_model, exact_limits, first_order_tangent, model_for, structure_matrix,
                         tangent_limits)
 
-MODELS = ("exact", "paper", "parabolic", "straight")
 WRENCH_TOL = 1e-7        # N and N m: the exact equilibrium (issue goal 1e-6)
 LIMIT_TOL_N = 1e-6       # tension limits, N
 POLISH_AFTER = 2         # objective iterations before the nearest-point polish
@@ -98,32 +97,32 @@ def _describe(robot: Robot, poses: np.ndarray, t_s: np.ndarray | None, k: int) -
 
 def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_name: str = "exact",
                   objective: str = "smooth", t_s: np.ndarray | None = None, tx_start_N: np.ndarray | None = None,
-                  max_iterations: int = 8, eq54_margin_N: float = 0.0, smooth_tau_s: float = SMOOTH_TAU_S,
+                  max_iterations: int = 8, eq54_margin_N: float | None = None, smooth_tau_s: float = SMOOTH_TAU_S,
                   t_start_s: float | None = None) -> StaticsResult:
     """Feasible, balanced tensions and unstrained lengths for every pose.
 
     poses (N, 6) [x, y, z, alpha, beta, gamma] (m, rad); wrenches (N, 6) the required wrench about P (N, N m,
     ``wrench.required_wrench``); t_s (N,) sample times (s) for messages and the smoother's rate; tx_start_N (n,)
-    the solution before the first sample (to continue a smooth series). Eq. 54 (Tx >= -b/|a| + eq54_margin_N)
-    applies to the ``paper`` model. ``smooth``: t_k = Proj_k(t_{k-1} + a_k (t_ref,k - t_{k-1})) with t_ref the
+    the solution before the first sample (to continue a smooth series). model_name: a registered cable model (or
+    a model object), taken for the robot (``for_robot``). Eq. 54 (Tx >= -b/|a| + margin) applies to the models
+    that declare it (``paper``): margin = eq54_margin_N, default the model's ``eq54_margin_N``. ``smooth``: t_k = Proj_k(t_{k-1} + a_k (t_ref,k - t_{k-1})) with t_ref the
     min-norm feasible solution and a_k = 1 - exp(-dt_k / smooth_tau_s); smooth_tau_s = inf is the paper's Eq. 55.
     t_start_s: the time of tx_start_N's sample (the first dt; default: the first interval of t_s).
     Raises InfeasiblePlanError naming the time, pose and conflicting cables of the first infeasible sample.
     """
     from ..cable import catenary
-    from ..cable import get_model
 
-    if model_name not in MODELS:
-        raise InputError(f"cable model {model_name!r} is not one of {', '.join(MODELS)}")
+    model = model_for(robot, model_name)
     if objective not in OBJECTIVES:
         raise InputError(f"objective {objective!r} is not one of {', '.join(OBJECTIVES)}")
     poses = np.atleast_2d(np.asarray(poses, float))
     wrenches = np.atleast_2d(np.asarray(wrenches, float))
     dof = robot.dof
-    model = get_model(model_name)
     geo = cable_geometry(robot, poses)
     w_req = wrenches[:, :dof]
-    margin = eq54_margin_N if model_name == "paper" else None
+    margin = model.eq54_margin_N              # None: Eq. 54 does not apply to this model
+    if margin is not None and eq54_margin_N is not None:
+        margin = eq54_margin_N
     names = robot.cable_names
     gain = smooth_gains(len(poses), t_s, smooth_tau_s, t_start_s)
 
@@ -144,7 +143,7 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
                                       cables=[names[i] for i, _, _ in conflicts])
         return report
 
-    tangent = first_order_tangent(geo, robot, elastic=model_name == "exact")
+    tangent = first_order_tangent(geo, robot, elastic=model.elastic_start)
     lo_t, hi_t = tangent_limits(tangent, robot, margin)
     fixed_lo: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     faces = ref = None
@@ -209,7 +208,7 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
             break
     else:
         k = int(np.argmax(resid))
-        raise InfeasiblePlanError(f"{_describe(robot, poses, t_s, k)}: the {model_name} tension distribution did "
+        raise InfeasiblePlanError(f"{_describe(robot, poses, t_s, k)}: the {model.name} tension distribution did "
                                   f"not converge in {max_iterations} iterations (wrench residual "
                                   f"{resid[k]:.3g})", sample=k)
     tz, length = tangent.tz_N, tangent.length_m
@@ -217,7 +216,7 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
     ea = robot.stiffness_N[None, :]
     span, dz = catenary.end_position(tx, tz, length, w, ea)
     closure = np.maximum(np.abs(span - geo.span_m), np.abs(dz - geo.dz_m)).max(axis=1)
-    return StaticsResult(model=model_name, objective=objective, tx_N=tx, tz_N=tz, length_m=length,
+    return StaticsResult(model=model.name, objective=objective, tx_N=tx, tz_N=tz, length_m=length,
                          chord_m=geo.chord_m, tension_platform_N=np.hypot(tx, tz),
                          tension_anchor_N=np.hypot(tx, tz + w * length), tx_lo_N=lo_t, tx_hi_N=hi_t,
                          iterations=iterations, wrench_residual=resid, closure_m=closure, lam=dist.lam,

@@ -6,9 +6,9 @@ Tx) the cables' wrench about the platform origin P is affine in t_x:
 
     w = H t_x + offset,   H[:, i] = [u_i; r_i x u_i],  u_i = h_i + a_i z,   offset = sum_i b_i [z; r_i x z]
 
-with h_i the unit horizontal vector from B_i toward A_i and r_i = R b_i. For the ``paper``, ``parabolic`` and
-``straight`` models Tz(Tx) is affine (Eq. 28-30: a = tan(beta), b = -w D / 2 for the first two), so one tangent
-is exact; for ``exact`` it is nearly affine and the tangent is iterated (``solve.py``).
+with h_i the unit horizontal vector from B_i toward A_i and r_i = R b_i. For the affine models (``model.affine``:
+``paper``, ``parabolic``, ``straight``) Tz(Tx) is affine (Eq. 28-30: a = tan(beta), b = -w D / 2 with weight), so
+one tangent is exact; for ``exact`` it is nearly affine and the tangent is iterated (``solve.py``).
 
 Tension limits at both ends: at the platform T_B = |(Tx, Tz)|, at the anchor T_A = |(Tx, Tz + w L)|. On a tangent
 line each is the root of a quadratic in Tx, taken on its increasing branch (taut side of the tension minimum):
@@ -17,16 +17,21 @@ line each is the root of a quadratic in Tx, taken on its increasing branch (taut
     alpha, beta = a, b at the platform;  a + w dL/dTx, b + w (L - dL/dTx Tx_c) at the anchor.
 
 The roots are exact at the tangent point; iterating the tangent on a bound converges to the exact bound (Newton).
-The paper's Eq. 54 keeps its model where it was fitted (no lowest point inside the span): Tx >= -b / |a| + margin.
+The paper's Eq. 54 keeps its model where it was fitted (no lowest point inside the span): Tx >= -b / |a| + margin,
+for the models that declare it (``model.eq54_margin_N`` not None).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..description.robot import Robot
 from .geometry import CableGeometry, cable_geometry
+
+if TYPE_CHECKING:
+    from ..cable.model import CableModel
 
 TX_FLOOR_N = 1e-3      # the smallest Tx considered: every sag model needs Tx > 0
 
@@ -47,9 +52,17 @@ class Tangent:
     dlength_dtx: np.ndarray
 
 
-def evaluate_model(model, geometry: CableGeometry, robot: Robot, tx_N: np.ndarray) -> Tangent:
-    """Model relation of every cable at tx_N (N, n) and its tangent line."""
-    st = model.tz_and_length(tx_N, geometry.span_m, geometry.dz_m, robot.weight_per_length_Npm[None, :],
+def model_for(robot: Robot, model: "str | CableModel") -> "CableModel":
+    """The cable model (a registered name or a model object) with the robot's parameters bound (its gravity)."""
+    from ..cable import resolve_model
+
+    return resolve_model(model, robot)
+
+
+def evaluate_model(model: "CableModel", geometry: CableGeometry, robot: Robot, tx_N: np.ndarray) -> Tangent:
+    """Model relation of every cable at tx_N (N, n) and its tangent line; the model is taken for this robot
+    (``for_robot``: the paper model with the robot's g)."""
+    st = model.for_robot(robot).tz_and_length(tx_N, geometry.span_m, geometry.dz_m, robot.weight_per_length_Npm[None, :],
                              robot.stiffness_N[None, :])
     tz = np.asarray(st.tz_N, float)
     a = np.asarray(st.dtz_dtx, float)
@@ -155,16 +168,14 @@ def linear_structure(robot: Robot, poses: np.ndarray, model_name: str, tx_N: np.
     tension sqrt(tension_min tension_max) along the chord; irrelevant for the affine models).
     Returns H (N, dof, n), offset (N, dof) with wrench = H t_x + offset about P (N, N m), and tx_lo_N, tx_hi_N
     (N, n): the interval where tension_min <= tension <= tension_max holds at both ends (exact for the model;
-    tx_hi < tx_lo where no Tx satisfies them). Eq. 54 applies to the ``paper`` model.
+    tx_hi < tx_lo where no Tx satisfies them). Eq. 54 applies to the models that declare it (``paper``).
+    model_name: a registered cable model's name (or a model object).
     """
-    from ..cable import get_model
-
-    model = get_model(model_name)
+    model = model_for(robot, model_name)
     geo = cable_geometry(robot, poses)
     if tx_N is None:
         tx_N = np.sqrt(robot.tension_min_N * robot.tension_max_N)[None, :] * np.cos(geo.elevation_rad)
     tan = evaluate_model(model, geo, robot, np.asarray(tx_N, float))
     h, offset = structure_matrix(geo, tan.slope, tan.intercept_N, robot.dof)
-    margin = 0.0 if model_name == "paper" else None
-    lo, hi = exact_limits(model, geo, robot, margin)
+    lo, hi = exact_limits(model, geo, robot, model.eq54_margin_N)
     return h, offset, lo, hi

@@ -7,8 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cdpm_plan.cable import MODELS, catenary, get_model, paper, parabolic, straight
+from cdpm_plan.cable import catenary, get_model, paper, parabolic, straight
 from cdpm_plan.errors import CableModelError, InputError
+from cdpm_plan.registry import CABLE_MODELS
 
 from .conftest import EXPERIMENT, G, SIMULATION
 
@@ -21,8 +22,8 @@ EA_EXP = EXPERIMENT[1] * EXPERIMENT[2]
 
 
 def test_registry():
-    assert set(MODELS) == {"exact", "paper", "parabolic", "straight"}
-    assert get_model("exact") is catenary
+    assert set(CABLE_MODELS.names()) >= {"exact", "paper", "parabolic", "straight"}
+    assert get_model("exact") is catenary.MODEL and get_model("paper") is paper.MODEL
     with pytest.raises(InputError, match="unknown cable model 'irvine'"):
         get_model("irvine")
 
@@ -110,7 +111,7 @@ def test_straight_is_the_massless_catenary():
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.sampled_from(sorted(MODELS)), st.floats(5.0, 3000.0), st.floats(0.5, 15.0), st.floats(-1.4, 1.4),
+@given(st.sampled_from(sorted(CABLE_MODELS.names())), st.floats(5.0, 3000.0), st.floats(0.5, 15.0), st.floats(-1.4, 1.4),
        st.sampled_from([EXPERIMENT, SIMULATION]))
 def test_every_model_derivatives_and_inverse(name, tx, chord, beta, cable):
     model = get_model(name)
