@@ -1,11 +1,12 @@
-# The two commands of the README: `make demo` and `make test`.
-# Both create .venv and install the project into it when needed.
+# The two commands of the README: `make demo` and `make test` (the whole suite, what CI runs);
+# `make test-fast` skips the tests marked slow (real-time rig runs, full reports) for a quick check while working.
+# All create .venv and install the project into it when needed.
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test paper bench clean
+.PHONY: demo test test-fast paper bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -15,6 +16,9 @@ $(STAMP): pyproject.toml
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
 
 demo: $(STAMP)
 	$(BIN)/python scripts/demo.py

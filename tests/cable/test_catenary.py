@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from cdpm_plan.cable import catenary as cat
 from cdpm_plan.errors import CableModelError
 
-from .conftest import EXPERIMENT, G, SIMULATION, integrate_cable, irvine_decimal
+from helpers.cable_refs import EXPERIMENT, G, SIMULATION, integrate_cable, irvine_decimal
 
 pytestmark = pytest.mark.filterwarnings("error")  # no numpy warning may escape the library
 

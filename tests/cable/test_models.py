@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from cdpm_plan.cable import MODELS, catenary, get_model, paper, parabolic, straight
 from cdpm_plan.errors import CableModelError, InputError
 
-from .conftest import EXPERIMENT, G, SIMULATION
+from helpers.cable_refs import EXPERIMENT, G, SIMULATION
 
 pytestmark = pytest.mark.filterwarnings("error")
 

@@ -5,28 +5,9 @@ from pathlib import Path
 
 import pytest
 import yaml
-from click.testing import CliRunner
 
-from cdpm_plan.cli.main import cli
-
-ROOT = Path(__file__).resolve().parents[2]
-PROTO = str(ROOT / "robots" / "paper_prototype.yaml")
-HOP = str(ROOT / "trajectories" / "prototype_hop.yaml")
-
-
-def invoke(*args):
-    return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
-
-
-def one_error(res, *words: str) -> str:
-    """The single `error:` line of an exit-2 result, checked to contain every word."""
-    assert res.exit_code == 2, res.output
-    assert "Traceback" not in res.output
-    lines = [ln for ln in res.output.splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error: "), res.output
-    for w in words:
-        assert w in lines[0], lines[0]
-    return lines[0]
+from helpers import HOP, PROTO, ROOT
+from helpers.cli import invoke, one_error
 
 
 @pytest.fixture(scope="module")
@@ -58,6 +39,7 @@ def test_plan_into_a_folder_below_a_file(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
 
 
+@pytest.mark.slow
 def test_report_into_a_folder_below_a_file(planned, tmp_path):
     (tmp_path / "afile").write_text("x")
     target = tmp_path / "afile" / "r.html"

@@ -10,21 +10,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from click.testing import CliRunner
 
-from cdpm_plan.cli.main import cli
 from cdpm_plan.io.mcap_log import read_plan_mcap
 from cdpm_plan.rig import EmulatedRig, read_execution_log
 from cdpm_plan.rig.loadcell import TruthLoadCell
 from cdpm_plan.rig.protocol import PlcState
 
-ROOT = Path(__file__).resolve().parents[2]
-PROTO = ROOT / "robots" / "paper_prototype.yaml"
+from helpers import PROTO
+from helpers.cli import invoke
+
 TIMEOUTS = ["--watchdog-ms", "800", "--buffer-s", "0.5"]    # a 2-core machine shared with other test runs
-
-
-def invoke(*args):
-    return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
 
 
 @pytest.fixture(scope="module")
@@ -53,6 +48,7 @@ def check_normal_log(log_path: Path, plan_path: Path) -> None:
     np.testing.assert_allclose(last.mean(axis=0), plan.tension_anchor_N[-1], atol=4 * 0.5 / np.sqrt(10) + 0.05)
 
 
+@pytest.mark.slow
 def test_execute_streams_the_plan_to_the_emulated_rig(planned):
     t0 = time.monotonic()
     res = invoke("execute", planned, *TIMEOUTS)
@@ -75,6 +71,7 @@ def test_execute_streams_the_plan_to_the_emulated_rig(planned):
     assert len(out.splitlines()) <= 24
 
 
+@pytest.mark.slow
 def test_execute_to_plcs_named_by_a_robot_file(planned, tmp_path):
     """--target plc with a robot file that points the PLCs at servers this test runs on free loopback ports."""
     plan = read_plan_mcap(planned)
@@ -104,6 +101,7 @@ def check_fault(res, log_path: Path, match: str) -> None:
     assert any("stopping all PLCs" in e["text"] for e in log.events)
 
 
+@pytest.mark.slow
 def test_a_plc_that_disconnects_ends_in_exit_4_and_a_complete_log(planned, tmp_path):
     t0 = time.monotonic()
     res = invoke("execute", planned, "-o", tmp_path / "f.mcap", "--sim-fault", "plc3:disconnect_after_s=0.4",
@@ -112,6 +110,7 @@ def test_a_plc_that_disconnects_ends_in_exit_4_and_a_complete_log(planned, tmp_p
     check_fault(res, tmp_path / "f.mcap", "plc3 (127.0.0.1:")
 
 
+@pytest.mark.slow
 def test_ctrl_c_ends_in_exit_4_and_a_complete_log(planned, tmp_path):
     timer = threading.Timer(0.8, _thread.interrupt_main)
     timer.start()

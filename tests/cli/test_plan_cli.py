@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +15,9 @@ from cdpm_plan.io.tables import read_table
 from cdpm_plan.statics.geometry import cable_geometry, cable_wrench
 from cdpm_plan.statics.wrench import required_wrench
 
-ROOT = Path(__file__).resolve().parents[2]
+from helpers import ROOT
+from helpers.cli import invoke
+
 COGIRO = str(ROOT / "robots" / "cogiro_sim.yaml")
 PROTO = str(ROOT / "robots" / "paper_prototype.yaml")
 
@@ -30,10 +31,6 @@ def short_path(tmp_path) -> str:
     p = tmp_path / "short.yaml"
     p.write_text(yaml.safe_dump(doc))
     return str(p)
-
-
-def invoke(*args):
-    return CliRunner().invoke(cli, list(args), catch_exceptions=False)
 
 
 def test_plan_writes_consistent_tables(tmp_path, short_path):
@@ -155,6 +152,7 @@ def test_interrupted_plan_leaves_nothing(tmp_path, short_path, monkeypatch, exc)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["short.yaml"]
 
 
+@pytest.mark.slow
 def test_ctrl_c_leaves_no_result(tmp_path):
     """A real SIGINT to a running `cdpm plan` process: it stops, and neither the result nor a temporary folder stays."""
     import signal

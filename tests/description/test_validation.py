@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import copy
-from pathlib import Path
 
 import pytest
 import yaml
@@ -12,7 +11,8 @@ from cdpm_plan.cli.main import cli
 from cdpm_plan.description import load_robot, load_trajectory
 from cdpm_plan.errors import InputError
 
-ROOT = Path(__file__).resolve().parents[2]
+from helpers import ROOT
+
 ROBOT = yaml.safe_load((ROOT / "robots" / "cogiro_sim.yaml").read_text())
 TRAJ = yaml.safe_load((ROOT / "trajectories" / "paper_sim.yaml").read_text())
 

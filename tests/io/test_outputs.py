@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +14,7 @@ from cdpm_plan.io.tables import read_table
 from cdpm_plan.io.write import write_plan_outputs
 from cdpm_plan.result import InputFile, Plan, PlanOptions, winch_setpoints
 
-ROOT = Path(__file__).resolve().parents[2]
+from helpers import ROOT
 
 
 def synthetic_plan(n: int = 50) -> Plan:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from cdpm_plan.io.write import write_plan_outputs
-from report_synthetic import make_plan
+from helpers.report_synthetic import make_plan
 
 
 @pytest.fixture(scope="session")

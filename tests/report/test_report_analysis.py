@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cdpm_plan.report import analysis, figures, scene
-from report_synthetic import make_plan
+from helpers.report_synthetic import make_plan
 
 
 @settings(max_examples=40, deadline=None)

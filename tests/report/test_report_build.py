@@ -19,7 +19,7 @@ from cdpm_plan.io.tables import read_table
 from cdpm_plan.io.write import write_plan_outputs
 from cdpm_plan.report import build_report
 from cdpm_plan.report.load import read_plan_folder
-from report_synthetic import make_plan
+from helpers.report_synthetic import make_plan
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -54,6 +54,7 @@ def assert_self_contained(text: str) -> None:
     assert not re.search(r"https?://", text)
 
 
+@pytest.mark.slow
 def test_report_of_a_static_pose_plan(static_dir, static_plan):
     path = build_report(static_dir)
     assert path == static_dir / "report.html"
@@ -168,6 +169,7 @@ def test_infeasible_tension_is_reported(tmp_path):
     assert f"cable c3 is 12.5 N beyond tension_max at t = {plan.t_s[k]:.3f} s" in verdict_cell
 
 
+@pytest.mark.slow
 def test_compare_two_plans_from_the_cli(sim_dirs):
     a_dir, b_dir, a, b = sim_dirs
     out = a_dir.parent / "cmp.html"
@@ -195,6 +197,7 @@ FAST = dict(plc_timeout_s=0.3, watchdog_ms=250, connect_timeout_s=1.0, io_timeou
             finish_timeout_s=2.0, flush_every_s=0.2)
 
 
+@pytest.mark.slow
 def test_execution_on_the_emulated_rig_is_reported(tmp_path):
     """A 1 s plan streamed to the emulated rig (4 snap7 servers on 127.0.0.1) by the rig module: the report of
     OUTDIR with its execute.mcap shows planned against measured, with the numbers of the log itself."""

@@ -2,15 +2,16 @@
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
+import pytest
 from click.testing import CliRunner
 
 from cdpm_plan.cli.main import cli
 
-ROOT = Path(__file__).resolve().parents[2]
+from helpers import ROOT
 
 
+@pytest.mark.slow
 def test_report_of_the_bundled_static_pose_plan(tmp_path):
     out = tmp_path / "static"
     res = CliRunner().invoke(cli, ["plan", str(ROOT / "robots" / "paper_prototype.yaml"),

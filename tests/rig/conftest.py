@@ -2,20 +2,18 @@
 from __future__ import annotations
 
 import socket
-from pathlib import Path
 
 import pytest
 
-from cdpm_plan.description import load_robot
 from cdpm_plan.rig.setpoints import synthetic_setpoints
 from cdpm_plan.rig.stream import StreamOptions
 
-ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="session")
-def robot():
-    return load_robot(ROOT / "robots" / "paper_prototype.yaml")
+def robot(prototype):
+    """The rig tests' robot: the paper's prototype (it has winches and PLCs)."""
+    return prototype
 
 
 @pytest.fixture(scope="session")

@@ -35,6 +35,7 @@ def run_fault(robot, plan, tmp_path, fast, *, target="sim", sim=SimOptions(), bo
     return message, log
 
 
+@pytest.mark.slow
 def test_normal_run_follows_the_plan(robot, plan_1s, tmp_path, fast):
     res = execute(robot, plan_1s, "sim", tmp_path / "execute.mcap", options=fast)
     assert res.underruns == 0 and res.samples == plan_1s.n_samples
@@ -87,6 +88,7 @@ def test_plc_that_disconnects_midway(robot, plan_1s, tmp_path, fast):
     assert 20 < log.plc_sample[-1].max() < 100  # it ran ~0.3 s (+ the time to notice), then stopped
 
 
+@pytest.mark.slow
 def test_plc_that_stops_echoing_the_heartbeat(robot, plan_1s, tmp_path, fast):
     sim = SimOptions(faults={"plc2": PlcFaults(freeze_echo_after_s=0.1)})
     message, log = run_fault(robot, plan_1s, tmp_path, fast, sim=sim,
@@ -111,6 +113,7 @@ def test_load_cell_out_of_range(robot, plan_1s, tmp_path, fast):
     assert np.isclose(log.tension_measured_N[-1, 4], 1600.0)
 
 
+@pytest.mark.slow
 def test_slow_plc_with_50ms_spikes_is_absorbed(robot, plan_1s, tmp_path, fast):
     sim = SimOptions(faults={"plc1": PlcFaults(slow_spike_s=0.05, slow_every_s=0.1)})
     res = execute(robot, plan_1s, "sim", tmp_path / "execute.mcap", options=fast, sim=sim)
@@ -132,6 +135,7 @@ def test_connection_refused_is_quick(robot, plan_1s, tmp_path, fast, free_port):
     assert log.wall_s.size == 0
 
 
+@pytest.mark.slow
 def test_connection_timeout_is_bounded(robot, plan_1s, tmp_path, fast):
     """A listener that accepts TCP but never answers the ISO handshake."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as mute:
@@ -170,6 +174,7 @@ def test_start_position_is_checked(robot, plan_1s, tmp_path, fast):
         assert set(rig.states().values()) == {em.p.PlcState.IDLE}
 
 
+@pytest.mark.slow
 def test_a_log_cut_short_still_reads(robot, plan_1s, tmp_path, fast):
     """A crash leaves the file without its summary: everything up to the last flushed chunk reads back."""
     execute(robot, plan_1s, "sim", tmp_path / "execute.mcap", options=fast)

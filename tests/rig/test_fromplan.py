@@ -13,7 +13,8 @@ from cdpm_plan.io.mcap_log import read_plan_mcap
 from cdpm_plan.rig.fromplan import (choose_buffer_s, physical_sha256, ring_slots_for, robot_for_plan,
                                     setpoints_from_plan)
 
-ROOT = Path(__file__).resolve().parents[2]
+from helpers import ROOT
+
 PROTO = ROOT / "robots" / "paper_prototype.yaml"
 
 

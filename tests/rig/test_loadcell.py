@@ -2,7 +2,6 @@
 run directly, and the emulated rig reporting them over S7 on a static hold."""
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +15,7 @@ from cdpm_plan.rig.loadcell import TruthLoadCell, equilibrium_sensitivity
 from cdpm_plan.rig.setpoints import setpoints_from_lengths
 from cdpm_plan.statics.simulate import simulate_equilibrium
 
-ROOT = Path(__file__).resolve().parents[2]
+from helpers import ROOT
 
 
 @pytest.fixture(scope="module")

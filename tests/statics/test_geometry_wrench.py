@@ -3,7 +3,6 @@ import numpy as np
 import pytest
 
 from cdpm_plan.conventions import rotation_matrix
-from cdpm_plan.description import load_robot
 from cdpm_plan.statics.geometry import cable_geometry, cable_wrench
 from cdpm_plan.statics.wrench import (angular_velocity_acceleration, path_wrench_coefficients,
                                       required_wrench)
@@ -12,9 +11,8 @@ rng = np.random.default_rng(7)
 
 
 @pytest.fixture(scope="module")
-def robot(request):
-    from pathlib import Path
-    return load_robot(Path(__file__).resolve().parents[2] / "robots" / "cogiro_sim.yaml")
+def robot(cogiro):
+    return cogiro
 
 
 def _rot(axis, a):

@@ -4,7 +4,6 @@ t_k = Proj_k(t_{k-1} + a_k (t_ref,k - t_{k-1})), a_k = 1 - exp(-dt_k / tau).
 Independent references: SLSQP projections (scipy), the closed-form exponential approach on a dwell, the path's
 own start (closed paths), the truth simulator's stability check (energy Hessian).
 """
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,7 +20,7 @@ from cdpm_plan.trajectory.quintic import generate_quintic
 
 from test_distribution import check_balance_and_limits, moving_case, random_case
 
-ROOT = Path(__file__).resolve().parents[2]
+from helpers import ROOT
 
 
 def rectangle_poses(n, z=1.5):

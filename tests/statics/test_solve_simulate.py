@@ -3,7 +3,6 @@
 Independent references: the exact catenary's own inverse (forces from lengths), finite differences, a numerical
 quadrature of the cables' potential energy (scipy), closed-form tension magnitudes.
 """
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,7 +21,8 @@ from cdpm_plan.statics.solve import solve_statics
 from cdpm_plan.statics.structure import linear_structure
 from cdpm_plan.statics.wrench import euler_rate_matrix, required_wrench
 
-ROOT = Path(__file__).resolve().parents[2]
+from helpers import ROOT
+
 SIM_ROBOTS = ("cogiro_sim", "ipanema_sim")
 
 

@@ -3,7 +3,6 @@
 Independent references: the catenary's own derivatives in the weightless limit, the full projection
 (``distribute(..., 'nearest')``), balance and limits recomputed from the model.
 """
-from pathlib import Path
 
 import numpy as np
 
@@ -17,7 +16,7 @@ from cdpm_plan.statics.wrench import required_wrench
 
 from test_distribution import moving_case
 
-ROOT = Path(__file__).resolve().parents[2]
+from helpers import ROOT
 
 
 def test_elastic_start_is_the_weightless_catenary_tangent():

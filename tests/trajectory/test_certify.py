@@ -4,25 +4,23 @@ from toppra are implied; toppra's result does not change; the planner's sag-awar
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from cdpm_plan.description import load_robot
 from cdpm_plan.statics.structure import linear_structure
 from cdpm_plan.statics.wrench import path_wrench_coefficients, required_wrench
 from cdpm_plan.trajectory import certify, generate
 from cdpm_plan.trajectory.tension import straight_structure, time_scale_needed, unit_facets
 
-from .checks import assert_trajectory_ok
-from .test_toppra import FAST, _vertical
+from helpers.trajectory import FAST, assert_trajectory_ok
+from helpers.trajectory import vertical_toppra_spec as _vertical
 
 
 @pytest.fixture(scope="module")
-def robot():
-    return load_robot(Path(__file__).resolve().parents[2] / "robots" / "cogiro_sim.yaml")
+def robot(cogiro):
+    return cogiro
 
 
 def _random_structure(robot, seed: int, kink: bool):

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,11 +15,12 @@ from cdpm_plan.errors import InfeasiblePlanError
 from cdpm_plan.trajectory import generate
 from cdpm_plan.trajectory.time_optimal import MARGIN
 
-from .checks import assert_trajectory_ok
+from helpers.trajectory import assert_trajectory_ok
 
 import os
+
+from helpers import ROOT
 MULT = int(os.environ.get("CDPM_HYPOTHESIS_MULT", "1"))
-ROOT = Path(__file__).resolve().parents[2]
 # generator, robot file (toppra's tension limits) or None
 CASES = [("quintic", None), ("ruckig", None), ("toppra", None), ("toppra", "cogiro_sim.yaml")]
 BUNDLED = {"paper_sim.yaml": "cogiro_sim.yaml", "paper_static_poses.yaml": "paper_prototype.yaml"}

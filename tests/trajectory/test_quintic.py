@@ -13,7 +13,7 @@ from cdpm_plan.errors import TrajectoryFileError
 from cdpm_plan.trajectory import generate
 from cdpm_plan.trajectory.quintic import PEAK_ACCELERATION, PEAK_JERK, PEAK_VELOCITY
 
-from .checks import assert_trajectory_ok
+from helpers.trajectory import assert_trajectory_ok
 
 S = Polynomial([0, 0, 0, 10, -15, 6])
 

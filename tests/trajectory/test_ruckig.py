@@ -13,7 +13,7 @@ from cdpm_plan.errors import TrajectoryFileError
 from cdpm_plan.trajectory import generate
 from cdpm_plan.trajectory import jerk_limited
 
-from .checks import assert_trajectory_ok
+from helpers.trajectory import assert_trajectory_ok
 
 LIMITS = Limits(velocity=(0.5, 0.4, 0.3, 0.2, 0.2, 0.2), acceleration=(0.5, 0.4, 0.3, 0.2, 0.2, 0.2),
                 jerk=(2.0, 2.0, 1.5, 1.0, 1.0, 1.0))

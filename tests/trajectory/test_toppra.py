@@ -17,13 +17,13 @@ from cdpm_plan.statics.wrench import required_wrench
 from cdpm_plan.trajectory import generate
 from cdpm_plan.trajectory.tension import straight_structure, zonotope_halfspaces
 
-from .checks import assert_trajectory_ok
+from helpers.trajectory import FAST, assert_trajectory_ok
+from helpers.trajectory import vertical_toppra_spec as _vertical
 
 
 @pytest.fixture(scope="module")
-def robot(request):
-    from pathlib import Path
-    return load_robot(Path(__file__).resolve().parents[2] / "robots" / "cogiro_sim.yaml")
+def robot(cogiro):
+    return cogiro
 
 
 def _member_lp(H, offset, lo, hi, w):
@@ -68,16 +68,6 @@ def test_halfspaces_match_linprog_straight_cables(robot):
     pts = [[w0[p] * rng.uniform(0.0, 3.0) + rng.normal(size=6) * [200, 200, 200, 50, 50, 50] for _ in range(25)]
            for p in range(10)]
     assert _check_halfspaces(H, off, lo, hi, pts) > 200
-
-
-def _vertical(limits, rate=500.0):
-    return TrajectorySpec(name="v", generator="toppra", rate_hz=rate, start=(0.0, 0.0, 3.0, 0.0, 0.0, 0.0),
-                          waypoints=(Waypoint(pose=(0.0, 0.0, 1.0, 0.0, 0.0, 0.0)),
-                                     Waypoint(pose=(1.0, 0.5, 3.0, 0.1, 0.0, 0.0))),
-                          limits=limits, source="v.yaml")
-
-
-FAST = Limits(velocity=(3.0, 3.0, 3.0, 1.0, 1.0, 1.0), acceleration=(30.0, 30.0, 30.0, 5.0, 5.0, 5.0))
 
 
 def test_tension_limits_hold_at_every_sample(robot):

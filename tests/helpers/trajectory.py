@@ -7,9 +7,21 @@ from __future__ import annotations
 
 import numpy as np
 
+from cdpm_plan.description.trajectory import Limits, TrajectorySpec, Waypoint
 from cdpm_plan.trajectory.samples import steps
 
 REL = 1e-9   # relative slack for float rounding
+
+# Limits loose enough that a robot's tension limits bind before them (toppra tests).
+FAST = Limits(velocity=(3.0, 3.0, 3.0, 1.0, 1.0, 1.0), acceleration=(30.0, 30.0, 30.0, 5.0, 5.0, 5.0))
+
+
+def vertical_toppra_spec(limits, rate=500.0):
+    """A toppra path of the cogiro robot: a 2 m vertical drop, then back up with a sideways move and a tilt."""
+    return TrajectorySpec(name="v", generator="toppra", rate_hz=rate, start=(0.0, 0.0, 3.0, 0.0, 0.0, 0.0),
+                          waypoints=(Waypoint(pose=(0.0, 0.0, 1.0, 0.0, 0.0, 0.0)),
+                                     Waypoint(pose=(1.0, 0.5, 3.0, 0.1, 0.0, 0.0))),
+                          limits=limits, source="v.yaml")
 
 
 def assert_trajectory_ok(spec, s, check_jerk=True, acc_continuous=True):

@@ -6,7 +6,6 @@ for a made-up Tx (so d = L - D, Tplat = hypot(Tx, Tz), Tanchor with the cable's 
 """
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 
@@ -15,7 +14,7 @@ from cdpm_plan.description import load_robot, load_trajectory
 from cdpm_plan.result import InputFile, Plan, PlanOptions, winch_setpoints
 from cdpm_plan.statics.geometry import cable_geometry
 
-ROOT = Path(__file__).resolve().parents[2]
+from .paths import ROOT
 
 
 def quintic_path(start: np.ndarray, waypoints, rate_hz: float, vmax: float) -> tuple[np.ndarray, np.ndarray]:

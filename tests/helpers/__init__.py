@@ -1,0 +1,12 @@
+"""Helpers shared by the test suite (import as ``from helpers import ...``; ``tests/`` is on pytest's pythonpath).
+
+- ``helpers.paths``: the checkout's ROOT and the bundled robot and trajectory files;
+- ``helpers.cli``: run ``cdpm`` in-process (``invoke``) or as a bounded subprocess (``run_cdpm``), and check that a
+  failure is one ``error:`` line with no traceback;
+- ``helpers.cable_refs``: independent cable references (Irvine in 50-digit decimals, the equilibrium ODE);
+- ``helpers.trajectory``: independent checks of a sampled trajectory, shared by every generator's tests;
+- ``helpers.report_synthetic``: synthetic plans for the report tests.
+"""
+from .paths import COGIRO, HOP, PROTO, ROBOTS, ROOT, TRAJECTORIES, bundled_robot, bundled_trajectory
+
+__all__ = ["ROOT", "ROBOTS", "TRAJECTORIES", "COGIRO", "PROTO", "HOP", "bundled_robot", "bundled_trajectory"]
