@@ -11,7 +11,7 @@ from cdpm_plan.cable import catenary, get_model, paper, parabolic, straight
 from cdpm_plan.errors import CableModelError, InputError
 from cdpm_plan.registry import CABLE_MODELS
 
-from .conftest import EXPERIMENT, G, SIMULATION
+from helpers.cable_refs import EXPERIMENT, G, SIMULATION
 
 pytestmark = pytest.mark.filterwarnings("error")
 
