@@ -6,7 +6,6 @@ d = k_p (w/g)^2 cos^4(beta) D^3 / Tx^2, L = (D + d)/(1 + T/EA), T = |(Tx, Tz)|.
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 from click.testing import CliRunner
@@ -19,7 +18,7 @@ from cdpm_plan.statics.solve import solve_statics
 from cdpm_plan.statics.structure import linear_structure
 from cdpm_plan.statics.wrench import required_wrench
 
-ROOT = Path(__file__).resolve().parents[2]
+from helpers.paths import PROTO
 
 K_P = 4.385          # m^2/s^4, the paper's Eq. 45
 G = 5.0              # a robot on a smaller planet: its paper-model lengths differ by mm from those at 9.81
@@ -27,7 +26,7 @@ POSES = np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0], [0.3, -0.8, 1.4, 0.0, 0.0, 0.0
 
 
 def _robot(gravity: float):
-    doc, _ = read_yaml(ROOT / "robots" / "paper_prototype.yaml")
+    doc, _ = read_yaml(PROTO)
     doc["gravity"] = gravity
     return robot_from_document(doc)
 
