@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from ..rig.targets import TARGETS
+
 
 def _parse_faults(specs: tuple[str, ...]) -> dict:
     """``PLC:FIELD=VALUE`` (repeatable) -> {plc: PlcFaults}; for tests and demonstrations of the emulated rig."""
@@ -32,8 +34,8 @@ def _parse_faults(specs: tuple[str, ...]) -> dict:
 @click.option("--robot", "robot_file", type=click.Path(dir_okay=False), default=None,
               help="Robot file [default: the one attached to the plan]. Must be the plan's robot; may differ in "
                    "the PLCs' host/port/rack/slot/db only.")
-@click.option("--target", type=click.Choice(["sim", "plc"]), default="sim", show_default=True,
-              help="sim: an emulated rig on 127.0.0.1; plc: the robot's PLCs (plcs: in the robot file).")
+@click.option("--target", type=click.Choice(TARGETS.names()), default="sim", show_default=True,
+              help="; ".join(f"{name}: {t.help}" for name, t in TARGETS.items()) + ".")
 @click.option("-o", "--log", "log_file", type=click.Path(dir_okay=False), default=None,
               help="Execution log [default: execute.mcap beside the plan, replaced].")
 @click.option("--buffer-s", type=float, default=None,

@@ -225,7 +225,8 @@ _CABLE_PROPS = ("linear_density", "youngs_modulus", "area", "tension_min", "tens
 _ROBOT_KEYS = {"name", "description", "gravity", "frame", "platform", "cable", "cables", "plcs"}
 _PLATFORM_KEYS = {"type", "mass", "size", "inertia", "com"}
 _WINCH_KEYS = {"drum_radius", "counts_per_rev", "gear_ratio", "plc", "axis", "max_speed", "max_acceleration"}
-_PLC_KEYS = {"name", "host", "port", "rack", "slot", "db"}
+_PLC_KEYS = {"name", "transport"}
+_LEGACY_S7_KEYS = {"host", "port", "rack", "slot", "db"}    # plcs[i] before `transport:`: an s7 transport
 
 
 def is_robot_document(doc: Any) -> bool:
@@ -347,25 +348,55 @@ def _plcs(c: _Checker, doc: dict) -> list[Plc]:
     endpoints: set[tuple] = set()
     for i, node in enumerate(items):
         key = f"plcs[{i}]"
-        if c.mapping(node, key, _PLC_KEYS, {"name", "host"}) is _MISSING:
+        if c.mapping(node, key, _PLC_KEYS | _LEGACY_S7_KEYS, {"name"}) is _MISSING:
             continue
         name = c.string(node, key, "name")
-        host = c.string(node, key, "host")
-        port = c.integer(node, key, "port", low=1, high=65535, default=102)
-        rack = c.integer(node, key, "rack", low=0, high=7, default=0)
-        slot = c.integer(node, key, "slot", low=0, high=31, default=1)
-        db = c.integer(node, key, "db", low=1, high=65535, default=10)
         if name is not _MISSING:
             if name in names:
                 c.bad(f"{key}.name", f"= '{name}' is used twice")
             names.add(name)
-        if _ok(host, port):
-            if (host, port) in endpoints:
-                c.bad(key, f"uses {host}:{port} like another PLC")
-            endpoints.add((host, port))
-        if _ok(name, host, port, rack, slot, db):
-            out.append(Plc(name=name, host=host, port=port, rack=rack, slot=slot, db=db))
+        parsed = _transport(c, node, key)
+        settings = None                   # a bad transport is reported once; its winches still find the PLC
+        if parsed is not _MISSING:
+            transport, settings = parsed
+            endpoint = (settings.kind, transport.endpoint(settings))
+            if endpoint in endpoints:
+                c.bad(key, f"uses {transport.describe(settings)} like another PLC")
+            endpoints.add(endpoint)
+        if name is not _MISSING:
+            out.append(Plc(name=name, transport=settings))
     return out
+
+
+def _transport(c: _Checker, node: dict, key: str) -> tuple[Any, Any] | object:
+    """(transport, settings) of one ``plcs:`` entry, validated by the transport itself.
+
+    ``transport: {kind: s7, host: ..., ...}``, or the older form with the S7 keys (host, port, rack, slot, db)
+    directly in the entry, read as an s7 transport.
+    """
+    from ..registry import TRANSPORTS
+
+    legacy = sorted(k for k in node if k in _LEGACY_S7_KEYS)
+    if "transport" in node:
+        if legacy:
+            return c.bad(f"{key}.{legacy[0]}", "belongs in `transport:` (give either `transport:` or the s7 keys "
+                                               "host/port/rack/slot/db, not both)")
+        spec, tkey = node["transport"], f"{key}.transport"
+        if not isinstance(spec, dict):
+            return c.bad(tkey, f"must be a mapping, got {_kind(spec)}")
+        kind = spec.get("kind")
+        if not isinstance(kind, str) or kind not in TRANSPORTS:
+            return c.bad(f"{tkey}.kind", ("is missing" if kind is None else f"= {kind!r} is not a known transport")
+                         + f" (one of {', '.join(TRANSPORTS.names())})")
+    elif legacy:
+        spec, tkey, kind = {"kind": "s7", **{k: node[k] for k in legacy}}, key, "s7"
+    else:
+        return c.bad(f"{key}.transport", "is missing")
+    transport = TRANSPORTS.get(kind)
+    settings, problems = transport.parse(spec, tkey)
+    for k, what in problems:
+        c.bad(k, what)
+    return _MISSING if settings is None else (transport, settings)
 
 
 def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc]) -> list[Cable] | object:

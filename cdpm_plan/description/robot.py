@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -36,14 +37,15 @@ class Winch:
 
 @dataclass(frozen=True)
 class Plc:
-    """One Siemens S7 PLC reached over ISO-on-TCP."""
+    """One winch PLC: the name its winches refer to, and how the PC reaches it.
+
+    ``transport`` is the settings object of a registered rig transport (``cdpm_plan.registry.TRANSPORTS``;
+    ``transport.kind`` names it, e.g. ``rig.transports.S7Settings``). The motion never depends on it: the plan's
+    physical hash (``rig.fromplan.physical_sha256``) leaves the ``transport`` field out by name.
+    """
 
     name: str
-    host: str
-    port: int = 102
-    rack: int = 0
-    slot: int = 1
-    db: int = 10
+    transport: Any
 
 
 @dataclass(frozen=True)

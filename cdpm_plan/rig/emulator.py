@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -21,6 +21,7 @@ from ..description.robot import Plc, Robot
 from ..errors import RigError
 from . import protocol as p
 from .setpoints import counts_per_metre
+from .transports import S7Settings
 
 logging.getLogger("snap7").addHandler(logging.NullHandler())
 
@@ -29,6 +30,13 @@ _EVC_DATA_WRITE = 0x00040000
 LOOPBACK = "127.0.0.1"
 
 LoadCell = Callable[[np.ndarray], np.ndarray]
+
+
+def _s7(plc: Plc) -> S7Settings:
+    """The S7 settings the emulated PLC serves (rack, slot and DB of the robot file; an s7 PLC's own, else the
+    defaults): the emulator is an S7 server whatever transport the robot file names."""
+    t = plc.transport
+    return t if isinstance(t, S7Settings) else S7Settings(host=LOOPBACK)
 
 
 def winch_step(position: np.ndarray, target: np.ndarray, dt_s: float, tau_s: float, vmax: np.ndarray) -> np.ndarray:
@@ -126,6 +134,7 @@ class _PlcProgram:
     config: p.Control = field(default_factory=p.Control)
     disconnected: bool = False
     last_spike_t: float = 0.0
+    write_requests: int = 0
     port: int = 0
 
 
@@ -171,7 +180,7 @@ class EmulatedRig:
             if len(db) >= 8:
                 p.encode_identity(db, layout, version=f.protocol_version, magic=f.magic)
             server = snap7.Server(log=False)
-            prog = _PlcProgram(plc, layout, db, f.db_number if f.db_number is not None else plc.db, server,
+            prog = _PlcProgram(plc, layout, db, f.db_number if f.db_number is not None else _s7(plc).db, server,
                                _Axes(cable_index, ax_cpm, vmax, pos.astype(float), pos.astype(float)), f)
             self._programs.append(prog)
 
@@ -188,8 +197,7 @@ class EmulatedRig:
         try:
             for prog in self._programs:
                 prog.server.register_area(SrvArea.DB, prog.db_number, prog.db)
-                if prog.faults.slow_spike_s > 0:
-                    prog.server.set_events_callback(self._make_slow_callback(prog))
+                prog.server.set_events_callback(self._make_event_callback(prog))
                 prog.server.start_to(LOOPBACK, self._ports.get(prog.plc.name, 0))
                 prog.port = prog.server.server_socket.getsockname()[1]
                 if len(prog.db) >= p.HEADER_SIZE:
@@ -213,11 +221,24 @@ class EmulatedRig:
     @property
     def plcs(self) -> tuple[Plc, ...]:
         """The robot's PLCs with the emulator's host and ports (what the client connects to)."""
-        return tuple(Plc(g.plc.name, LOOPBACK, g.port, g.plc.rack, g.plc.slot, g.plc.db) for g in self._programs)
+        return tuple(Plc(g.plc.name, replace(_s7(g.plc), host=LOOPBACK, port=g.port)) for g in self._programs)
 
     def start_times_s(self) -> dict[str, float | None]:
         """Monotonic time at which each PLC entered RUNNING (None if it did not)."""
         return {g.plc.name: g.t0 for g in self._programs}
+
+    def write_requests(self) -> dict[str, int]:
+        """Write requests each PLC's server has received from clients since it started."""
+        return {g.plc.name: g.write_requests for g in self._programs}
+
+    def db_image(self, name: str) -> bytes:
+        """A copy of PLC ``name``'s whole DB (taken under the DB lock)."""
+        g = next(g for g in self._programs if g.plc.name == name)
+        g.server.lock_area(SrvArea.DB, g.db_number)
+        try:
+            return bytes(g.db)
+        finally:
+            g.server.unlock_area(SrvArea.DB, g.db_number)
 
     def states(self) -> dict[str, p.PlcState]:
         return {g.plc.name: g.state for g in self._programs}
@@ -236,9 +257,13 @@ class EmulatedRig:
         return self._error
 
     # the PLC programs --------------------------------------------------------------------------------------------
-    def _make_slow_callback(self, prog: _PlcProgram) -> Callable[[object], None]:
+    def _make_event_callback(self, prog: _PlcProgram) -> Callable[[object], None]:
+        """Counts the write requests a PLC received; delays answers when a slow spike is injected."""
         def on_event(event: object) -> None:
-            if getattr(event, "EvtCode", 0) in (_EVC_DATA_READ, _EVC_DATA_WRITE):
+            code = getattr(event, "EvtCode", 0)
+            if code == _EVC_DATA_WRITE:
+                prog.write_requests += 1
+            if prog.faults.slow_spike_s > 0 and code in (_EVC_DATA_READ, _EVC_DATA_WRITE):
                 now = time.monotonic()
                 if now - prog.last_spike_t >= prog.faults.slow_every_s:
                     prog.last_spike_t = now

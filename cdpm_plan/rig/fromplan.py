@@ -3,7 +3,7 @@
 Robot identity. A plan records the sha256 of the robot file it was made from and carries that file as an
 attachment. ``cdpm execute --robot FILE`` accepts FILE if its sha256 equals the plan's, or else if its *physical*
 description equals the plan's: ``physical_sha256``, the sha256 of the canonical JSON of the parsed robot with the
-PLC connection endpoints (host, port, rack, slot, db of every ``plcs:`` entry) and the file's path left out.
+``transport`` of every ``plcs:`` entry (kind, host, port, rack, slot, db for S7) and the file's path left out.
 Everything that shapes the motion (frame, platform, every cable's anchor, attachment, material and limits, every
 winch's drum, encoder, speed limits and PLC/axis wiring, the PLC names) is covered; so a robot file that only points
 the PLCs at other addresses (the real rig's, or test servers on free loopback ports) executes the plan, and any
@@ -18,7 +18,7 @@ from dataclasses import asdict, replace
 
 import numpy as np
 
-from ..description.robot import Plc, Robot
+from ..description.robot import Robot
 from ..errors import InputError
 from ..result import Plan
 from .setpoints import Setpoints
@@ -29,9 +29,12 @@ MAX_RING_SLOTS = 65535      # the DB header's ring_slots is a UINT (protocol.IDE
 
 
 def physical_sha256(robot: Robot) -> str:
-    """sha256 (hex) of the robot's physical description: everything but the PLC endpoints and the file path."""
-    bare = replace(robot, source="", sha256="", plcs=tuple(Plc(p.name, "", 0, 0, 0, 0) for p in robot.plcs))
-    text = json.dumps(asdict(bare), sort_keys=True, separators=(",", ":"))
+    """sha256 (hex) of the robot's physical description: everything but the PLCs' ``transport`` settings (left out
+    by field name) and the file path."""
+    doc = asdict(replace(robot, source="", sha256=""))
+    for plc in doc["plcs"]:
+        del plc["transport"]           # by name: how the PC reaches a PLC never changes the motion
+    text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 
 

@@ -6,12 +6,12 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from ..description.robot import Robot
-from ..errors import InputError, RigError
+from ..errors import RigError
 from .checks import check_setpoints
 from .setpoints import Setpoints
 from .stream import ExecutionResult, StreamOptions, Streamer
+from .targets import TARGETS, wired_plcs
 
-TARGETS = ("sim", "plc")
 
 
 @dataclass(frozen=True)
@@ -33,48 +33,31 @@ class SimOptions:
 
 def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: str | Path = "execute.mcap", *,
             options: StreamOptions = StreamOptions(), sim: SimOptions = SimOptions()) -> ExecutionResult:
-    """Stream ``setpoints`` to the robot's PLCs (``target="plc"``) or to an emulated rig on 127.0.0.1 (``"sim"``).
+    """Stream ``setpoints`` to a target of ``rig.targets.TARGETS``: the robot's PLCs (``"plc"``) or an emulated rig
+    on 127.0.0.1 (``"sim"``).
 
     Raises InputError (exit 2) before anything moves if the plan is not this robot's or breaks a limit
     (checks.check_setpoints); RigError (exit 4) on a fault, a lost PLC or Ctrl-C, after every PLC was told to
     hold and the log ``log_path`` was written and closed.
     """
-    if target not in TARGETS:
-        raise InputError(f"target = {target!r} is not one of {', '.join(TARGETS)}")
+    chosen = TARGETS.get(target)
     check_setpoints(robot, setpoints)
-    if not robot.plcs:
-        raise InputError(f"{robot.source or robot.name}: no plcs: the rig needs at least one PLC")
+    wired_plcs(robot)
     from .log import ExecutionLogWriter
 
     log_path = Path(log_path)
     meta = {"robot_name": robot.name, "robot_source": robot.source, "robot_sha256": robot.sha256,
             "target": target, "rate_hz": setpoints.rate_hz, "samples": setpoints.n_samples,
-            "cable_names": list(robot.cable_names), "plc_names": [p.name for p in robot.plcs
-                                                                   if any(c.winch.plc == p.name for c in robot.cables)],
+            "cable_names": list(robot.cable_names), "plc_names": [p.name for p in wired_plcs(robot)],
             "options": asdict(options), "python": platform.python_version()}
     log = ExecutionLogWriter(log_path, meta, flush_every_s=options.flush_every_s)
-    rig = None
+    session = None
     streamer = None
     res: ExecutionResult | None = None
     outcome, message = "fault", ""
     try:
-        plcs = robot.plcs
-        health = None
-        if target == "sim":
-            from .emulator import EmulatedRig, PlannedLoadCell
-
-            loadcell = sim.loadcell or PlannedLoadCell(setpoints.length_m, setpoints.tension_N, noise_N=sim.noise_N,
-                                                       seed=sim.seed)
-            rig = EmulatedRig(robot, loadcell, setpoints.length_m[0], ring_slots=sim.ring_slots, tick_s=sim.tick_s,
-                              tau_s=sim.tau_s, faults=sim.faults)
-            rig.start()
-            plcs = rig.plcs
-
-            def health() -> None:
-                if rig.error is not None:
-                    raise RigError(f"emulated rig stopped: {type(rig.error).__name__}: {rig.error}")
-
-        streamer = Streamer(robot, setpoints, plcs, log, options, target, health)
+        session = chosen.open(robot, setpoints, options, sim)
+        streamer = Streamer(robot, setpoints, session.links, log, options, target, session.health)
         try:
             streamer.run()
             outcome = "done"
@@ -102,6 +85,6 @@ def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: s
             log.write("/rig/summary", {"outcome": outcome, "message": message, **summary})
         finally:
             log.close()
-            if rig is not None:
-                rig.stop()
+            if session is not None:
+                session.close()
     return res

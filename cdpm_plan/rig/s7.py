@@ -1,4 +1,6 @@
-"""The one module that talks S7 (python-snap7 ``Client``): bounded connects, reads and writes of the rig DB.
+"""The S7 transport's link (python-snap7 ``Client``): bounded connects, reads and writes of the rig DB.
+
+``S7Link`` implements ``rig.link.RigLink``; ``rig.transports.S7Transport`` makes it from a PLC's settings.
 
 Every snap7 or socket failure becomes a one-line ``RigError`` that names the PLC, its address, the DB and the
 operation. Connecting is bounded by ``connect_timeout_s`` (a worker thread, because snap7's own connect waits
@@ -9,14 +11,14 @@ from __future__ import annotations
 import logging
 import socket
 import threading
-import time
 
+import numpy as np
 import snap7
 from snap7.error import S7Error
 
-from ..description.robot import Plc
 from ..errors import RigError
 from . import protocol as p
+from .transports import S7Settings
 
 logging.getLogger("snap7").addHandler(logging.NullHandler())
 
@@ -38,11 +40,13 @@ def _describe(err: BaseException) -> str:
     return text
 
 
-class PlcLink:
-    """A connection to one PLC's rig DB. Use ``connect()``, then ``read``/``write``, then ``close()``."""
+class S7Link:
+    """A connection to one S7 PLC's rig DB (a ``RigLink``). ``connect()``, ``handshake()``, traffic, ``close()``."""
 
-    def __init__(self, plc: Plc, *, connect_timeout_s: float = 3.0, io_timeout_s: float = 1.0) -> None:
-        self.plc = plc
+    def __init__(self, plc_name: str, settings: S7Settings, *, connect_timeout_s: float = 3.0,
+                 io_timeout_s: float = 1.0) -> None:
+        self.plc_name = plc_name
+        self.plc = settings
         self.connect_timeout_s = float(connect_timeout_s)
         self.io_timeout_s = float(io_timeout_s)
         self._client: snap7.Client | None = None
@@ -50,7 +54,7 @@ class PlcLink:
 
     @property
     def where(self) -> str:
-        return f"{self.plc.name} ({self.plc.host}:{self.plc.port} DB{self.plc.db})"
+        return f"{self.plc_name} ({self.plc.host}:{self.plc.port} DB{self.plc.db})"
 
     @property
     def max_write_bytes(self) -> int:
@@ -73,7 +77,7 @@ class PlcLink:
             except BaseException as err:  # noqa: BLE001 -- handed to the waiting thread
                 outcome["err"] = err
 
-        worker = threading.Thread(target=attempt, name=f"cdpm-connect-{self.plc.name}", daemon=True)
+        worker = threading.Thread(target=attempt, name=f"cdpm-connect-{self.plc_name}", daemon=True)
         worker.start()
         worker.join(self.connect_timeout_s)
         if worker.is_alive():
@@ -151,9 +155,21 @@ class PlcLink:
         self.layout = layout
         return layout
 
-    def status(self) -> tuple[p.Status, float, float]:
-        """Read header and feedback; returns (status, request start, answer time) on time.perf_counter()."""
-        layout = self.layout
-        t0 = time.perf_counter()
-        raw = self.read(0, layout.status_size, "status read")
-        return p.decode_status(raw, layout), t0, time.perf_counter()
+    def read_status(self) -> p.Status:
+        """Header and feedback of every axis, in one request."""
+        return p.decode_status(self.read(0, self.layout.status_size, "status read"), self.layout)
+
+    def write_control(self, control: p.Control, what: str = "control write") -> None:
+        self.write(p.CONTROL_OFFSET, p.encode_control(control), what)
+
+    def max_batch(self) -> int:
+        """Ring slots that fit one write request of the negotiated PDU."""
+        return max(self.max_write_bytes // self.layout.slot_size, 1)
+
+    def write_slots(self, first_sample: int, counts: np.ndarray, tension_ff_N: np.ndarray) -> int:
+        writes = p.encode_slots(self.layout, first_sample, counts, tension_ff_N, self.max_write_bytes)
+        last = first_sample + counts.shape[0] - 1
+        for offset, payload in writes:
+            self.write(offset, payload, f"ring write (samples {first_sample}..{last})")
+        return len(writes)
+

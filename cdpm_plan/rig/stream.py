@@ -14,11 +14,11 @@ from typing import Callable
 
 import numpy as np
 
-from ..description.robot import Plc, Robot
+from ..description.robot import Robot
 from ..errors import RigError
 from . import protocol as p
 from .log import ExecutionLogWriter
-from .s7 import PlcLink
+from .link import RigLink
 from .setpoints import Setpoints, counts_per_metre
 
 
@@ -61,9 +61,9 @@ class ExecutionResult:
 class _Feed:
     """What the PC knows about one PLC while streaming."""
 
-    def __init__(self, link: PlcLink, cables: np.ndarray) -> None:
+    def __init__(self, link: RigLink, cables: np.ndarray) -> None:
         self.link = link
-        self.name = link.plc.name
+        self.name = link.plc_name
         self.cables = cables                  # (n_axes,) robot cable index per axis, -1 unused
         self.written = 0                      # next sample to write into the ring
         self.status: p.Status | None = None
@@ -79,9 +79,10 @@ class _Feed:
 
 
 class Streamer:
-    """Streams ``setpoints`` to the PLCs ``plcs`` (the robot's, or an emulator's) and logs to ``log``."""
+    """Streams ``setpoints`` over ``links`` (one RigLink per PLC that drives a winch, any transport) and logs to
+    ``log``. The links are made by the caller (a target, rig.targets); the streamer knows no vendor."""
 
-    def __init__(self, robot: Robot, sp: Setpoints, plcs: tuple[Plc, ...], log: ExecutionLogWriter,
+    def __init__(self, robot: Robot, sp: Setpoints, links: list[RigLink], log: ExecutionLogWriter,
                  options: StreamOptions, target: str, health: Callable[[], None] | None = None) -> None:
         self.robot, self.sp, self.log, self.opt, self.target = robot, sp, log, options, target
         self.health = health or (lambda: None)
@@ -92,22 +93,22 @@ class Streamer:
         self.heartbeat = 0
         self.run_id = int(time.time_ns() // 1000) & 0x7FFFFFFF
         self.feeds: list[_Feed] = []
-        for plc in plcs:
-            idx = [i for i, c in enumerate(robot.cables) if c.winch.plc == plc.name]
+        for link in links:
+            idx = [i for i, c in enumerate(robot.cables) if c.winch.plc == link.plc_name]
             if not idx:
                 continue
             n_axes = max(robot.cables[i].winch.axis for i in idx) + 1
             cables = np.full(n_axes, -1)
             for i in idx:
                 cables[robot.cables[i].winch.axis] = i
-            self.feeds.append(_Feed(PlcLink(plc, connect_timeout_s=options.connect_timeout_s,
-                                            io_timeout_s=options.io_timeout_s), cables))
+            self.feeds.append(_Feed(link, cables))
         self.latencies: list[float] = []
         self.min_buffer = math.inf
         self.cycles = 0
         self.spreads: list[float] = []
         self.skew_since: float | None = None
         self.command = p.Command.NONE
+        self.writable = False                 # set by check_ownership: until then nothing is written to any PLC
 
     # helpers -----------------------------------------------------------------------------------------------------
     def now(self) -> float:
@@ -117,11 +118,15 @@ class Streamer:
         self.log.write("/rig/event", {"wall_s": self.now(), "level": level, "plc": plc, "text": text})
 
     def control(self, feed: _Feed, command: p.Command) -> None:
+        if not self.writable:
+            raise RigError(f"{feed.link.where}: internal error: a write before the ownership check")
         ctl = p.Control(self.heartbeat, command, self.opt.watchdog_ms, self.period_us, 0, self.end, self.run_id)
-        feed.link.write(p.CONTROL_OFFSET, p.encode_control(ctl), f"control write ({command.name})")
+        feed.link.write_control(ctl, f"control write ({command.name})")
 
     def read(self, feed: _Feed) -> p.Status:
-        st, t0, t1 = feed.link.status()
+        t0 = time.perf_counter()
+        st = feed.link.read_status()
+        t1 = time.perf_counter()
         feed.latency_s, feed.t_mid = t1 - t0, 0.5 * (t0 + t1)
         if st.heartbeat_echo != feed.last_echo:
             feed.last_echo, feed.echo_t = st.heartbeat_echo, t1
@@ -168,8 +173,7 @@ class Streamer:
         cab = np.maximum(feed.cables, 0)
         counts = np.where(feed.used, self.sp.counts[rows][:, cab], 0)
         ff = np.where(feed.used, self.sp.tension_N[rows][:, cab], 0.0)
-        for offset, payload in p.encode_slots(feed.link.layout, feed.written, counts, ff, feed.link.max_write_bytes):
-            feed.link.write(offset, payload, f"ring write (samples {feed.written}..{upto - 1})")
+        feed.link.write_slots(feed.written, counts, ff)
         self.log.write("/rig/setpoints", {"wall_s": self.now(), "plc": feed.name, "first_sample": feed.written,
                                           "n_samples": upto - feed.written, "counts": counts, "tension_ff_N": ff})
         feed.written = upto
@@ -210,9 +214,8 @@ class Streamer:
                        feed.name)
         any_state = tuple(p.PlcState)
         for feed in self.feeds:
-            st = self.read(feed)
-            if st.state == p.PlcState.RUNNING:
-                raise RigError(f"{feed.link.where}: PLC is already RUNNING run {st.run_id_echo} (another PC?)")
+            self.read(feed)
+        self.check_ownership()
         if any(f.status.state != p.PlcState.IDLE for f in self.feeds):
             self.wait_state(p.PlcState.IDLE, p.Command.RESET, any_state)
         for feed in self.feeds:
@@ -229,6 +232,18 @@ class Streamer:
         self.event(f"all PLCs armed (run {self.run_id})")
         for feed in self.feeds:
             self.fill(feed, -1)
+
+    def check_ownership(self) -> None:
+        """Refuse (RigError, nothing written to any PLC) when a PLC is ARMED or RUNNING under another run id:
+        another PC may be streaming to it. Only after this check may the streamer write (``writable``)."""
+        busy = (p.PlcState.ARMED, p.PlcState.RUNNING)
+        for feed in self.feeds:
+            st = feed.status
+            if st.state in busy and st.run_id_echo != self.run_id:
+                raise RigError(f"{feed.link.where}: PLC is {st.state.name} under run {st.run_id_echo}, not this "
+                               f"run ({self.run_id}): another PC may be streaming to it; nothing was written to "
+                               f"any PLC", plc=feed.name, state=st.state.name, run_id=st.run_id_echo)
+        self.writable = True
 
     def start(self) -> None:
         """START on every PLC back to back: they begin at the common sample 0 within a few requests' time."""
@@ -364,6 +379,9 @@ class Streamer:
         """STOP (hold) on every PLC, reconnecting once to a PLC whose link broke, then wait (bounded) until each
         reports HOLD; never raises."""
         self.event(f"stopping all PLCs: {reason}", level="fault")
+        if not self.writable:
+            self.event("nothing was written to any PLC: nothing to stop", level="info")
+            return
         self.command = p.Command.STOP
         told: list[_Feed] = []
         for feed in self.feeds:

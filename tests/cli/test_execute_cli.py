@@ -75,15 +75,22 @@ def test_execute_streams_the_plan_to_the_emulated_rig(planned):
     assert len(out.splitlines()) <= 24
 
 
-def test_execute_to_plcs_named_by_a_robot_file(planned, tmp_path):
-    """--target plc with a robot file that points the PLCs at servers this test runs on free loopback ports."""
+@pytest.mark.parametrize("form", ["s7 keys in the entry", "transport mapping"])
+def test_execute_to_plcs_named_by_a_robot_file(planned, tmp_path, form):
+    """--target plc with a robot file that points the PLCs at servers this test runs on free loopback ports, in
+    the older form (host/port in the plcs entry) and as a `transport:` mapping."""
     plan = read_plan_mcap(planned)
     rig = EmulatedRig(plan.robot, TruthLoadCell(plan.robot, plan.pose, plan.length_m), plan.length_m[0])
     with rig:
         doc = yaml.safe_load(PROTO.read_text())
-        ports = {p.name: p.port for p in rig.plcs}
+        ports = {p.name: p.transport.port for p in rig.plcs}
         for p in doc["plcs"]:
-            p.update(host="127.0.0.1", port=ports[p["name"]])
+            if form == "transport mapping":
+                for k in ("host", "port", "rack", "slot", "db"):
+                    p.pop(k, None)
+                p["transport"] = {"kind": "s7", "host": "127.0.0.1", "port": ports[p["name"]], "db": 10}
+            else:
+                p.update(host="127.0.0.1", port=ports[p["name"]])
         robot_file = tmp_path / "rig.yaml"
         robot_file.write_text(yaml.safe_dump(doc))
         res = invoke("execute", planned, "--target", "plc", "--robot", robot_file, "-o", tmp_path / "log.mcap",

@@ -122,7 +122,8 @@ def test_slow_plc_with_50ms_spikes_is_absorbed(robot, plan_1s, tmp_path, fast):
 
 
 def plc_robot(robot, port, host="127.0.0.1"):
-    plcs = tuple(Plc(p.name, host, port if p.name == "plc1" else p.port, p.rack, p.slot, p.db) for p in robot.plcs)
+    plcs = tuple(Plc(p.name, dataclasses.replace(p.transport, host=host, port=port)) if p.name == "plc1" else p
+                 for p in robot.plcs)
     return dataclasses.replace(robot, plcs=plcs)
 
 
@@ -192,3 +193,65 @@ def test_not_a_log(tmp_path):
     bad.write_bytes(b"hello")
     with pytest.raises(InputError, match="not a cdpm execution log"):
         read_execution_log(bad)
+
+
+def _foreign_run(rig, name, state, run_id=77):
+    """Another PC's run on PLC ``name``: ARMED, or RUNNING at 1 sample/s, with a 60 s watchdog (no heartbeat)."""
+    from cdpm_plan.rig import protocol as p
+    from cdpm_plan.rig.transports import link_for
+
+    lk = link_for(next(q for q in rig.plcs if q.name == name), connect_timeout_s=1.0, io_timeout_s=0.5)
+    lk.connect()
+    try:
+        layout = lk.handshake()
+        ctl = p.Control(5, p.Command.ARM, 60000, 1_000_000, 0, 100, run_id)
+        lk.write_control(ctl)
+        deadline = time.monotonic() + 3.0
+        while lk.read_status().state != p.PlcState.ARMED:
+            assert time.monotonic() < deadline
+            time.sleep(0.005)
+        if state == "RUNNING":
+            st = lk.read_status()
+            counts = np.repeat(st.actual_counts[None, :], 50, axis=0)
+            lk.write_slots(0, counts, np.full(counts.shape, 100.0))
+            lk.write_control(dataclasses.replace(ctl, command=p.Command.START))
+            while lk.read_status().state != p.PlcState.RUNNING:
+                assert time.monotonic() < deadline
+                time.sleep(0.005)
+        assert lk.read_status().run_id_echo == run_id
+    finally:
+        lk.close()
+
+
+@pytest.mark.parametrize("state", ["ARMED", "RUNNING"])
+def test_a_plc_running_another_run_is_not_written_at_all(robot, static_1s, tmp_path, fast, state):
+    from cdpm_plan.rig import emulator as em
+    from cdpm_plan.rig import protocol as p
+
+    rig = em.EmulatedRig(robot, PlannedLoadCell(static_1s.length_m, static_1s.tension_N), static_1s.length_m[0])
+    with rig:
+        _foreign_run(rig, "plc2", state)
+        writes = rig.write_requests()
+        assert writes["plc2"] > 0                                   # the counter does count the other PC's writes
+        layout = rig._programs[0].layout
+        pc_part = [slice(8, 32), slice(layout.ring_offset, layout.db_size)]   # all a PC ever writes
+        before = {q.name: rig.db_image(q.name) for q in rig.plcs}
+        robot_at_rig = dataclasses.replace(robot, plcs=rig.plcs)
+        t0 = time.monotonic()
+        with pytest.raises(RigError) as info:
+            execute(robot_at_rig, static_1s, "plc", tmp_path / "execute.mcap", options=fast)
+        assert time.monotonic() - t0 < 3.0
+        err = info.value
+        assert err.exit_code == 4 and "\n" not in str(err)
+        assert str(err).startswith(f"plc2 (127.0.0.1:") and f"is {state} under run 77" in str(err)
+        assert err.where == {"plc": "plc2", "state": state, "run_id": 77}
+        assert rig.write_requests() == writes                       # not one write request to any PLC
+        for q in rig.plcs:
+            after = rig.db_image(q.name)
+            for part in pc_part:
+                assert after[part] == before[q.name][part], q.name
+        assert rig.states()["plc2"] == p.PlcState[state] and rig._programs[1].run_id_echo == 77
+        assert {s for n, s in rig.states().items() if n != "plc2"} == {p.PlcState.IDLE}
+    log = read_execution_log(tmp_path / "execute.mcap")
+    assert log.complete and log.summary["outcome"] == "fault" and log.wall_s.size == 0
+    assert any("nothing was written to any PLC" in e["text"] for e in log.events)

@@ -56,7 +56,7 @@ def test_other_plc_endpoints_are_accepted_and_used(plan, tmp_path):
         for i, p in enumerate(doc["plcs"]):
             p.update(host="127.0.0.1", port=20000 + i, db=11, slot=2)
     robot = robot_for_plan(plan, edited(tmp_path, "ports.yaml", move))
-    assert [p.port for p in robot.plcs] == [20000, 20001, 20002, 20003] and robot.plcs[0].db == 11
+    assert [p.transport.port for p in robot.plcs] == [20000, 20001, 20002, 20003] and robot.plcs[0].transport.db == 11
     assert physical_sha256(robot) == physical_sha256(plan.robot)
 
 

@@ -8,7 +8,7 @@ import pytest
 
 from cdpm_plan.rig import protocol as p
 from cdpm_plan.rig.emulator import EmulatedRig, PlannedLoadCell
-from cdpm_plan.rig.s7 import PlcLink
+from cdpm_plan.rig.transports import link_for
 
 
 @pytest.fixture
@@ -23,7 +23,7 @@ def rig(robot, static_1s):
 
 @pytest.fixture
 def link(rig):
-    lk = PlcLink(rig.plcs[0], connect_timeout_s=1.0, io_timeout_s=0.5)
+    lk = link_for(rig.plcs[0], connect_timeout_s=1.0, io_timeout_s=0.5)
     lk.connect()
     try:
         lk.handshake()
@@ -48,7 +48,7 @@ def wait_for(link, pred, timeout_s=3.0, hb=None):
         if hb is not None:
             k += 1
             link.write(p.CONTROL_OFFSET, p.encode_control(p.Control(k, hb, HB_WATCHDOG_MS, 10_000, 0, 100, 42)))
-        st, _, _ = link.status()
+        st = link.read_status()
         if pred(st):
             return st
         assert time.monotonic() < t_end, f"timed out in {st.state.name} fault {st.fault!r}"
