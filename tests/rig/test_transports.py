@@ -6,7 +6,6 @@ import dataclasses
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 import yaml
@@ -19,9 +18,7 @@ from cdpm_plan.registry import TRANSPORTS
 from cdpm_plan.rig.fromplan import physical_sha256
 from cdpm_plan.rig.link import RigLink
 from cdpm_plan.rig.targets import TARGETS
-
-ROOT = Path(__file__).resolve().parents[2]
-PROTO = ROOT / "robots" / "paper_prototype.yaml"
+from helpers import PROTO
 
 
 @pytest.mark.parametrize("name", TRANSPORTS.names())
@@ -61,7 +58,7 @@ def test_the_transport_registry_imports_no_vendor_library():
     assert out.stdout.strip() == "[]"
 
 
-def _write(tmp_path, edit) -> Path:
+def _write(tmp_path, edit):
     doc = yaml.safe_load(PROTO.read_text())
     edit(doc)
     path = tmp_path / "robot.yaml"
