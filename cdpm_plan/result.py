@@ -14,7 +14,6 @@ from .description.trajectory import TrajectorySpec
 from .schema import plan_fields
 from .statics.solve import SMOOTH_TAU_S
 
-CABLE_MODELS = ("exact", "paper", "parabolic", "straight")
 OBJECTIVES = ("smooth", "min-norm", "centroid")
 
 

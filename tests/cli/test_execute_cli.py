@@ -10,21 +10,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from click.testing import CliRunner
 
-from cdpm_plan.cli.main import cli
 from cdpm_plan.io.mcap_log import read_plan_mcap
 from cdpm_plan.rig import EmulatedRig, read_execution_log
 from cdpm_plan.rig.loadcell import TruthLoadCell
 from cdpm_plan.rig.protocol import PlcState
 
-ROOT = Path(__file__).resolve().parents[2]
-PROTO = ROOT / "robots" / "paper_prototype.yaml"
+from helpers import PROTO
+from helpers.cli import invoke
+
 TIMEOUTS = ["--watchdog-ms", "800", "--buffer-s", "0.5"]    # a 2-core machine shared with other test runs
-
-
-def invoke(*args):
-    return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
 
 
 @pytest.fixture(scope="module")
@@ -53,6 +48,7 @@ def check_normal_log(log_path: Path, plan_path: Path) -> None:
     np.testing.assert_allclose(last.mean(axis=0), plan.tension_anchor_N[-1], atol=4 * 0.5 / np.sqrt(10) + 0.05)
 
 
+@pytest.mark.slow
 def test_execute_streams_the_plan_to_the_emulated_rig(planned):
     t0 = time.monotonic()
     res = invoke("execute", planned, *TIMEOUTS)
@@ -75,15 +71,23 @@ def test_execute_streams_the_plan_to_the_emulated_rig(planned):
     assert len(out.splitlines()) <= 24
 
 
-def test_execute_to_plcs_named_by_a_robot_file(planned, tmp_path):
-    """--target plc with a robot file that points the PLCs at servers this test runs on free loopback ports."""
+@pytest.mark.slow
+@pytest.mark.parametrize("form", ["s7 keys in the entry", "transport mapping"])
+def test_execute_to_plcs_named_by_a_robot_file(planned, tmp_path, form):
+    """--target plc with a robot file that points the PLCs at servers this test runs on free loopback ports, in
+    the older form (host/port in the plcs entry) and as a `transport:` mapping."""
     plan = read_plan_mcap(planned)
     rig = EmulatedRig(plan.robot, TruthLoadCell(plan.robot, plan.pose, plan.length_m), plan.length_m[0])
     with rig:
         doc = yaml.safe_load(PROTO.read_text())
-        ports = {p.name: p.port for p in rig.plcs}
+        ports = {p.name: p.transport.port for p in rig.plcs}
         for p in doc["plcs"]:
-            p.update(host="127.0.0.1", port=ports[p["name"]])
+            if form == "transport mapping":
+                for k in ("host", "port", "rack", "slot", "db"):
+                    p.pop(k, None)
+                p["transport"] = {"kind": "s7", "host": "127.0.0.1", "port": ports[p["name"]], "db": 10}
+            else:
+                p.update(host="127.0.0.1", port=ports[p["name"]])
         robot_file = tmp_path / "rig.yaml"
         robot_file.write_text(yaml.safe_dump(doc))
         res = invoke("execute", planned, "--target", "plc", "--robot", robot_file, "-o", tmp_path / "log.mcap",
@@ -104,6 +108,7 @@ def check_fault(res, log_path: Path, match: str) -> None:
     assert any("stopping all PLCs" in e["text"] for e in log.events)
 
 
+@pytest.mark.slow
 def test_a_plc_that_disconnects_ends_in_exit_4_and_a_complete_log(planned, tmp_path):
     t0 = time.monotonic()
     res = invoke("execute", planned, "-o", tmp_path / "f.mcap", "--sim-fault", "plc3:disconnect_after_s=0.4",
@@ -112,6 +117,7 @@ def test_a_plc_that_disconnects_ends_in_exit_4_and_a_complete_log(planned, tmp_p
     check_fault(res, tmp_path / "f.mcap", "plc3 (127.0.0.1:")
 
 
+@pytest.mark.slow
 def test_ctrl_c_ends_in_exit_4_and_a_complete_log(planned, tmp_path):
     timer = threading.Timer(0.8, _thread.interrupt_main)
     timer.start()
