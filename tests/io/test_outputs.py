@@ -247,3 +247,12 @@ def test_table_formats_come_from_the_writers_registry(tmp_path):
     from cdpm_plan.registry import WRITERS
 
     assert set(table_formats()) == {"csv", "parquet"} and {"mcap", "json"} <= set(WRITERS.names())
+
+
+def test_docs_list_every_schema_column():
+    from cdpm_plan.schema import FIELDS
+
+    text = (ROOT / "docs" / "outputs.md").read_text()
+    for f in FIELDS:
+        for c in f.columns:
+            assert f"`{c}" in text or f" {c}," in text or f" {c}`" in text, c
