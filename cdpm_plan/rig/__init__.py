@@ -14,7 +14,7 @@ _EXPORTS = {
     "execute": "run", "SimOptions": "run",
     "StreamOptions": "stream", "ExecutionResult": "stream",
     "read_execution_log": "log", "ExecutionLog": "log",
-    "EmulatedRig": "emulator", "PlcFaults": "emulator", "PlannedLoadCell": "emulator",
+    "EmulatedRig": "emulator", "PlcFaults": "emulator", "PlannedLoadCell": "emulator", "PlcProgramOptions": "emulator",
     "TruthLoadCell": "loadcell", "equilibrium_sensitivity": "loadcell",
     "robot_for_plan": "fromplan", "setpoints_from_plan": "fromplan", "physical_sha256": "fromplan",
 }

@@ -100,6 +100,22 @@ class PlcFaults:
     magic: int = p.MAGIC
     db_size_bytes: int | None = None          # register a DB of this size instead of the layout's
     db_number: int | None = None              # register the DB under this number instead of the robot's
+    slack_axis: int | None = None             # from sample slack_at_sample on, this axis's load cell reads ...
+    slack_at_sample: int = 0
+    slack_tension_N: float = 0.0              # ... this (0: a broken cable; a few N: a slack one)
+
+
+@dataclass(frozen=True)
+class PlcProgramOptions:
+    """Settings of the emulated PLC program itself (on a real PLC: constants of its program, not sent by the PC).
+
+    SLACK: in RUNNING, a load cell below ``slack_fraction`` x the planned (feed-forward) tension of the executing
+    sample, or below ``slack_floor_N``, for ``slack_samples`` consecutive samples faults the PLC (Fault.SLACK).
+    """
+
+    slack_fraction: float = 0.5
+    slack_floor_N: float = 1.0
+    slack_samples: int = 5
 
 
 @dataclass
@@ -135,6 +151,9 @@ class _PlcProgram:
     disconnected: bool = False
     last_spike_t: float = 0.0
     write_requests: int = 0
+    tension_ff: np.ndarray | None = None     # (n_axes,) feed-forward tension of the executing sample, N
+    slack_since: np.ndarray | None = None    # (n_axes,) first sample of a slack reading, -1 none
+    slack_injected: bool = False
     port: int = 0
 
 
@@ -147,7 +166,7 @@ class EmulatedRig:
 
     def __init__(self, robot: Robot, loadcell: LoadCell, initial_length_m: np.ndarray, *, ring_slots: int = 512,
                  tick_s: float = 0.002, tau_s: float = 0.02, faults: dict[str, PlcFaults] | None = None,
-                 ports: dict[str, int] | None = None) -> None:
+                 ports: dict[str, int] | None = None, program: PlcProgramOptions = PlcProgramOptions()) -> None:
         if not robot.plcs:
             raise RigError(f"{robot.source or robot.name}: no plcs: the rig needs at least one PLC")
         cpm = counts_per_metre(robot)
@@ -157,6 +176,7 @@ class EmulatedRig:
         self._tau_s = float(tau_s)
         self._faults = dict(faults or {})
         self._ports = dict(ports or {})
+        self._program = program
         self._cpm = cpm
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -278,8 +298,22 @@ class EmulatedRig:
 
     @staticmethod
     def _loads_for(prog: _PlcProgram, tension: np.ndarray) -> np.ndarray:
+        """The load cells of this PLC's axes."""
         used = prog.axes.cable_index >= 0
         return np.where(used, tension[np.maximum(prog.axes.cable_index, 0)], 0.0)
+
+    @staticmethod
+    def _inject_slack(prog: _PlcProgram, load_N: np.ndarray) -> np.ndarray:
+        """An injected slack or broken cable: from the scan that executes its sample on (it stays broken)."""
+        f = prog.faults
+        if f.slack_axis is None:
+            return load_N
+        if prog.current_sample >= f.slack_at_sample and prog.state != p.PlcState.IDLE:
+            prog.slack_injected = True
+        if prog.slack_injected:
+            load_N = load_N.copy()
+            load_N[f.slack_axis] = f.slack_tension_N
+        return load_N
 
     def _run(self) -> None:
         last = time.monotonic()
@@ -310,6 +344,9 @@ class EmulatedRig:
                 prog.disconnected = True
                 threading.Thread(target=server.stop, daemon=True).start()
             self._state_machine(prog, ctl, now)
+            load_N = self._inject_slack(prog, load_N)
+            if prog.state == S.RUNNING:
+                self._check_slack(prog, load_N)
             prog.axes.position = winch_step(prog.axes.position, prog.axes.target, dt, self._tau_s, prog.axes.vmax_counts)
             self._write_status(prog, load_N)
         finally:
@@ -336,12 +373,13 @@ class EmulatedRig:
                 prog.state = S.ARMED
         elif ctl.command == C.START and prog.state == S.ARMED:
             ring = p.decode_ring(prog.db, prog.layout)
-            present, counts, _ = p.ring_lookup(ring, prog.layout, np.array([prog.config.start_sample]))
+            present, counts, ff = p.ring_lookup(ring, prog.layout, np.array([prog.config.start_sample]))
             if not present[0]:
                 prog.underruns += 1
                 self._hold(prog, S.FAULT, F.UNDERRUN)
             else:
                 prog.state, prog.t0, prog.current_sample = S.RUNNING, now, prog.config.start_sample
+                prog.tension_ff, prog.slack_since = ff[0], np.full(ff.shape[1], -1)
                 axes.target = np.where(axes.cable_index >= 0, counts[0], axes.target).astype(float)
         if prog.state == S.RUNNING:
             self._consume(prog, now)
@@ -353,7 +391,7 @@ class EmulatedRig:
         last = min(due, cfg.end_sample - 1)
         if last > prog.current_sample:
             samples = np.arange(prog.current_sample + 1, last + 1)
-            present, counts, _ = p.ring_lookup(p.decode_ring(prog.db, prog.layout), prog.layout, samples)
+            present, counts, ff = p.ring_lookup(p.decode_ring(prog.db, prog.layout), prog.layout, samples)
             if not present.all():
                 prog.underruns += int(np.count_nonzero(~present))
                 self._hold(prog, p.PlcState.FAULT, p.Fault.UNDERRUN)
@@ -365,9 +403,20 @@ class EmulatedRig:
                 self._hold(prog, p.PlcState.FAULT, p.Fault.SETPOINT_STEP)
                 return
             axes.target = np.where(used, counts[-1], axes.target).astype(float)
-            prog.current_sample = last
+            prog.current_sample, prog.tension_ff = last, ff[-1]
         if due >= cfg.end_sample - 1 and prog.current_sample == cfg.end_sample - 1:
             prog.state = p.PlcState.DONE
+
+    def _check_slack(self, prog: _PlcProgram, load_N: np.ndarray) -> None:
+        """The PLC's own SLACK check (PlcProgramOptions), counted in executed samples."""
+        opt, k = self._program, prog.current_sample
+        used = prog.axes.cable_index >= 0
+        slack = used & ((load_N < opt.slack_fraction * prog.tension_ff) | (load_N < opt.slack_floor_N))
+        since = prog.slack_since
+        since[~slack] = -1
+        since[slack & (since < 0)] = k
+        if np.any(slack & (k - since >= opt.slack_samples)):
+            self._hold(prog, p.PlcState.FAULT, p.Fault.SLACK)
 
     @staticmethod
     def _hold(prog: _PlcProgram, state: p.PlcState, fault: p.Fault) -> None:

@@ -84,6 +84,7 @@ class Fault(IntFlag):
     DRIVE = 8           # a drive reported a fault
     LOADCELL = 16       # a load cell failed or reads outside its own range
     SETPOINT_STEP = 32  # two consecutive setpoints further apart than the axis can move
+    SLACK = 64          # a load cell below slack_fraction x the planned tension or slack_floor_N for slack_samples
 
 
 class AxisStatus(IntFlag):

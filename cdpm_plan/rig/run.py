@@ -29,6 +29,7 @@ class SimOptions:
     tick_s: float = 0.002
     tau_s: float = 0.02
     faults: dict = field(default_factory=dict)
+    program: object = None        # emulator.PlcProgramOptions (None: its defaults)
 
 
 def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: str | Path = "execute.mcap", *,

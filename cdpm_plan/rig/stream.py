@@ -33,6 +33,9 @@ class StreamOptions:
     connect_timeout_s: float = 3.0
     io_timeout_s: float = 1.0
     tension_margin_N: float = 50.0    # load cells must read within [tension_min - margin, tension_max + margin]
+    slack_fraction: float = 0.5       # a load cell below this fraction of the planned tension ...
+    slack_floor_N: float = 1.0        # ... or below this floor ...
+    slack_samples: int = 5            # ... while the PLC executes this many samples is a slack or broken cable
     start_tolerance_m: float = 0.002  # every winch must stand this close to the first setpoint
     max_skew_s: float = 0.05          # PLCs may be this far apart in plan time ...
     skew_persist_s: float = 0.2       # ... for no longer than this (a single late PLC scan is no fault)
@@ -72,6 +75,7 @@ class _Feed:
         self.latency_s = 0.0
         self.t_mid = 0.0
         self.state = p.PlcState.IDLE
+        self.slack_since: np.ndarray | None = None   # (n_axes,) first sample of the current slack, -1 none
 
     @property
     def used(self) -> np.ndarray:
@@ -161,6 +165,32 @@ class Streamer:
             name = self.robot.cable_names[feed.cables[used][j]]
             raise RigError(f"{where}: load cell of cable {name} reads {load[j]:.1f} N{at}, outside "
                            f"[{lo[j]:g}, {hi[j]:g}] N (tension limits -+ margin {self.opt.tension_margin_N:g} N)")
+        if st.state == p.PlcState.RUNNING and 0 <= k < self.end:
+            self.check_slack(feed, st)
+
+    def check_slack(self, feed: _Feed, st: p.Status) -> None:
+        """SLACK: a load cell below ``slack_fraction`` of the planned tension or below ``slack_floor_N`` while the
+        PLC executed ``slack_samples`` samples (a slack or broken cable); RigError naming the cable."""
+        used = feed.used
+        cab = feed.cables[used]
+        k = st.current_sample
+        planned = self.sp.tension_N[k, cab]
+        load = st.load_N[used]
+        slack = (load < self.opt.slack_fraction * planned) | (load < self.opt.slack_floor_N)
+        if feed.slack_since is None:
+            feed.slack_since = np.full(cab.size, -1)
+        since = feed.slack_since
+        since[~slack] = -1
+        since[slack & (since < 0)] = k
+        long = np.flatnonzero(slack & (k - since >= self.opt.slack_samples))
+        if long.size:
+            j = long[0]
+            name = self.robot.cable_names[cab[j]]
+            raise RigError(f"{feed.link.where}: fault SLACK: load cell of cable {name} reads {load[j]:.1f} N at "
+                           f"sample {k} (t = {self.sp.t_s[k]:.3f} s), below {self.opt.slack_fraction:.0%} of the "
+                           f"planned {planned[j]:.1f} N or {self.opt.slack_floor_N:g} N since sample {since[j]}: a "
+                           f"slack or broken cable", plc=feed.name, cable=name, sample=int(k),
+                           t_s=float(self.sp.t_s[k]))
 
     def fill(self, feed: _Feed, executing: int) -> None:
         """Top the ring up to ``lookahead`` samples ahead of the sample the PLC executes."""

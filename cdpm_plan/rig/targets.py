@@ -58,14 +58,14 @@ class SimTarget:
     help = "an emulated rig on 127.0.0.1"
 
     def open(self, robot: Robot, setpoints: Setpoints, options: Any, sim: Any) -> RigSession:
-        from .emulator import EmulatedRig, PlannedLoadCell
+        from .emulator import EmulatedRig, PlannedLoadCell, PlcProgramOptions
         from .transports import link_for
 
         wired_plcs(robot)
         loadcell = sim.loadcell or PlannedLoadCell(setpoints.length_m, setpoints.tension_N, noise_N=sim.noise_N,
                                                    seed=sim.seed)
         rig = EmulatedRig(robot, loadcell, setpoints.length_m[0], ring_slots=sim.ring_slots, tick_s=sim.tick_s,
-                          tau_s=sim.tau_s, faults=sim.faults)
+                          tau_s=sim.tau_s, faults=sim.faults, program=sim.program or PlcProgramOptions())
         rig.start()
         wired = {p.name for p in wired_plcs(robot)}
         links = [link_for(p, connect_timeout_s=options.connect_timeout_s, io_timeout_s=options.io_timeout_s)

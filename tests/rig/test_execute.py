@@ -260,3 +260,45 @@ def test_a_plc_running_another_run_is_not_written_at_all(robot, static_1s, tmp_p
     log = read_execution_log(tmp_path / "execute.mcap")
     assert log.complete and log.summary["outcome"] == "fault" and log.wall_s.size == 0
     assert any("nothing was written to any PLC" in e["text"] for e in log.events)
+
+
+NEVER = 10**6     # slack_samples that switches one side's SLACK check off, to see the other side's
+
+
+@pytest.mark.parametrize("tension_N", [0.0, 3.0])          # a broken cable, a slack one
+def test_a_slack_cable_is_found_by_the_pc(robot, plan_1s, tmp_path, fast, tension_N):
+    from cdpm_plan.rig import PlcProgramOptions
+
+    sim = SimOptions(faults={"plc3": PlcFaults(slack_axis=0, slack_at_sample=30, slack_tension_N=tension_N)},
+                     program=PlcProgramOptions(slack_samples=NEVER))
+    message, log = run_fault(robot, plan_1s, tmp_path, fast, sim=sim,
+                             match=rf"^plc3 .*: fault SLACK: load cell of cable c5 reads {tension_N:.1f} N at sample")
+    where = log.summary["message"]
+    assert "below 50% of the planned" in where and "since sample 3" in where
+    # found at the first reading at least 5 samples (slack_samples) after it went slack, not later
+    k = int(message.split(" at sample ")[1].split()[0])
+    since = int(message.split("since sample ")[1].split(":")[0])
+    assert since >= 30 and k - since >= 5 and k - 30 <= 5 + 3
+
+
+def test_a_broken_cable_is_found_by_the_plc_program(robot, plan_1s, tmp_path, fast):
+    opts = dataclasses.replace(fast, slack_samples=NEVER)
+    sim = SimOptions(faults={"plc2": PlcFaults(slack_axis=1, slack_at_sample=40)})
+    message, log = run_fault(robot, plan_1s, tmp_path, opts, sim=sim,
+                             match=r"^plc2 .*: PLC fault SLACK \(0x40\) in state FAULT at sample \d+ ")
+    k = int(message.split(" at sample ")[1].split()[0])
+    assert 45 <= k <= 47             # 5 samples after it broke (a late scan may skip a sample or two)
+    assert log.plc_fault[-1, 1] == 64 and log.tension_measured_N[-1, 3] == 0.0
+
+
+def test_the_slack_floor(robot, static_1s, tmp_path, fast):
+    """With the fraction off, a reading below the floor faults and one above it does not."""
+    from cdpm_plan.rig import PlcProgramOptions
+
+    off = PlcProgramOptions(slack_samples=NEVER)
+    opts = dataclasses.replace(fast, slack_fraction=0.0, slack_floor_N=2.5)
+    ok = SimOptions(faults={"plc1": PlcFaults(slack_axis=0, slack_at_sample=10, slack_tension_N=3.0)}, program=off)
+    res = execute(robot, static_1s, "sim", tmp_path / "ok.mcap", options=opts, sim=ok)
+    assert res.samples == static_1s.n_samples
+    low = SimOptions(faults={"plc1": PlcFaults(slack_axis=0, slack_at_sample=10, slack_tension_N=2.0)}, program=off)
+    run_fault(robot, static_1s, tmp_path, opts, sim=low, match=r"^plc1 .*fault SLACK: .* cable c1 reads 2\.0 N")
