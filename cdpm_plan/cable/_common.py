@@ -24,6 +24,7 @@ UNREACHABLE = 7
 SLACK = 8
 VERTICAL = 9
 NO_CONVERGENCE = 10
+EXIT_BEYOND = 11   # a pulley's exit point would lie beyond the attachment (cable/pulley.py)
 
 # token (for CSV status columns) and the sentence used in error messages
 STATUS: dict[int, tuple[str, str]] = {
@@ -38,10 +39,11 @@ STATUS: dict[int, tuple[str, str]] = {
     SLACK: ("slack", "the cable is slack: no tension holds it in this position"),
     VERTICAL: ("vertical", "a vertical cable (span = 0) has Tx = 0: Tz is not a function of Tx"),
     NO_CONVERGENCE: ("no_convergence", "the Newton iteration did not converge"),
+    EXIT_BEYOND: ("exit_beyond", "the pulley's exit point would lie beyond the attachment (no free span)"),
 }
 
 # statuses meaning "the inputs are valid but the problem has no solution" (CLI exit 3, not 2)
-NO_SOLUTION = frozenset({UNREACHABLE, SLACK, VERTICAL, NO_CONVERGENCE})
+NO_SOLUTION = frozenset({UNREACHABLE, SLACK, VERTICAL, NO_CONVERGENCE, EXIT_BEYOND})
 
 
 class CableState(NamedTuple):
