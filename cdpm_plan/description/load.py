@@ -16,7 +16,7 @@ import yaml
 
 from ..conventions import STANDARD_GRAVITY
 from ..errors import InputError, RobotFileError, TrajectoryFileError, ValidationError
-from .robot import Cable, Platform, Plc, Robot, Winch
+from .robot import Cable, Platform, Plc, Pulley, Robot, Winch
 from .trajectory import GENERATORS, Limits, TrajectorySpec, Waypoint
 
 _MISSING = object()
@@ -379,7 +379,7 @@ def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc]) -> list[Cab
     ok_all = True
     for i, node in enumerate(items):
         key = f"cables[{i}]"
-        if c.mapping(node, key, {"name", "anchor", "attachment", "winch", *_CABLE_PROPS},
+        if c.mapping(node, key, {"name", "anchor", "attachment", "winch", "pulley", *_CABLE_PROPS},
                      {"name", "anchor", "attachment"}) is _MISSING:
             ok_all = False
             continue
@@ -400,17 +400,28 @@ def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc]) -> list[Cab
         winch = None
         if "winch" in node:
             winch = _winch(c, node["winch"], f"{key}.winch", plc_names, axes)
-        values = [name, anchor, attach, winch, *(props.get(p, _MISSING) for p in _CABLE_PROPS)]
+        pulley = _pulley(c, node["pulley"], f"{key}.pulley") if "pulley" in node else None
+        values = [name, anchor, attach, winch, pulley, *(props.get(p, _MISSING) for p in _CABLE_PROPS)]
         if not _ok(*values):
             ok_all = False
             continue
         out.append(Cable(name=name, anchor_m=anchor, attachment_m=attach,
                          linear_density_kgpm=props["linear_density"], youngs_modulus_Pa=props["youngs_modulus"],
                          area_m2=props["area"], tension_min_N=props["tension_min"],
-                         tension_max_N=props["tension_max"], winch=winch))
+                         tension_max_N=props["tension_max"], winch=winch, pulley=pulley))
     if not items:
         c.bad("cables", "is empty")
     return out if ok_all else _MISSING
+
+
+def _pulley(c: _Checker, node: Any, key: str) -> Pulley | object:
+    if c.mapping(node, key, {"radius", "inlet"}, {"radius", "inlet"}) is _MISSING:
+        return _MISSING
+    radius = c.number(node, key, "radius", positive=True, unit=" m")
+    inlet = c.string(node, key, "inlet", choices=("below", "above"))
+    if not _ok(radius, inlet):
+        return _MISSING
+    return Pulley(radius_m=radius, inlet=inlet)
 
 
 def _winch(c: _Checker, node: Any, key: str, plc_names: set[str], axes: set) -> Winch | object:

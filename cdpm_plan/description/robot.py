@@ -47,6 +47,20 @@ class Plc:
 
 
 @dataclass(frozen=True)
+class Pulley:
+    """A swivel pulley at the cable's anchor (docs/cable-models.md): wheel radius to the cable's centreline (m),
+    and where the cable comes from along the anchor's vertical line: ``below`` (wraps over the top) or ``above``."""
+
+    radius_m: float
+    inlet: str
+
+    @property
+    def sign(self) -> float:
+        """+1 for an inlet below, -1 for above."""
+        return 1.0 if self.inlet == "below" else -1.0
+
+
+@dataclass(frozen=True)
 class Cable:
     """One cable: anchor A (world frame, m), attachment B (platform frame, m) and its material."""
 
@@ -59,6 +73,7 @@ class Cable:
     tension_min_N: float
     tension_max_N: float
     winch: Winch | None = None
+    pulley: Pulley | None = None
 
     @property
     def stiffness_N(self) -> float:
@@ -136,6 +151,21 @@ class Robot:
     def tension_max_N(self) -> np.ndarray:
         """Upper tension limits, (n_cables,), N."""
         return _frozen([c.tension_max_N for c in self.cables])
+
+    @cached_property
+    def has_pulleys(self) -> bool:
+        """Whether any cable leaves its anchor over a pulley."""
+        return any(c.pulley is not None for c in self.cables)
+
+    @cached_property
+    def pulley_radius_m(self) -> np.ndarray:
+        """Pulley radii, (n_cables,), m; 0 for a cable without a pulley (a fixed anchor)."""
+        return _frozen([c.pulley.radius_m if c.pulley else 0.0 for c in self.cables])
+
+    @cached_property
+    def pulley_sign(self) -> np.ndarray:
+        """+1 where the cable comes from below the pulley (or has none), -1 from above, (n_cables,)."""
+        return _frozen([c.pulley.sign if c.pulley else 1.0 for c in self.cables])
 
     @cached_property
     def inertia_kgm2(self) -> np.ndarray:
