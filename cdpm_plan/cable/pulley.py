@@ -305,6 +305,7 @@ def _exact(tx, span, dz, w, ea, r, s):
     lw, lw_tx, lw_tze = wrap_length(tx, tze, r, s, ea)
     d_tze = d_tz + w * d_lf
     d_len = lw_tx + lw_tze * d_tze + d_lf
+    wrap = np.where(r > 0, wrap, 0.0)              # no wheel, no wrap
     return (tz, lw + lf, d_tz, d_len, tze, d_tze, lf, d_lf, wrap, eh, ez), status
 
 
@@ -374,7 +375,7 @@ def _affine_pulley(form, tx, span, dz, w, ea, r, s):
     # tension at the exit as the fixed-anchor code defines it at the anchor: |(Tx, Tz + w Lf)|
     tze = tz + w * lf
     d_tze = d_tz + w * d_lf
-    wrap = np.arctan2(1.0, -s * t)
+    wrap = np.where(r > 0, np.arctan2(1.0, -s * t), 0.0)
     te = tx / c
     k = 1.0 / (1.0 + te * inv)
     lw = r * wrap * k
@@ -393,3 +394,62 @@ def tz_and_length(model, tx_N, span_m, dz_m, w_Npm, ea_N, radius_m, sign,
     raise_for_status(status, "pulley tz_and_length", {"Tx_N": tx_N, "span_m": span_m, "dz_m": dz_m,
                                                        "R_m": radius_m})
     return state
+
+
+# ------------------------------------------------------------------------ the inverse: given the unstrained length
+def hanging_length(tx_N, tz_N, length_m, w_Npm, ea_N, radius_m, sign) -> np.ndarray:
+    """Lf with L = R phi(Tx, Tz + w Lf)/(1 + T_E/EA) + Lf for given platform forces (m): a fixed point whose
+    contraction is w dW/dTz_E ~ w R / T_E (<< 1), iterated to round-off."""
+    tx, tz, length, w = (np.asarray(v, float) for v in (tx_N, tz_N, length_m, w_Npm))
+    lf = length
+    for _ in range(6):
+        lf = length - wrap_length(tx, tz + w * lf, radius_m, sign, ea_N)[0]
+    return lf
+
+
+@quiet()
+def forces_status(span_m, dz_m, length_m, w_Npm, ea_N, radius_m, sign,
+                  max_iter: int = 30) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(tx_N, tz_N, hanging_m, status) of the exact catenary over its pulley with unstrained length L counted from
+    the anchor A and B = (span, dz) from A: the straight cable's exit point and wrap as the start, the fixed-anchor
+    catenary's forces on that free chord, then damped Newton on the three closure equations."""
+    shape, arrs = as_float(span_m, dz_m, length_m, w_Npm, ea_N, radius_m, sign)
+    span, dz, length, w, ea, r, s = (np.broadcast_to(v, shape).ravel() for v in arrs)
+    eh, ez, wrap0 = straight_exit(span, dz, r, s)
+    bad_geo = ~np.isfinite(eh) | ~(span - eh > 0)
+    eh, ez, wrap0 = (np.where(bad_geo, 0.0, v) for v in (eh, ez, wrap0))
+    lf = np.maximum(length - r * wrap0, 0.5 * length)
+    tx, tz, status = catenary.forces_status(span - eh, dz - ez, lf, w, ea)
+    status = status.copy()
+    status[(status == OK) & bad_geo & (r > 0)] = EXIT_BEYOND
+    act = np.flatnonzero((status == OK) & (r > 0))
+    conv = status == OK
+    conv[act] = False
+    scale = span + np.abs(dz) + length
+    for _ in range(max_iter):
+        if act.size == 0:
+            break
+        sel = [v[act] for v in (span, dz, length, w, ea, r, s)]
+        c, j = closure_and_jacobian(tx[act], tz[act], lf[act], sel[0], sel[1], sel[2], sel[3], sel[4], sel[5],
+                                    sel[6])
+        done = np.abs(c).max(axis=-1) <= 1e-14 * scale[act]
+        conv[act[done]] = True
+        keep = ~done
+        act, c, j = act[keep], c[keep], j[keep]
+        if act.size == 0:
+            break
+        d = np.linalg.solve(j, c[..., None])[..., 0]
+        # damping: Tx and Lf stay positive
+        alpha = np.minimum(1.0, np.minimum(np.where(d[:, 0] > 0.5 * tx[act], 0.5 * tx[act] / d[:, 0], 1.0),
+                                           np.where(d[:, 2] > 0.5 * lf[act], 0.5 * lf[act] / d[:, 2], 1.0)))
+        tx[act] -= alpha * d[:, 0]
+        tz[act] -= alpha * d[:, 1]
+        lf[act] -= alpha * d[:, 2]
+    status[(status == OK) & ~conv] = NO_CONVERGENCE
+    eh, _, _, _ = exit_point(tx, tz + w * lf, r, s)
+    status[(status == OK) & ~(span - eh > 0)] = EXIT_BEYOND
+    out = []
+    for v in (tx, tz, lf):
+        v = np.where(status == OK, v, np.nan)
+        out.append(v.reshape(shape))
+    return out[0], out[1], out[2], status.reshape(shape)

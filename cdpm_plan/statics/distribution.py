@@ -468,9 +468,13 @@ def _verify(c, d, faces, q, lam, tol=_TOL_N) -> np.ndarray:
         ok[one] &= (cj * resid[one]).sum(-1) >= -tol * np.sqrt((cj * cj).sum(-1))
     if two.any():
         k = rows[two]
-        mat = np.stack([c[k, faces[two, 0]], c[k, faces[two, 1]]], axis=2)      # columns a1, a2
-        mu = np.linalg.solve(mat, resid[two][..., None])[..., 0]
-        ok[two] &= np.all(mu >= -tol, axis=1)
+        a1, a2, r = c[k, faces[two, 0]], c[k, faces[two, 1]], resid[two]
+        # mu1 a1 + mu2 a2 = resid by Cramer's rule: a guessed vertex of two parallel faces is singular (not one)
+        det = a1[:, 0] * a2[:, 1] - a2[:, 0] * a1[:, 1]
+        safe = np.where(det != 0, det, 1.0)
+        mu1 = (r[:, 0] * a2[:, 1] - a2[:, 0] * r[:, 1]) / safe
+        mu2 = (a1[:, 0] * r[:, 1] - r[:, 0] * a1[:, 1]) / safe
+        ok[two] &= (det != 0) & (mu1 >= -tol) & (mu2 >= -tol)
     return ok
 
 

@@ -67,21 +67,32 @@ def _skew(v: np.ndarray) -> np.ndarray:
 
 
 def residual_and_jacobian(robot: Robot, poses: np.ndarray, tx: np.ndarray, tz: np.ndarray, length_m: np.ndarray,
-                          extra_wrench: np.ndarray | None = None):
+                          extra_wrench: np.ndarray | None = None, hanging_m: np.ndarray | None = None):
     """Residuals and derivatives of the forward-statics equations at (poses (N, 6), tx, tz (N, n)).
 
     Returns closure (N, n, 2), balance (N, 6), J (N, n, 2, 2) = d closure/d(tx, tz), G (N, n, 2, 6) =
     d(span, dz)/dp (closure = end - (span, dz)), B (N, 6, n, 2) = d balance/d(tx, tz), Wp (N, 6, 6) =
     d balance/dp at fixed forces. Pose derivatives are with respect to [x, y, z, alpha, beta, gamma].
+    With pulleys (``robot.has_pulleys``) each cable has a third unknown, its free length Lf (``hanging_m``,
+    default: from the forces), and a third equation, its length from the anchor (``pulley.closure_and_jacobian``):
+    closure (N, n, 3), J (N, n, 3, 3), G (N, n, 3, 6) and B (N, 6, n, 3) with a zero third row and column.
     """
     from ..cable import catenary
 
     w = robot.weight_per_length_Npm[None, :]
     ea = robot.stiffness_N[None, :]
     geo = cable_geometry(robot, poses)
-    span, dz = catenary.end_position(tx, tz, length_m, w, ea)
-    jac, _ = catenary.end_position_jacobian(tx, tz, length_m, w, ea)
-    closure = np.stack([span - geo.span_m, dz - geo.dz_m], axis=-1)
+    if robot.has_pulleys:
+        from ..cable import pulley
+
+        r, sg = robot.pulley_radius_m[None, :], robot.pulley_sign[None, :]
+        lf = pulley.hanging_length(tx, tz, length_m, w, ea, r, sg) if hanging_m is None else hanging_m
+        closure, jac = pulley.closure_and_jacobian(tx, tz, lf, geo.span_m, geo.dz_m, length_m, w, ea, r, sg)
+    else:
+        span, dz = catenary.end_position(tx, tz, length_m, w, ea)
+        jac, _ = catenary.end_position_jacobian(tx, tz, length_m, w, ea)
+        closure = np.stack([span - geo.span_m, dz - geo.dz_m], axis=-1)
+    k_f = closure.shape[-1]
     w_req = required_wrench(robot, poses)
     if extra_wrench is not None:
         w_req = w_req + extra_wrench
@@ -96,7 +107,7 @@ def residual_and_jacobian(robot: Robot, poses: np.ndarray, tx: np.ndarray, tz: n
     db_dp[..., 0, 0] = db_dp[..., 1, 1] = db_dp[..., 2, 2] = 1.0
     db_dp[..., 3:] = dr_dth
     h = geo.horizontal
-    g_mat = np.empty((n_s, n, 2, 6))
+    g_mat = np.zeros((n_s, n, k_f, 6))
     g_mat[:, :, 0] = -np.einsum("kni,knij->knj", h, db_dp)
     g_mat[:, :, 1] = db_dp[:, :, 2]
     # forces and their pose derivatives at fixed (tx, tz)
@@ -122,7 +133,7 @@ def residual_and_jacobian(robot: Robot, poses: np.ndarray, tx: np.ndarray, tz: n
         weight[:, 2] = robot.platform.mass_kg * robot.gravity_mps2
         drc = np.swapaxes(np.cross(np.swapaxes(e_mat, 1, 2), r_c[:, None, :]), 1, 2)   # (N, 3, j)
         wp[:, 3:, 3:] += np.einsum("kij,kjp->kip", _skew(weight), drc)
-    b_mat = np.empty((n_s, 6, n, 2))
+    b_mat = np.zeros((n_s, 6, n, k_f))
     b_mat[:, :3, :, 0] = np.swapaxes(h, 1, 2)
     b_mat[:, 3:, :, 0] = np.swapaxes(np.cross(r, h), 1, 2)
     zc = np.zeros_like(r)
@@ -131,6 +142,19 @@ def residual_and_jacobian(robot: Robot, poses: np.ndarray, tx: np.ndarray, tz: n
     b_mat[:, 2, :, 1] = 1.0
     b_mat[:, 3:, :, 1] = np.swapaxes(zc, 1, 2)
     return closure, balance, jac, g_mat, b_mat, wp
+
+
+def _pulley_start(robot: Robot, geo, length: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Forces and free lengths (N, n) of the cables over their pulleys at the start pose (``pulley.forces_status``);
+    raises CableModelError naming the sample and cable that cannot reach its attachment."""
+    from ..cable import pulley
+    from ..cable._common import raise_for_status
+
+    tx, tz, lf, status = pulley.forces_status(geo.span_m, geo.dz_m, length, robot.weight_per_length_Npm[None, :],
+                                              robot.stiffness_N[None, :], robot.pulley_radius_m[None, :],
+                                              robot.pulley_sign[None, :])
+    raise_for_status(status, "pulley forces at the start pose", {"L_m": length, "span_m": geo.span_m})
+    return tx, tz, lf
 
 
 def _reduced(jac, g_mat, b_mat, wp, dof):
@@ -159,20 +183,28 @@ def simulate_equilibrium(robot: Robot, length_m: np.ndarray, start_poses: np.nda
     dof = robot.dof
     w = robot.weight_per_length_Npm[None, :]
     ea = robot.stiffness_N[None, :]
+    pulleys = robot.has_pulleys
+    lf = None
     if tx0_N is None or tz0_N is None:
         geo = cable_geometry(robot, p)
         shape = length.shape
-        tx, tz = catenary.forces(geo.span_m.ravel(), geo.dz_m.ravel(), length.ravel(),
-                                 np.broadcast_to(w, shape).ravel(), np.broadcast_to(ea, shape).ravel())
-        tx, tz = tx.reshape(shape), tz.reshape(shape)
+        if pulleys:
+            tx, tz, lf = _pulley_start(robot, geo, length)
+        else:
+            tx, tz = catenary.forces(geo.span_m.ravel(), geo.dz_m.ravel(), length.ravel(),
+                                     np.broadcast_to(w, shape).ravel(), np.broadcast_to(ea, shape).ravel())
+            tx, tz = tx.reshape(shape), tz.reshape(shape)
     else:
         tx = np.array(tx0_N, float)
         tz = np.array(tz0_N, float)
+    if pulleys and lf is None:
+        from ..cable import pulley
+        lf = pulley.hanging_length(tx, tz, length, w, ea, robot.pulley_radius_m[None, :], robot.pulley_sign[None, :])
     n_s = p.shape[0]
     converged = np.zeros(n_s, dtype=bool)
     it = 0
     for it in range(1, max_iterations + 1):
-        closure, balance, jac, g_mat, b_mat, wp = residual_and_jacobian(robot, p, tx, tz, length, extra_wrench)
+        closure, balance, jac, g_mat, b_mat, wp = residual_and_jacobian(robot, p, tx, tz, length, extra_wrench, lf)
         c_err = np.abs(closure).max(axis=(1, 2))
         b_err = np.abs(balance[:, :dof]).max(axis=1)
         converged = (c_err <= CLOSURE_TOL_M) & (b_err <= BALANCE_TOL_N)
@@ -186,11 +218,16 @@ def simulate_equilibrium(robot: Robot, length_m: np.ndarray, start_poses: np.nda
         lim = np.r_[np.full(3, MAX_POSE_STEP[0]), np.full(3, MAX_POSE_STEP[1])][:dof]
         alpha = np.minimum(1.0, (lim / np.maximum(np.abs(dp), 1e-300)).min(axis=1))
         shrink = np.where(df[..., 0] < -0.5 * tx, -0.5 * tx / np.minimum(df[..., 0], -1e-300), 1.0).min(axis=1)
+        if pulleys:           # the free lengths stay positive too
+            shrink = np.minimum(shrink, np.where(df[..., 2] < -0.5 * lf, -0.5 * lf / np.minimum(df[..., 2], -1e-300),
+                                                 1.0).min(axis=1))
         alpha = np.where(converged, 0.0, np.minimum(alpha, shrink))
+        if pulleys:
+            lf = lf + alpha[:, None] * df[..., 2]
         p[:, :dof] += alpha[:, None] * dp
         tx = tx + alpha[:, None] * df[..., 0]
         tz = tz + alpha[:, None] * df[..., 1]
-    closure, balance, jac, g_mat, b_mat, wp = residual_and_jacobian(robot, p, tx, tz, length, extra_wrench)
+    closure, balance, jac, g_mat, b_mat, wp = residual_and_jacobian(robot, p, tx, tz, length, extra_wrench, lf)
     _, red = _reduced(jac, g_mat, b_mat, wp, dof)
     t = np.zeros((n_s, dof, dof))
     t[:, :3, :3] = np.eye(3)

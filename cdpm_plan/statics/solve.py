@@ -71,6 +71,8 @@ class StaticsResult:
                                (round-off for ``exact``; the model's own error otherwise)
     lam, faces                 null-space coordinates of the last distribution solve (before the final Newton
                                polish steps, which move t_x by ~1e-3 N) and the active limits
+    wrap_rad, exit_m           with pulleys: wrap angle (N, n) and exit point E (N, n, 3, world); chord_m is then
+                               |B - E| and tension_anchor_N the tension at E (None without pulleys)
     """
 
     model: str
@@ -88,6 +90,8 @@ class StaticsResult:
     closure_m: np.ndarray
     lam: np.ndarray
     faces: np.ndarray
+    wrap_rad: np.ndarray | None = None
+    exit_m: np.ndarray | None = None
 
 
 def _describe(robot: Robot, poses: np.ndarray, t_s: np.ndarray | None, k: int) -> str:
@@ -122,6 +126,9 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
     dof = robot.dof
     model = get_model(model_name)
     geo = cable_geometry(robot, poses)
+    if robot.has_pulleys:
+        from .pulleys import check_reach
+        check_reach(geo, robot, t_s)
     w_req = wrenches[:, :dof]
     margin = eq54_margin_N if model_name == "paper" else None
     names = robot.cable_names
@@ -156,7 +163,7 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
 
     def advance(tx):
         """The model's tangents at tx, the next structure (exact at tx: its residual is the exact one), limits."""
-        tangent = evaluate_model(model, geo, robot, tx)
+        tangent = evaluate_model(model, geo, robot, tx, t_s=t_s)
         h, offset = structure_matrix(geo, tangent.slope, tangent.intercept_N, dof)
         resid = np.abs(bmv(h, tx) + offset - w_req).max(axis=1)
         lo_t, hi_t = tangent_limits(tangent, robot, margin)
@@ -217,11 +224,17 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
     ea = robot.stiffness_N[None, :]
     span, dz = catenary.end_position(tx, tz, length, w, ea)
     closure = np.maximum(np.abs(span - geo.span_m), np.abs(dz - geo.dz_m)).max(axis=1)
+    chord, t_anchor, extra = geo.chord_m, np.hypot(tx, tz + w * length), {}
+    if tangent.pulley is not None:
+        from .pulleys import pulley_outputs
+        out = pulley_outputs(tangent, geo, robot)
+        chord, t_anchor, closure = out.chord_m, out.tension_anchor_N, out.closure_m
+        extra = {"wrap_rad": out.wrap_rad, "exit_m": out.exit_world_m}
     return StaticsResult(model=model_name, objective=objective, tx_N=tx, tz_N=tz, length_m=length,
-                         chord_m=geo.chord_m, tension_platform_N=np.hypot(tx, tz),
-                         tension_anchor_N=np.hypot(tx, tz + w * length), tx_lo_N=lo_t, tx_hi_N=hi_t,
+                         chord_m=chord, tension_platform_N=np.hypot(tx, tz),
+                         tension_anchor_N=t_anchor, tx_lo_N=lo_t, tx_hi_N=hi_t,
                          iterations=iterations, wrench_residual=resid, closure_m=closure, lam=dist.lam,
-                         faces=faces)
+                         faces=faces, **extra)
 
 
 def _newton_step(h: np.ndarray, offset: np.ndarray, w_req: np.ndarray, tx: np.ndarray, faces: np.ndarray,

@@ -45,10 +45,17 @@ class Tangent:
     slope: np.ndarray
     intercept_N: np.ndarray
     dlength_dtx: np.ndarray
+    pulley: object | None = None      # cable.pulley.PulleyState when the robot has pulleys (exit points, wraps)
 
 
-def evaluate_model(model, geometry: CableGeometry, robot: Robot, tx_N: np.ndarray) -> Tangent:
-    """Model relation of every cable at tx_N (N, n) and its tangent line."""
+def evaluate_model(model, geometry: CableGeometry, robot: Robot, tx_N: np.ndarray,
+                   t_s: np.ndarray | None = None) -> Tangent:
+    """Model relation of every cable at tx_N (N, n) and its tangent line (over its pulley where it has one;
+    t_s (N,) only names the time of a sample whose pulley geometry is infeasible)."""
+    if robot.has_pulleys:
+        from .pulleys import pulley_tangent
+
+        return pulley_tangent(model, geometry, robot, tx_N, t_s)
     st = model.tz_and_length(tx_N, geometry.span_m, geometry.dz_m, robot.weight_per_length_Npm[None, :],
                              robot.stiffness_N[None, :])
     tz = np.asarray(st.tz_N, float)
@@ -59,7 +66,12 @@ def evaluate_model(model, geometry: CableGeometry, robot: Robot, tx_N: np.ndarra
 
 def first_order_tangent(geometry: CableGeometry, robot: Robot, elastic: bool = False) -> Tangent:
     """The shallow-cable relation Tz = tan(beta) Tx - w D / 2 with L = D (Eq. 28-30): a start needing no model.
-    elastic: with the first-order elastic stretch L = D (1 - T / EA) (a start closer to the exact catenary)."""
+    elastic: with the first-order elastic stretch L = D (1 - T / EA) (a start closer to the exact catenary).
+    With pulleys: on the free chord from the straight cable's exit point (the tangent from B to the wheel)."""
+    if robot.has_pulleys:
+        from .pulleys import free_chord_geometry
+
+        geometry = free_chord_geometry(geometry, robot)
     span = np.where(geometry.span_m > 0, geometry.span_m, 1e-12)
     w = robot.weight_per_length_Npm[None, :]
     chord = geometry.chord_m
@@ -110,8 +122,12 @@ def tangent_limits(tangent: Tangent, robot: Robot, eq54_margin_N: float | None =
     w = robot.weight_per_length_Npm[None, :]
     tmin, tmax = robot.tension_min_N[None, :], robot.tension_max_N[None, :]
     a, b = tangent.slope, tangent.intercept_N
-    ends = ((a, b), (a + w * tangent.dlength_dtx,
-                     b + w * (tangent.length_m - tangent.dlength_dtx * tangent.tx_N)))
+    if tangent.pulley is not None:          # the anchor end is the exit point: T_E = |(Tx, Tz_E)|
+        a_e = tangent.pulley.dtz_exit_dtx
+        ends = ((a, b), (a_e, tangent.pulley.tz_exit_N - a_e * tangent.tx_N))
+    else:
+        ends = ((a, b), (a + w * tangent.dlength_dtx,
+                         b + w * (tangent.length_m - tangent.dlength_dtx * tangent.tx_N)))
     lo = np.full(a.shape, TX_FLOOR_N)
     hi = np.full(a.shape, np.inf)
     for alpha, beta in ends:

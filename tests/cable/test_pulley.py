@@ -160,3 +160,18 @@ def test_exit_beyond_the_attachment_is_a_status_and_a_named_error():
     with pytest.raises(CableModelError, match="sample 0, cable 1: the pulley's exit point") as err:
         pulley.tz_and_length(catenary, 100.0, np.array([[2.0, 0.01]]), -0.5, W, EA, R, 1.0)
     assert err.value.where["cable"] == 1
+
+
+def test_forces_from_the_length_invert_tz_and_length():
+    got = pulley.tz_and_length(catenary, TX, SPAN, DZ, W, EA, R, SIGN)
+    tx, tz, lf, status = pulley.forces_status(SPAN, DZ, got.state.length_m, W, EA, R, SIGN)
+    assert np.all(status == 0)
+    np.testing.assert_allclose(tx, TX, rtol=1e-9)
+    np.testing.assert_allclose(tz, got.state.tz_N, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(lf, got.hanging_m, rtol=1e-12)
+    np.testing.assert_allclose(pulley.hanging_length(tx, tz, got.state.length_m, W, EA, R, SIGN), lf, rtol=1e-14)
+    # R = 0: the fixed-anchor inverse
+    tx0, tz0, lf0, st0 = pulley.forces_status(SPAN, DZ, got.state.length_m, W, EA, 0.0, SIGN)
+    ref = catenary.forces(SPAN, DZ, got.state.length_m, W, EA)
+    np.testing.assert_array_equal(tx0, ref[0])
+    np.testing.assert_array_equal(lf0, got.state.length_m)
