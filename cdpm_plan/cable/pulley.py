@@ -21,7 +21,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..conventions import STANDARD_GRAVITY
 from . import catenary
 from ._common import (BAD_SPAN, BAD_STIFFNESS, BAD_TX, BAD_WEIGHT, EXIT_BEYOND, NAN_INPUT, NO_CONVERGENCE, OK,
                       SLACK, VERTICAL, CableState, as_float, quiet, raise_for_status, sinhc, status_from)
@@ -166,11 +165,11 @@ def is_exact(model) -> bool:
 
 @quiet()
 def tz_and_length_status(model, tx_N, span_m, dz_m, w_Npm, ea_N, radius_m, sign,
-                         gravity_mps2: float = STANDARD_GRAVITY) -> tuple[PulleyState, np.ndarray]:
+                         gravity_mps2: float | None = None) -> tuple[PulleyState, np.ndarray]:
     """A cable over its pulley at a fixed end position B = (span, dz) from the anchor A, as a function of Tx.
 
     model: a cable model of ``cdpm_plan.cable`` (the exact catenary, or an affine one: its own shape E -> B);
-    sign: +1 inlet below, -1 inlet above; gravity_mps2: the paper model's g.
+    sign: +1 inlet below, -1 inlet above; gravity_mps2: the paper model's g (default: the model's own).
     Returns (PulleyState, status int8); NaN where status != 0 (the model's statuses, NO_CONVERGENCE, or
     EXIT_BEYOND when E would lie beyond B)."""
     shape, (tx, span, dz, w, ea, r, s) = as_float(tx_N, span_m, dz_m, w_Npm, ea_N, radius_m, sign)
@@ -310,13 +309,13 @@ def _exact(tx, span, dz, w, ea, r, s):
 
 
 # ------------------------------------------------------------------- affine models: their own straight chord E-B
-def _affine_form(model, gravity_mps2: float):
-    """The ``_affine.Form`` of an affine model (the paper model's k_p/g^2 with the robot's g)."""
-    from . import paper
-
-    form = getattr(model, "form", None) or getattr(model, "FORM", None)
-    if form is None and "paper" in (getattr(model, "name", None), getattr(model, "NAME", None)):
-        form = paper._form(gravity_mps2)
+def _affine_form(model, gravity_mps2: float | None):
+    """The ``_affine.Form`` of an affine model (object or module), with gravity_mps2 bound when given (the paper
+    model's k_p/g^2)."""
+    obj = getattr(model, "MODEL", model)          # a model module: its registered object
+    if gravity_mps2 is not None and hasattr(obj, "with_gravity"):
+        obj = obj.with_gravity(gravity_mps2)
+    form = getattr(obj, "form", None)
     if form is None:
         raise TypeError(f"no pulley form for cable model {model!r}")
     return form
@@ -388,7 +387,7 @@ def _affine_pulley(form, tx, span, dz, w, ea, r, s):
 
 
 def tz_and_length(model, tx_N, span_m, dz_m, w_Npm, ea_N, radius_m, sign,
-                  gravity_mps2: float = STANDARD_GRAVITY) -> PulleyState:
+                  gravity_mps2: float | None = None) -> PulleyState:
     """Like ``tz_and_length_status`` but raises CableModelError naming the first failing sample and cable."""
     state, status = tz_and_length_status(model, tx_N, span_m, dz_m, w_Npm, ea_N, radius_m, sign, gravity_mps2)
     raise_for_status(status, "pulley tz_and_length", {"Tx_N": tx_N, "span_m": span_m, "dz_m": dz_m,

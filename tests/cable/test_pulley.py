@@ -8,7 +8,7 @@ import pytest
 
 from cdpm_plan.cable import catenary, paper, parabolic, pulley, straight
 
-from .conftest import EXPERIMENT, G, integrate_cable
+from helpers.cable_refs import EXPERIMENT, G, integrate_cable
 
 pytestmark = pytest.mark.filterwarnings("error")
 

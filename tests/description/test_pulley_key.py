@@ -2,16 +2,16 @@
 from __future__ import annotations
 
 import copy
-from pathlib import Path
 
 import numpy as np
 import pytest
+
+from helpers.paths import ROOT
 
 from cdpm_plan.description import robot_from_document
 from cdpm_plan.description.load import read_yaml
 from cdpm_plan.errors import RobotFileError
 
-ROOT = Path(__file__).resolve().parents[2]
 ROBOT = read_yaml(ROOT / "robots" / "cogiro_sim.yaml")[0]
 
 

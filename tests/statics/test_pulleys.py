@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import copy
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
+
+from helpers.paths import ROOT
 
 from cdpm_plan.description import load_robot, robot_from_document
 from cdpm_plan.description.load import read_yaml
@@ -19,7 +20,6 @@ from cdpm_plan.statics.simulate import _reduced, residual_and_jacobian, simulate
 from cdpm_plan.statics.solve import solve_statics
 from cdpm_plan.statics.wrench import required_wrench
 
-ROOT = Path(__file__).resolve().parents[2]
 PULLEYS = load_robot(ROOT / "robots" / "paper_prototype_pulleys.yaml")
 FIXED = load_robot(ROOT / "robots" / "paper_prototype.yaml")
 POSES = np.array([[0.0, 0.0, 1.5, 0, 0, 0], [0.22, -0.45, 1.43, 0, 0, 0], [-0.13, 1.42, 0.68, 0, 0, 0],
