@@ -101,14 +101,20 @@ class Plan:
 def winch_setpoints(robot: Robot, length_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Drum angle (rad) and encoder counts (int64) for unstrained lengths (N, n).
 
-    The drum angle is L / r (0 rad at zero paid-out length); counts = round(angle / 2 pi * counts_per_rev * gear).
+    The winch is commanded L_cmd = L - length_offset (the robot file's per-cable offset, 0 by default); the drum
+    angle is L_cmd / r (0 rad at zero commanded length); counts = round(angle / 2 pi * counts_per_rev * gear).
     Cables without a winch get NaN and 0.
     """
-    length_m = np.asarray(length_m, dtype=float)
-    rad = np.full(length_m.shape, np.nan)
-    counts = np.zeros(length_m.shape, dtype=np.int64)
+    length_cmd = commanded_length(robot, length_m)
+    rad = np.full(length_cmd.shape, np.nan)
+    counts = np.zeros(length_cmd.shape, dtype=np.int64)
     for i, c in enumerate(robot.cables):
         if c.winch is not None:
-            rad[:, i] = length_m[:, i] / c.winch.drum_radius_m
-            counts[:, i] = np.rint(length_m[:, i] * c.winch.counts_per_metre()).astype(np.int64)
+            rad[:, i] = length_cmd[:, i] / c.winch.drum_radius_m
+            counts[:, i] = np.rint(length_cmd[:, i] * c.winch.counts_per_metre()).astype(np.int64)
     return rad, counts
+
+
+def commanded_length(robot: Robot, length_m: np.ndarray) -> np.ndarray:
+    """The length the winches are commanded, L_cmd = L - length_offset (N, n), m, for unstrained lengths L."""
+    return np.asarray(length_m, dtype=float) - robot.length_offset_m[None, :]

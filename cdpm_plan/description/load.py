@@ -379,7 +379,7 @@ def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc]) -> list[Cab
     ok_all = True
     for i, node in enumerate(items):
         key = f"cables[{i}]"
-        if c.mapping(node, key, {"name", "anchor", "attachment", "winch", *_CABLE_PROPS},
+        if c.mapping(node, key, {"name", "anchor", "attachment", "winch", "length_offset", *_CABLE_PROPS},
                      {"name", "anchor", "attachment"}) is _MISSING:
             ok_all = False
             continue
@@ -390,6 +390,7 @@ def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc]) -> list[Cab
             names.add(name)
         anchor = c.vector(node, key, "anchor", 3)
         attach = c.vector(node, key, "attachment", 3)
+        offset = c.number(node, key, "length_offset", default=0.0, unit=" m")
         props = _cable_props(c, node, key, defaults)
         for prop in _CABLE_PROPS:
             if prop not in props:
@@ -400,14 +401,14 @@ def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc]) -> list[Cab
         winch = None
         if "winch" in node:
             winch = _winch(c, node["winch"], f"{key}.winch", plc_names, axes)
-        values = [name, anchor, attach, winch, *(props.get(p, _MISSING) for p in _CABLE_PROPS)]
+        values = [name, anchor, attach, winch, offset, *(props.get(p, _MISSING) for p in _CABLE_PROPS)]
         if not _ok(*values):
             ok_all = False
             continue
         out.append(Cable(name=name, anchor_m=anchor, attachment_m=attach,
                          linear_density_kgpm=props["linear_density"], youngs_modulus_Pa=props["youngs_modulus"],
                          area_m2=props["area"], tension_min_N=props["tension_min"],
-                         tension_max_N=props["tension_max"], winch=winch))
+                         tension_max_N=props["tension_max"], winch=winch, length_offset_m=offset))
     if not items:
         c.bad("cables", "is empty")
     return out if ok_all else _MISSING

@@ -59,6 +59,7 @@ class Cable:
     tension_min_N: float
     tension_max_N: float
     winch: Winch | None = None
+    length_offset_m: float = 0.0  # true unstrained length = commanded length + offset (encoder zero, m)
 
     @property
     def stiffness_N(self) -> float:
@@ -126,6 +127,11 @@ class Robot:
     def stiffness_N(self) -> np.ndarray:
         """EA_i, (n_cables,), N."""
         return _frozen([c.stiffness_N for c in self.cables])
+
+    @cached_property
+    def length_offset_m(self) -> np.ndarray:
+        """Per-cable length offsets (n_cables,), m: L_true = L_cmd + offset."""
+        return _frozen([c.length_offset_m for c in self.cables])
 
     @cached_property
     def tension_min_N(self) -> np.ndarray:

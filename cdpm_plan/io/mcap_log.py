@@ -18,7 +18,7 @@ import numpy as np
 from ..errors import InputError
 from ..description.robot import Robot
 from ..description.trajectory import TrajectorySpec
-from ..result import InputFile, Plan, PlanOptions
+from ..result import InputFile, Plan, PlanOptions, winch_setpoints
 
 PLATFORM_SCHEMA = {
     "title": "cdpm.PlatformSample",
@@ -362,10 +362,7 @@ def read_plan_mcap(path: str | Path) -> Plan:
         raise InputError(f"{path}: corrupt message ({err})") from err
     if not np.array_equal(t_plat[order_p], t_cab[order_c]):
         raise InputError(f"{path}: the platform and cable messages have different time bases")
-    rad = np.full(length.shape, np.nan)
-    for i, cable in enumerate(robot.cables):
-        if cable.winch is not None:
-            rad[:, i] = length[:, i] / cable.winch.drum_radius_m
+    rad = winch_setpoints(robot, length)[0]
     return Plan(robot=robot, trajectory=head.trajectory, options=head.options, t_s=t_plat[order_p], pose=pose,
                 vel=vel, acc=np.full((n_s, 6), np.nan), length_m=length, winch_rad=rad, err_mm=err_mm,
                 waypoint_times_s=head.waypoint_times_s, inputs=head.inputs, versions=head.versions,

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..description.robot import Plc, Robot
 from ..errors import InputError
-from ..result import Plan
+from ..result import Plan, commanded_length
 from .setpoints import Setpoints
 
 DEFAULT_BUFFER_S = 0.25     # StreamOptions.lookahead_s: a dedicated PC on a wired or good wireless link
@@ -54,7 +54,8 @@ def robot_for_plan(plan: Plan, robot_path: str | None = None) -> Robot:
 
 
 def setpoints_from_plan(plan: Plan, robot: Robot) -> Setpoints:
-    """The plan's setpoints for ``robot`` (robot_for_plan's): unstrained lengths, the plan's encoder counts and the
+    """The plan's setpoints for ``robot`` (robot_for_plan's): commanded lengths (L - length_offset, what the winches
+    realise), the plan's encoder counts (computed from them) and the
     anchor tensions (the load cells' expectation and the feed-forward), on the plan's time base.
 
     InputError if ``robot`` is not physically the plan's robot or the plan's time base is not uniform.
@@ -64,7 +65,8 @@ def setpoints_from_plan(plan: Plan, robot: Robot) -> Setpoints:
     if plan.n_samples < 2:
         raise InputError(f"plan has {plan.n_samples} samples: nothing to execute")
     rate = plan.options.rate_hz or plan.trajectory.rate_hz
-    return Setpoints(rate_hz=float(rate), t_s=plan.t_s, cable_names=robot.cable_names, length_m=plan.length_m,
+    return Setpoints(rate_hz=float(rate), t_s=plan.t_s, cable_names=robot.cable_names,
+                     length_m=commanded_length(plan.robot, plan.length_m),
                      tension_N=plan.tension_anchor_N, counts=plan.winch_counts, robot_sha256=robot.sha256)
 
 
