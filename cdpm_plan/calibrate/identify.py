@@ -3,7 +3,8 @@
 The Jacobian J (M, k) is that of the sigma-weighted residuals with respect to theta, the parameters in units of a
 plausible deviation (parameters.SCALES). (J^T J)^-1 is then the covariance of theta under the stated measurement
 noise, and a parameter is *identified* when its standard error is at most ``max_relative_se`` of its scale
-(default 0.3: 3 mm for an anchor or an offset, 3 % for a density or an EA). Selection:
+(default 0.5: 5 mm for an anchor or an offset, 5 % for a density or an EA; holding a parameter that the
+data do determine, if only roughly, biases the others by its whole deviation). Selection:
 
 1. rank: QR with column pivoting orders the columns by how much each adds to the ones before it; columns whose
    pivot |R_jj| falls below max(1 / max_relative_se, rcond |R_11|) are held (numerically or statistically
@@ -21,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-MAX_RELATIVE_SE = 0.3
+MAX_RELATIVE_SE = 0.5
 RCOND = 1e-10
 COMBINATION_MIN_WEIGHT = 0.25   # components of a singular vector shown in a combination
 
@@ -63,7 +64,7 @@ def identify(jac: np.ndarray, names: tuple[str, ...], max_relative_se: float = M
     rank = int(np.sum(d >= max(limit, RCOND * (d[0] if d.size else 0.0))))
     free = np.zeros(k, dtype=bool)
     free[piv[:rank]] = True
-    held = [(names[j], "redundant: the data cannot separate it from the parameters fitted before it")
+    held = [(names[j], "redundant: not separable from the parameters before it")
             for j in piv[rank:]]
     while free.any():
         idx = np.flatnonzero(free)

@@ -48,6 +48,8 @@ ROBOT_CASES = [
     ("cables", [], "cables is empty"),
     ("frame", "big", "frame must be a mapping"),
     ("gravity", 0, "gravity = 0 m/s^2 must be positive"),
+    ("cables.2.length_offset", "long", "cables[2].length_offset must be a number"),
+    ("cables.2.length_offset", float("inf"), "cables[2].length_offset = inf is not finite"),
 ]
 
 
