@@ -16,8 +16,9 @@ import yaml
 
 from ..conventions import STANDARD_GRAVITY
 from ..errors import InputError, RobotFileError, TrajectoryFileError, ValidationError
+from ..registry import GENERATORS
 from .robot import Cable, Platform, Plc, Robot, Winch
-from .trajectory import GENERATORS, Limits, TrajectorySpec, Waypoint
+from .trajectory import Limits, TrajectorySpec, Waypoint
 
 _MISSING = object()
 
@@ -472,8 +473,6 @@ def _winch(c: _Checker, node: Any, key: str, plc_names: set[str], axes: set) -> 
 _TRAJ_KEYS = {"name", "description", "generator", "rate", "start", "limits", "waypoints", "stop_at_waypoints"}
 _LIMIT_KEYS = {"velocity", "acceleration", "jerk"}
 _WAYPOINT_KEYS = {"pose", "duration", "dwell"}
-_NEEDS: dict[str, tuple[str, ...]] = {"ruckig": ("velocity", "acceleration", "jerk"),
-                                      "toppra": ("velocity", "acceleration")}
 
 
 def load_trajectory(path: str | Path) -> TrajectorySpec:
@@ -493,7 +492,7 @@ def trajectory_from_document(doc: Any, path: str = "<trajectory>", sha256: str =
     name = c.string(doc, "", "name")
     if "description" in doc and not isinstance(doc["description"], str):
         c.bad("description", "must be a string")
-    gen = c.string(doc, "", "generator", choices=GENERATORS)
+    gen = c.string(doc, "", "generator", choices=GENERATORS.names())
     rate = c.number(doc, "", "rate", positive=True, unit=" Hz")
     start = c.vector(doc, "", "start", 6)
     stop = c.boolean(doc, "", "stop_at_waypoints", default=True)
@@ -503,11 +502,10 @@ def trajectory_from_document(doc: Any, path: str = "<trajectory>", sha256: str =
         for k in ("velocity", "acceleration", "jerk"):
             lim[k] = c.vector(doc["limits"], "limits", k, 6, positive=True, default=None)
     limits = Limits(**{k: (None if v is _MISSING else v) for k, v in lim.items()})
-    if gen in _NEEDS:
-        for k in _NEEDS[gen]:
-            given = isinstance(doc.get("limits"), dict) and k in doc["limits"]
-            if not given:
-                c.bad(f"limits.{k}", f"is missing: generator '{gen}' needs {', '.join(_NEEDS[gen])} limits")
+    generator = GENERATORS.get(gen) if gen in GENERATORS else None    # its own rules: the limits it needs ...
+    given = [k for k in _LIMIT_KEYS if isinstance(doc.get("limits"), dict) and k in doc["limits"]]
+    for key, what in generator.limit_problems(given) if generator else ():
+        c.bad(key, what)
 
     waypoints: list[Waypoint] = []
     items = c.items(doc, "", "waypoints")
@@ -525,8 +523,8 @@ def trajectory_from_document(doc: Any, path: str = "<trajectory>", sha256: str =
         if _ok(pose, prev) and prev is not None and np.allclose(pose, prev, rtol=0, atol=1e-12):
             before = "the start pose" if i == 0 else f"waypoints[{i - 1}]"
             c.bad(f"{key}.pose", f"is identical to {before}: a segment needs distinct poses (use dwell to hold)")
-        if gen == "quintic" and dur is None and _ok(dur) and not (lim.get("velocity") and lim.get("acceleration")):
-            c.bad(f"{key}.duration", "is missing and there are no velocity and acceleration limits to derive it")
+        for k, what in generator.waypoint_problems(i, dur, given) if generator and _ok(dur) else ():
+            c.bad(k, what)                                              # ... and what it needs of a waypoint
         if _ok(pose, dur, dwell):
             waypoints.append(Waypoint(pose=pose, duration_s=dur, dwell_s=dwell))
         prev = pose

@@ -5,7 +5,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-GENERATORS = ("quintic", "ruckig", "toppra")
 
 
 @dataclass(frozen=True)

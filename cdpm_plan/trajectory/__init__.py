@@ -1,7 +1,8 @@
 """Trajectory generators: from a TrajectorySpec to a platform trajectory sampled at a fixed rate.
 
-``generate(spec, robot, structure_fn, rate_hz) -> Samples``. ruckig and toppra are imported only by the generator
-that needs them.
+``generate(spec, robot, structure_fn, rate_hz) -> Samples`` runs the generator registered under the spec's name
+(``cdpm_plan.registry.GENERATORS``, filled by ``generators.py``). ruckig and toppra are imported only by the
+generator that needs them.
 """
 from __future__ import annotations
 
@@ -11,7 +12,8 @@ import numpy as np
 
 from ..description.robot import Robot
 from ..description.trajectory import TrajectorySpec
-from ..errors import InputError
+from ..errors import InputError, TrajectoryFileError
+from ..registry import GENERATORS
 from .samples import Samples
 
 StructureFn = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
@@ -32,14 +34,7 @@ def generate(spec: TrajectorySpec, robot: Robot | None = None, structure_fn: Str
     rate = spec.rate_hz if rate_hz is None else float(rate_hz)
     if not (np.isfinite(rate) and rate > 0):
         raise InputError(f"rate = {rate:g} Hz must be positive")
-    if spec.generator == "quintic":
-        from .quintic import generate_quintic
-        return generate_quintic(spec, rate)
-    if spec.generator == "ruckig":
-        from .jerk_limited import generate_ruckig
-        return generate_ruckig(spec, rate)
-    if spec.generator == "toppra":
-        from .time_optimal import generate_toppra
-        return generate_toppra(spec, rate, robot=robot, structure_fn=structure_fn)
-    raise InputError(f"{spec.source or spec.name}: generator = '{spec.generator}' is not one of quintic, ruckig, "
-                     f"toppra")
+    if spec.generator not in GENERATORS:
+        raise TrajectoryFileError(f"{spec.source or spec.name}: generator = '{spec.generator}' is not one of "
+                                  f"{', '.join(GENERATORS.names())}", key="generator")
+    return GENERATORS.get(spec.generator).generate(spec, rate, robot=robot, structure_fn=structure_fn)

@@ -1,4 +1,5 @@
-"""Checks of a TrajectorySpec shared by the generators (they repeat the loader's, for specs built in code)."""
+"""Checks of a TrajectorySpec shared by the generators (the loader's, repeated for specs built in code); which limits
+a generator needs is declared by the generator (``generators.py``)."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,8 +7,8 @@ import numpy as np
 from ..conventions import POSE_AXES
 from ..description.trajectory import TrajectorySpec
 from ..errors import TrajectoryFileError
+from ..registry import GENERATORS
 
-_NEEDS = {"quintic": (), "ruckig": ("velocity", "acceleration", "jerk"), "toppra": ("velocity", "acceleration")}
 # Two poses closer than this on every axis are the same pose (m or rad).
 SAME_POSE = 1e-12
 
@@ -16,15 +17,19 @@ def where(spec: TrajectorySpec) -> str:
     return spec.source or spec.name or "<trajectory>"
 
 
-def limit_arrays(spec: TrajectorySpec, generator: str) -> dict[str, np.ndarray]:
-    """The limits a generator uses, as (6,) arrays; raises TrajectoryFileError if one is missing or not positive."""
+def limit_arrays(spec: TrajectorySpec, generator) -> dict[str, np.ndarray]:
+    """The limits given in spec, as (6,) arrays; raises TrajectoryFileError if one that the generator (a registered
+    name or a generator object) needs is missing, or one is not positive."""
+    gen = GENERATORS.get(generator) if isinstance(generator, str) else generator
+    kinds = ("velocity", "acceleration", "jerk")
+    missing = dict(gen.limit_problems([k for k in kinds if getattr(spec.limits, k) is not None]))
     out: dict[str, np.ndarray] = {}
-    for kind in ("velocity", "acceleration", "jerk"):
+    for kind in kinds:
         values = getattr(spec.limits, kind)
         if values is None:
-            if kind in _NEEDS[generator]:
-                raise TrajectoryFileError(f"{where(spec)}: limits.{kind} is missing: generator '{generator}' needs "
-                                          f"{', '.join(_NEEDS[generator])} limits")
+            key = f"limits.{kind}"
+            if key in missing:
+                raise TrajectoryFileError(f"{where(spec)}: {key} {missing[key]}", key=key)
             continue
         arr = np.asarray(values, dtype=float)
         if arr.shape != (6,):

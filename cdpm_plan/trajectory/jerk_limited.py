@@ -21,8 +21,9 @@ import numpy as np
 
 from ..conventions import POSE_AXES
 from ..description.trajectory import TrajectorySpec
+from ..registry import GENERATORS
 from ..errors import InfeasiblePlanError, TrajectoryFileError
-from .checks import check_poses, limit_arrays, where
+from .checks import where
 from .samples import Samples, build_samples, steps
 
 _MAX_RETIME = 6
@@ -79,8 +80,7 @@ def pass_through_velocities(poses: np.ndarray, rest_durations_s: np.ndarray, lim
 def generate_ruckig(spec: TrajectorySpec, rate_hz: float) -> Samples:
     """Sample the ruckig trajectory of spec at rate_hz (see the module docstring)."""
     rk = _ruckig()
-    poses = check_poses(spec)
-    limits = limit_arrays(spec, "ruckig")
+    poses, limits = GENERATORS.get("ruckig").validate(spec)
     n_wp = len(spec.waypoints)
     otg = rk.Ruckig(6)
     zero = np.zeros(6)

@@ -15,8 +15,9 @@ import numpy as np
 
 from ..conventions import POSE_AXES
 from ..description.trajectory import TrajectorySpec
+from ..registry import GENERATORS
 from ..errors import TrajectoryFileError
-from .checks import check_poses, limit_arrays, where
+from .checks import where
 from .samples import Samples, build_samples, steps
 
 PEAK_VELOCITY = 15.0 / 8.0               # v_peak T / d
@@ -46,16 +47,12 @@ def minimum_durations(delta: np.ndarray, limits: dict[str, np.ndarray]) -> tuple
 
 def generate_quintic(spec: TrajectorySpec, rate_hz: float) -> Samples:
     """Sample the quintic trajectory of spec at rate_hz (see the module docstring)."""
-    poses = check_poses(spec)
-    limits = limit_arrays(spec, "quintic")
+    poses, limits = GENERATORS.get("quintic").validate(spec)
     delta = np.diff(poses, axis=0)
     t_min, axis, kind = minimum_durations(delta, limits)
     durations = np.empty(len(spec.waypoints))
     for i, w in enumerate(spec.waypoints):
-        if w.duration_s is None:
-            if not {"velocity", "acceleration"} <= limits.keys():
-                raise TrajectoryFileError(f"{where(spec)}: waypoints[{i}].duration is missing and there are no "
-                                          f"velocity and acceleration limits to derive it")
+        if w.duration_s is None:            # validate() made sure the limits to derive it are given
             durations[i] = t_min[i]
         else:
             if w.duration_s < t_min[i] * (1.0 - 1e-9):

@@ -31,9 +31,10 @@ import numpy as np
 from ..conventions import POSE_AXES
 from ..description.robot import Robot
 from ..description.trajectory import TrajectorySpec
+from ..registry import GENERATORS
 from ..errors import InfeasiblePlanError, InputError, TrajectoryFileError
 from ..statics.wrench import required_wrench
-from .checks import check_poses, limit_arrays, where
+from .checks import where
 from .samples import Samples, build_samples, steps
 from .certify import GridTension, cell_margins, grid_tension, structure_at, toppra_rows
 from .tension import straight_structure, time_scale_needed
@@ -79,8 +80,7 @@ def generate_toppra(spec: TrajectorySpec, rate_hz: float, robot: Robot | None = 
     With a robot, the tension limits apply (structure_fn, or straight cables within the robot's tension limits when
     structure_fn is None); without, only the velocity and acceleration limits.
     """
-    poses = check_poses(spec)
-    limits = limit_arrays(spec, "toppra")
+    poses, limits = GENERATORS.get("toppra").validate(spec)
     src = where(spec)
     if structure_fn is not None and robot is None:
         raise InputError(f"{src}: toppra's tension limits need the robot (mass and inertia) besides the structure")

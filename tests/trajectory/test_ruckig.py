@@ -12,6 +12,7 @@ from cdpm_plan.description.trajectory import Limits, TrajectorySpec, Waypoint
 from cdpm_plan.errors import TrajectoryFileError
 from cdpm_plan.trajectory import generate
 from cdpm_plan.trajectory import jerk_limited
+from cdpm_plan.trajectory.checks import limit_arrays
 
 from helpers.trajectory import assert_trajectory_ok
 
@@ -58,7 +59,7 @@ def test_sampling_matches_ruckig_at_time():
         for i in range(len(spec.waypoints)):
             v0 = np.zeros(6) if i == 0 else v_wp[i - 1]
             T = (s.waypoint_index[i] - starts[i]) / s.rate_hz
-            res, tr = jerk_limited._calculate(ruckig, otg, jerk_limited.limit_arrays(spec, "ruckig"),
+            res, tr = jerk_limited._calculate(ruckig, otg, limit_arrays(spec, "ruckig"),
                                               poses[i], v0, poses[i + 1], v_wp[i], T)
             assert res == ruckig.Result.Working and tr.duration == pytest.approx(T, abs=1e-9)
             for k in rng.integers(starts[i], s.waypoint_index[i] + 1, 40):
