@@ -47,8 +47,11 @@ def _parse_faults(specs: tuple[str, ...]) -> dict:
               help="Inject a fault into an emulated PLC: PLC:FIELD=VALUE (emulator.PlcFaults).")
 @click.option("--planned-loadcell", is_flag=True, hidden=True,
               help="Emulated load cells read the planned tensions instead of the truth simulator's.")
+@click.option("--virtual-time", is_flag=True, hidden=True,
+              help="Run the streamer and the emulated rig on virtual time (rig.clock.SteppedClock): timing that "
+                   "does not depend on the machine's load, for tests.")
 def execute(plan_file: str, robot_file: str | None, target: str, log_file: str | None, buffer_s: float | None,
-            watchdog_ms: int, sim_faults: tuple[str, ...], planned_loadcell: bool) -> None:
+            watchdog_ms: int, sim_faults: tuple[str, ...], planned_loadcell: bool, virtual_time: bool) -> None:
     """Stream PLAN.mcap to the winch PLCs (or to an emulated rig) and log planned and measured values.
 
     Exit status 2 for an unusable plan or robot file or a setpoint beyond a winch's limits (nothing moved),
@@ -68,10 +71,10 @@ def execute(plan_file: str, robot_file: str | None, target: str, log_file: str |
         defaults = StreamOptions()
         lookahead = fromplan.choose_buffer_s(sp.rate_hz, defaults.cycle_s, buffer_s)
         options = dataclasses.replace(defaults, lookahead_s=lookahead, watchdog_ms=watchdog_ms,
-                                      plc_timeout_s=max(defaults.plc_timeout_s, watchdog_ms * 1e-3))
+                                      plc_timeout_s=watchdog_ms * 1e-3)
         faults = _parse_faults(sim_faults)
-        if faults and target != "sim":
-            raise InputError("--sim-fault needs --target sim: faults are injected into the emulated PLCs")
+        if (faults or virtual_time) and target != "sim":
+            raise InputError("--sim-fault and --virtual-time need --target sim: they act on the emulated PLCs")
         sim = SimOptions(ring_slots=fromplan.ring_slots_for(lookahead, sp.rate_hz), faults=faults)
         if target == "sim" and not planned_loadcell:
             from ..rig.loadcell import TruthLoadCell
@@ -79,7 +82,10 @@ def execute(plan_file: str, robot_file: str | None, target: str, log_file: str |
             sim = dataclasses.replace(sim, loadcell=TruthLoadCell(robot, plan.pose, plan.length_m,
                                                                   noise_N=sim.noise_N, seed=sim.seed))
         try:
-            res = run_execute(robot, sp, target, log_path, options=options, sim=sim)
+            from ..rig.clock import SteppedClock
+
+            clock = SteppedClock() if virtual_time else None
+            res = run_execute(robot, sp, target, log_path, options=options, sim=sim, clock=clock)
         except RigError as err:
             text = str(err)
             raise RigError(text if str(log_path) in text else f"{text}; log {log_path}") from None

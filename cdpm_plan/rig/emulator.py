@@ -20,6 +20,7 @@ from snap7.type import SrvArea
 from ..description.robot import Plc, Robot
 from ..errors import RigError
 from . import protocol as p
+from .clock import Clock, RealClock
 from .setpoints import counts_per_metre
 from .transports import S7Settings
 
@@ -166,7 +167,8 @@ class EmulatedRig:
 
     def __init__(self, robot: Robot, loadcell: LoadCell, initial_length_m: np.ndarray, *, ring_slots: int = 512,
                  tick_s: float = 0.002, tau_s: float = 0.02, faults: dict[str, PlcFaults] | None = None,
-                 ports: dict[str, int] | None = None, program: PlcProgramOptions = PlcProgramOptions()) -> None:
+                 ports: dict[str, int] | None = None, program: PlcProgramOptions = PlcProgramOptions(),
+                 clock: Clock | None = None) -> None:
         if not robot.plcs:
             raise RigError(f"{robot.source or robot.name}: no plcs: the rig needs at least one PLC")
         cpm = counts_per_metre(robot)
@@ -180,7 +182,8 @@ class EmulatedRig:
         self._cpm = cpm
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._t_origin = time.monotonic()
+        self._clock = clock or RealClock()
+        self._t_origin = self._clock.now()
         self._error: BaseException | None = None
         initial = np.rint(np.asarray(initial_length_m, float) * cpm)
         self._programs: list[_PlcProgram] = []
@@ -316,15 +319,22 @@ class EmulatedRig:
         return load_N
 
     def _run(self) -> None:
-        last = time.monotonic()
+        clock = self._clock
         try:
-            while not self._stop.wait(self._tick_s):
-                now = time.monotonic()
-                dt, last = now - last, now
-                tension = self._loads()
-                for prog in self._programs:
-                    if len(prog.db) >= p.HEADER_SIZE and len(prog.db) >= prog.layout.db_size:
-                        self._scan(prog, now, dt, self._loads_for(prog, tension))
+            with clock.participant():
+                last = next_t = clock.now()
+                while not self._stop.is_set():
+                    next_t += self._tick_s
+                    clock.sleep_until(next_t, self._stop)
+                    if self._stop.is_set():
+                        break
+                    now = clock.now()
+                    dt, last = now - last, now
+                    next_t = max(next_t, now - self._tick_s)    # late: no burst of catch-up scans
+                    tension = self._loads()
+                    for prog in self._programs:
+                        if len(prog.db) >= p.HEADER_SIZE and len(prog.db) >= prog.layout.db_size:
+                            self._scan(prog, now, dt, self._loads_for(prog, tension))
         except BaseException as err:  # noqa: BLE001 -- recorded; the PLCs then stop answering heartbeats
             self._error = err
 
@@ -431,6 +441,6 @@ class EmulatedRig:
         status = np.where(used, p.AxisStatus.ENABLED, 0) | np.where(moving, p.AxisStatus.MOVING, 0)
         p.encode_status(prog.db, prog.layout, heartbeat_echo=prog.echo, state=prog.state, fault=prog.fault,
                         current_sample=prog.current_sample, underruns=prog.underruns,
-                        plc_time_ms=int((time.monotonic() - self._t_origin) * 1e3), run_id_echo=prog.run_id_echo,
+                        plc_time_ms=int((self._clock.now() - self._t_origin) * 1e3), run_id_echo=prog.run_id_echo,
                         actual_counts=np.rint(axes.position).astype(np.int64), load_N=load_N,
                         setpoint_counts=np.rint(axes.target).astype(np.int64), axis_status=status)

@@ -107,7 +107,7 @@ class ExecutionLogWriter:
                                                data=json.dumps({"title": name, **schema}).encode())
             self._channels[topic] = self._writer.register_channel(topic=topic, message_encoding="json", schema_id=sid)
         self._flush_every_s = float(flush_every_s)
-        self._last_flush = time.monotonic()
+        self._flush_t: float | None = None      # maybe_flush's last flush, on its caller's clock
         self._seq = 0
         self._closed = False
 
@@ -118,15 +118,19 @@ class ExecutionLogWriter:
         self._writer.add_message(self._channels[topic], log_time=now, publish_time=now, sequence=self._seq,
                                  data=json.dumps(_clean(message), separators=(",", ":")).encode())
 
-    def maybe_flush(self) -> None:
-        """Flush if the last flush is ``flush_every_s`` old (the streamer calls this outside its timed I/O)."""
-        if time.monotonic() - self._last_flush >= self._flush_every_s:
+    def maybe_flush(self, now: float | None = None) -> None:
+        """Flush if the last flush is ``flush_every_s`` old, on the caller's clock ``now`` (s; default monotonic
+        time). The streamer calls this outside its timed I/O."""
+        now = time.monotonic() if now is None else now
+        if self._flush_t is None:
+            self._flush_t = now
+        elif now - self._flush_t >= self._flush_every_s:
             self.flush()
+            self._flush_t = now
 
     def flush(self) -> None:
         """End the current chunk and push it to the file."""
         self._writer.flush()
-        self._last_flush = time.monotonic()
 
     def close(self) -> None:
         """Finish the file (idempotent)."""

@@ -8,6 +8,7 @@ from pathlib import Path
 from ..description.robot import Robot
 from ..errors import RigError
 from .checks import check_setpoints
+from .clock import Clock, RealClock
 from .setpoints import Setpoints
 from .stream import ExecutionResult, StreamOptions, Streamer
 from .targets import TARGETS, wired_plcs
@@ -30,18 +31,22 @@ class SimOptions:
     tau_s: float = 0.02
     faults: dict = field(default_factory=dict)
     program: object = None        # emulator.PlcProgramOptions (None: its defaults)
+    wrap_link: object = None      # for tests: link -> RigLink around it (e.g. one that stops answering)
 
 
 def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: str | Path = "execute.mcap", *,
-            options: StreamOptions = StreamOptions(), sim: SimOptions = SimOptions()) -> ExecutionResult:
+            options: StreamOptions = StreamOptions(), sim: SimOptions = SimOptions(),
+            clock: Clock | None = None) -> ExecutionResult:
     """Stream ``setpoints`` to a target of ``rig.targets.TARGETS``: the robot's PLCs (``"plc"``) or an emulated rig
     on 127.0.0.1 (``"sim"``).
 
     Raises InputError (exit 2) before anything moves if the plan is not this robot's or breaks a limit
     (checks.check_setpoints); RigError (exit 4) on a fault, a lost PLC or Ctrl-C, after every PLC was told to
-    hold and the log ``log_path`` was written and closed.
+    hold and the log ``log_path`` was written and closed. ``clock`` (rig.clock; default the real clock) times the
+    streamer and the emulated rig: a ``SteppedClock`` runs them on virtual time.
     """
     chosen = TARGETS.get(target)
+    clock = clock or RealClock()
     check_setpoints(robot, setpoints)
     wired_plcs(robot)
     from .log import ExecutionLogWriter
@@ -57,8 +62,8 @@ def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: s
     res: ExecutionResult | None = None
     outcome, message = "fault", ""
     try:
-        session = chosen.open(robot, setpoints, options, sim)
-        streamer = Streamer(robot, setpoints, session.links, log, options, target, session.health)
+        session = chosen.open(robot, setpoints, options, sim, clock)
+        streamer = Streamer(robot, setpoints, session.links, log, options, target, session.health, clock)
         try:
             streamer.run()
             outcome = "done"

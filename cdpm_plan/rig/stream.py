@@ -1,13 +1,19 @@
 """The PC side of the protocol: connect, arm, fill the rings ahead, start all PLCs together, stream, stop.
 
-One loop every ``cycle_s``: for each PLC read status and feedback (one request), check it, top its ring up to
-``lookahead_s`` ahead of the sample it executes (one or two requests), and write the control words with the new
-heartbeat (one request). Any fault (a lost or silent PLC, a PLC fault, a load cell out of range, a PLC out of
-step with the others, Ctrl-C) stops every PLC (command STOP: hold) and raises RigError; the log is complete.
+Before anything is written, every PLC's header is read (ownership: a PLC ARMED or RUNNING under another run id is
+left alone, and so are all the others). While streaming, every PLC has its own worker thread: every ``cycle_s`` it
+reads status and feedback (one request), checks them, tops the ring up to ``lookahead_s`` ahead of the sample the
+PLC executes and writes the control words with a new heartbeat. A monitor thread (the caller's) watches the
+workers: a link that has not answered for ``plc_timeout_s`` (a silent PLC, whose worker is stuck in a request), the
+PLCs' skew, the target's health and the end of the run. The first fault anywhere (a lost, silent or faulted PLC, a
+load cell out of range or slack, a PLC out of step, Ctrl-C) wakes every worker at once and each writes STOP (hold)
+to its own PLC, so that one silent link never delays the others' STOP. Time comes from a ``rig.clock`` clock.
 """
 from __future__ import annotations
 
+import itertools
 import math
+import threading
 import time
 from dataclasses import dataclass
 from typing import Callable
@@ -17,8 +23,9 @@ import numpy as np
 from ..description.robot import Robot
 from ..errors import RigError
 from . import protocol as p
-from .log import ExecutionLogWriter
+from .clock import Clock, RealClock
 from .link import RigLink
+from .log import ExecutionLogWriter
 from .setpoints import Setpoints, counts_per_metre
 
 
@@ -28,7 +35,7 @@ class StreamOptions:
 
     cycle_s: float = 0.01             # PC cycle
     lookahead_s: float = 0.25         # how far ahead of the executing sample every ring is kept filled
-    plc_timeout_s: float = 0.5        # PC watchdog: a heartbeat echo unchanged this long is a fault
+    plc_timeout_s: float = 0.25       # PC watchdog: no answer, or a heartbeat echo unchanged, this long is a fault
     watchdog_ms: int = 250            # PLC watchdog: the PLC holds when the PC heartbeat stops this long
     connect_timeout_s: float = 3.0
     io_timeout_s: float = 1.0
@@ -62,7 +69,7 @@ class ExecutionResult:
 
 
 class _Feed:
-    """What the PC knows about one PLC while streaming."""
+    """What the PC knows about one PLC while streaming (written by its worker, read by the monitor)."""
 
     def __init__(self, link: RigLink, cables: np.ndarray) -> None:
         self.link = link
@@ -71,15 +78,36 @@ class _Feed:
         self.written = 0                      # next sample to write into the ring
         self.status: p.Status | None = None
         self.last_echo = -1
-        self.echo_t = 0.0
-        self.latency_s = 0.0
+        self.echo_t: float | None = None      # clock time the echo last changed
+        self.answer_t = 0.0                   # clock time of the last answer to a status read
+        self.latency_s = 0.0                  # of the last status read
+        self.cycle_latency_s = 0.0            # longest PC cycle (read, ring writes, control) since the monitor's last
+                                              # log line (the monitor resets it)
         self.t_mid = 0.0
+        self.buffer = 0                       # samples in the ring ahead of the executing one, before the top-up
         self.state = p.PlcState.IDLE
         self.slack_since: np.ndarray | None = None   # (n_axes,) first sample of the current slack, -1 none
+        self.thread: threading.Thread | None = None
 
     @property
     def used(self) -> np.ndarray:
         return self.cables >= 0
+
+
+class _LockedLog:
+    """The log shared by the workers and the monitor (the MCAP writer is not thread-safe)."""
+
+    def __init__(self, log: ExecutionLogWriter) -> None:
+        self._log = log
+        self._lock = threading.Lock()
+
+    def write(self, topic: str, message: dict) -> None:
+        with self._lock:
+            self._log.write(topic, message)
+
+    def maybe_flush(self, now: float) -> None:
+        with self._lock:
+            self._log.maybe_flush(now)
 
 
 class Streamer:
@@ -87,13 +115,17 @@ class Streamer:
     ``log``. The links are made by the caller (a target, rig.targets); the streamer knows no vendor."""
 
     def __init__(self, robot: Robot, sp: Setpoints, links: list[RigLink], log: ExecutionLogWriter,
-                 options: StreamOptions, target: str, health: Callable[[], None] | None = None) -> None:
-        self.robot, self.sp, self.log, self.opt, self.target = robot, sp, log, options, target
+                 options: StreamOptions, target: str, health: Callable[[], None] | None = None,
+                 clock: Clock | None = None) -> None:
+        self.robot, self.sp, self.opt, self.target = robot, sp, options, target
+        self.log = _LockedLog(log)
         self.health = health or (lambda: None)
+        self.clock = clock or RealClock()
         self.cpm = counts_per_metre(robot)
         self.period_us = int(round(1e6 / sp.rate_hz))
         self.end = sp.n_samples
-        self.t_origin = time.perf_counter()
+        self.t_origin = self.clock.now()
+        self._hb = itertools.count(1)
         self.heartbeat = 0
         self.run_id = int(time.time_ns() // 1000) & 0x7FFFFFFF
         self.feeds: list[_Feed] = []
@@ -113,10 +145,15 @@ class Streamer:
         self.skew_since: float | None = None
         self.command = p.Command.NONE
         self.writable = False                 # set by check_ownership: until then nothing is written to any PLC
+        self.fault: BaseException | None = None   # the first fault while streaming (RigError or KeyboardInterrupt)
+        self.fault_t: float | None = None         # when it was detected (clock)
+        self.halt = threading.Event()             # set on the first fault or at the end: the workers stop
+        self.stopped = False                      # STOP was written by the workers: stop_all has nothing to do
+        self.stop_times: dict[str, float] = {}    # PLC -> clock time its STOP was written
 
     # helpers -----------------------------------------------------------------------------------------------------
     def now(self) -> float:
-        return time.perf_counter() - self.t_origin
+        return self.clock.now() - self.t_origin
 
     def event(self, text: str, plc: str = "", level: str = "info") -> None:
         self.log.write("/rig/event", {"wall_s": self.now(), "level": level, "plc": plc, "text": text})
@@ -124,14 +161,15 @@ class Streamer:
     def control(self, feed: _Feed, command: p.Command) -> None:
         if not self.writable:
             raise RigError(f"{feed.link.where}: internal error: a write before the ownership check")
+        self.heartbeat = next(self._hb)
         ctl = p.Control(self.heartbeat, command, self.opt.watchdog_ms, self.period_us, 0, self.end, self.run_id)
         feed.link.write_control(ctl, f"control write ({command.name})")
 
     def read(self, feed: _Feed) -> p.Status:
-        t0 = time.perf_counter()
+        t0 = self.clock.now()
         st = feed.link.read_status()
-        t1 = time.perf_counter()
-        feed.latency_s, feed.t_mid = t1 - t0, 0.5 * (t0 + t1)
+        t1 = self.clock.now()
+        feed.latency_s, feed.t_mid, feed.answer_t = t1 - t0, 0.5 * (t0 + t1), t1
         if st.heartbeat_echo != feed.last_echo:
             feed.last_echo, feed.echo_t = st.heartbeat_echo, t1
         if st.state != feed.state:
@@ -151,10 +189,10 @@ class Streamer:
             raise RigError(f"{where}: PLC fault {names} (0x{int(st.fault):X}) in state {st.state.name}{at}")
         if st.state not in expect:
             raise RigError(f"{where}: PLC in state {st.state.name}{at}, expected {'/'.join(s.name for s in expect)}")
-        silent = time.perf_counter() - feed.echo_t
+        silent = self.clock.now() - (feed.echo_t if feed.echo_t is not None else self.clock.now())
         if silent > self.opt.plc_timeout_s:
             raise RigError(f"{where}: PLC stopped echoing the heartbeat: echo {st.heartbeat_echo} unchanged for "
-                           f"{silent:.2f} s (limit {self.opt.plc_timeout_s:g} s){at}")
+                           f"{silent:.2f} s (limit {self.opt.plc_timeout_s:g} s){at}", plc=feed.name)
         used = feed.used
         lo = self.robot.tension_min_N[feed.cables[used]] - self.opt.tension_margin_N
         hi = self.robot.tension_max_N[feed.cables[used]] + self.opt.tension_margin_N
@@ -210,13 +248,12 @@ class Streamer:
 
     def wait_state(self, want: p.PlcState, command: p.Command, expect: tuple[p.PlcState, ...]) -> None:
         """Write ``command`` with fresh heartbeats until every PLC reports ``want`` (bounded)."""
-        deadline = time.perf_counter() + self.opt.state_timeout_s
+        deadline = self.clock.now() + self.opt.state_timeout_s
         pending = list(self.feeds)
         while pending:
-            self.heartbeat += 1
             for feed in pending:
                 self.control(feed, command)
-            time.sleep(min(self.opt.cycle_s, 0.01))
+            self.clock.sleep_until(self.clock.now() + min(self.opt.cycle_s, 0.01))
             for feed in list(pending):
                 st = self.read(feed)
                 if st.state == want and (want != p.PlcState.ARMED or st.run_id_echo == self.run_id):
@@ -225,13 +262,13 @@ class Streamer:
                     continue                      # RESET pending
                 else:
                     self.check(feed, st, expect)
-            if pending and time.perf_counter() > deadline:
+            if pending and self.clock.now() > deadline:
                 names = ", ".join(f"{f.link.where} in {f.state.name}" for f in pending)
                 raise RigError(f"{names}: did not reach {want.name} within {self.opt.state_timeout_s:g} s")
 
     # the run -----------------------------------------------------------------------------------------------------
     def prepare(self) -> None:
-        """Connect, check every DB, reset, check the start position, arm and fill the rings."""
+        """Connect, check every DB, check ownership, reset, check the start position, arm and fill the rings."""
         for feed in self.feeds:
             feed.link.connect()
             layout = feed.link.handshake()
@@ -239,7 +276,6 @@ class Streamer:
                 raise RigError(f"{feed.link.where}: DB has {layout.n_axes} axes, the robot wires "
                                f"{feed.cables.size} to this PLC")
             feed.cables = np.concatenate([feed.cables, np.full(layout.n_axes - feed.cables.size, -1)])
-            feed.echo_t = time.perf_counter()
             self.event(f"connected: protocol {p.PROTOCOL_VERSION}, {layout.n_axes} axes, {layout.ring_slots} slots",
                        feed.name)
         any_state = tuple(p.PlcState)
@@ -277,7 +313,6 @@ class Streamer:
 
     def start(self) -> None:
         """START on every PLC back to back: they begin at the common sample 0 within a few requests' time."""
-        self.heartbeat += 1
         self.command = p.Command.START
         t0 = time.perf_counter()
         for feed in self.feeds:
@@ -285,34 +320,181 @@ class Streamer:
         self.event(f"START written to {len(self.feeds)} PLCs in {(time.perf_counter() - t0) * 1e3:.2f} ms "
                    f"(common start sample 0)")
 
-    def cycle_once(self, lateness: float) -> bool:
-        """One PC cycle; returns True when every PLC reported DONE."""
-        t_start = time.perf_counter()
-        self.heartbeat += 1
-        self.health()
-        ok_states = (p.PlcState.ARMED, p.PlcState.RUNNING, p.PlcState.DONE)
-        buffers = []
-        try:
-            for feed in self.feeds:
-                st = self.read(feed)
-                executing = st.current_sample if st.state != p.PlcState.ARMED else -1
-                buffers.append(feed.written - 1 - executing)     # samples in hand before this cycle's top-up
-                self.check(feed, st, ok_states)
-                if st.state == p.PlcState.RUNNING and feed.written < self.end:
-                    self.min_buffer = min(self.min_buffer, buffers[-1] / self.sp.rate_hz)
-                self.fill(feed, executing)
-                self.control(feed, self.command)
-        except RigError:
-            if all(f.status is not None for f in self.feeds):   # log the readings that showed the fault
-                rest = [f.written - 1 - f.status.current_sample for f in self.feeds[len(buffers):]]
-                self.log_cycle(time.perf_counter() - t_start, lateness, t_start, buffers + rest, check_skew=False)
-            raise
-        latency = time.perf_counter() - t_start
+    # streaming: one worker per PLC ------------------------------------------------------------------------------
+    def raise_fault(self, err: BaseException) -> None:
+        """Record the first fault and wake every worker (they write STOP at once)."""
+        if self.fault is None:
+            self.fault, self.fault_t = err, self.clock.now()
+            self.event(f"stopping all PLCs: {err or 'execution aborted by Ctrl-C'}", level="fault")
+        self.halt.set()
+
+    def cycle_once(self, feed: _Feed) -> None:
+        """One PC cycle of one PLC: read, check, top the ring up, write the control words (RigError on a fault)."""
+        t0 = self.clock.now()
+        st = self.read(feed)
+        executing = st.current_sample if st.state != p.PlcState.ARMED else -1
+        feed.buffer = feed.written - 1 - executing           # samples in hand before this cycle's top-up
+        self.check(feed, st, (p.PlcState.ARMED, p.PlcState.RUNNING, p.PlcState.DONE))
+        if st.state == p.PlcState.RUNNING and feed.written < self.end:
+            self.min_buffer = min(self.min_buffer, feed.buffer / self.sp.rate_hz)
+        self.fill(feed, executing)
+        self.control(feed, self.command)
+        latency = self.clock.now() - t0
+        feed.cycle_latency_s = max(feed.cycle_latency_s, latency)
         self.latencies.append(latency)
+
+    def worker(self, feed: _Feed) -> None:
+        """The loop of one PLC until the run ends or faults; then, on a fault, STOP to this PLC."""
+        with self.clock.participant():
+            next_t = self.clock.now()
+            while not self.halt.is_set():
+                try:
+                    self.cycle_once(feed)
+                except RigError as err:
+                    self.raise_fault(err)
+                    break
+                except Exception as err:   # noqa: BLE001 -- a bug must still stop the rig, and say where
+                    self.raise_fault(RigError(f"{feed.link.where}: internal error: {type(err).__name__}: {err}"))
+                    break
+                next_t += self.opt.cycle_s
+                if next_t < self.clock.now():
+                    next_t = self.clock.now()     # late: do not try to catch up with a burst
+                self.clock.sleep_until(next_t, self.halt)
+            if self.fault is not None:
+                self.stop_feed(feed)
+
+    def monitor_once(self) -> bool:
+        """One monitor cycle: health, silent links, skew, the log; True when every PLC is DONE."""
+        self.health()
+        now = self.clock.now()
+        for feed in self.feeds:
+            silent = now - feed.answer_t
+            if silent > self.opt.plc_timeout_s:
+                raise RigError(f"{feed.link.where}: PLC does not answer: no status for {silent:.2f} s (limit "
+                               f"{self.opt.plc_timeout_s:g} s)", plc=feed.name)
         self.cycles += 1
-        self.log_cycle(latency, lateness, t_start, buffers)
-        self.log.maybe_flush()
+        self.log_cycle(self.take_latency(), 0.0, now, [f.buffer for f in self.feeds])
+        self.log.maybe_flush(self.clock.now())
         return all(f.status.state == p.PlcState.DONE for f in self.feeds)
+
+    def take_latency(self) -> float:
+        """The longest PC cycle of any PLC since the last call (s)."""
+        worst = 0.0
+        for f in self.feeds:
+            worst, f.cycle_latency_s = max(worst, f.cycle_latency_s), 0.0
+        return worst
+
+    def run(self) -> None:
+        """Stream the whole plan; returns when every PLC is DONE, raises RigError on any fault (every PLC was then
+        told to hold) and KeyboardInterrupt on Ctrl-C (likewise)."""
+        with self.clock.participant():
+            self.prepare()
+            self.start()
+            for feed in self.feeds:
+                feed.answer_t = self.clock.now()
+                feed.thread = threading.Thread(target=self.worker, args=(feed,), name=f"cdpm-plc-{feed.name}",
+                                               daemon=True)
+            for feed in self.feeds:
+                feed.thread.start()
+            try:
+                self.monitor()
+            except (RigError, KeyboardInterrupt) as err:
+                self.raise_fault(err)
+            finally:
+                self.halt.set()
+                if self.fault is not None:       # the readings that showed the fault
+                    self.log_cycle(self.take_latency(), 0.0, self.clock.now(),
+                                   [f.buffer for f in self.feeds], check_skew=False)
+                self.join_workers()
+        if self.fault is not None:
+            raise self.fault
+        self.event("all PLCs DONE")
+
+    def monitor(self) -> None:
+        deadline = self.clock.now() + self.sp.duration_s + self.opt.lookahead_s + self.opt.finish_timeout_s
+        next_t = self.clock.now() + 0.5 * self.opt.cycle_s      # half a cycle after the workers: fresh readings
+        while not self.halt.is_set():
+            self.clock.sleep_until(next_t, self.halt)
+            if self.halt.is_set() or self.monitor_once():
+                return
+            if self.clock.now() > deadline:
+                raise RigError(f"the PLCs did not all finish within {self.opt.finish_timeout_s:g} s after the "
+                               f"plan's end: " + ", ".join(f"{f.name} {f.state.name}" for f in self.feeds))
+            next_t = max(next_t + self.opt.cycle_s, self.clock.now())
+
+    def join_workers(self) -> None:
+        """Wait (bounded) for the workers; one stuck in a request gets its I/O timeout plus its STOP's time."""
+        limit = time.monotonic() + self.opt.io_timeout_s * 3 + self.opt.watchdog_ms * 1e-3 + 1.0
+        for feed in self.feeds:
+            if feed.thread is None:
+                continue
+            while feed.thread.is_alive() and time.monotonic() < limit:
+                self.clock.sleep_until(self.clock.now() + 0.01)   # lets virtual time run for them
+                feed.thread.join(0.01)
+            if feed.thread.is_alive():
+                self.event(f"worker still blocked in a request after {self.opt.io_timeout_s * 3:g} s", feed.name,
+                           "warning")
+        self.stopped = self.fault is not None
+
+    def stop_feed(self, feed: _Feed) -> None:
+        """STOP to one PLC (reconnecting once if its link broke), then wait (bounded) until it reports HOLD."""
+        if feed.link.layout is None or not self.writable:
+            return
+        for attempt in range(2):
+            try:
+                if not feed.link.connected:
+                    feed.link.connect()
+                self.control(feed, p.Command.STOP)
+                self.stop_times[feed.name] = self.clock.now()
+                self.event("STOP written", feed.name)
+                break
+            except (RigError, KeyboardInterrupt) as err:
+                feed.link.close()
+                if attempt == 1:
+                    self.event(f"could not write STOP: {err}", feed.name, "fault")
+                    return
+        deadline = self.clock.now() + max(self.opt.watchdog_ms * 1e-3, 0.1) + 0.2
+        settled = (p.PlcState.HOLD, p.PlcState.IDLE, p.PlcState.DONE, p.PlcState.FAULT)
+        while True:
+            try:
+                st = self.read(feed)
+                if st.state in settled or self.clock.now() > deadline:
+                    self.event(f"stop written; PLC in {st.state.name}", feed.name,
+                               "info" if st.state in settled else "warning")
+                    return
+                self.control(feed, p.Command.STOP)
+            except (RigError, KeyboardInterrupt) as err:
+                self.event(f"STOP written, state unknown: {err}", feed.name, "warning")
+                return
+            self.clock.sleep_until(self.clock.now() + 0.005)
+
+    def stop_all(self, reason: str) -> None:
+        """STOP on every PLC (for a fault before streaming began, or a second time after the workers' STOP);
+        never raises."""
+        if self.stopped:
+            return
+        if self.fault is None:
+            self.event(f"stopping all PLCs: {reason}", level="fault")
+        if not self.writable:
+            self.event("nothing was written to any PLC: nothing to stop", level="info")
+            return
+        with self.clock.participant():
+            for feed in self.feeds:
+                self.stop_feed(feed)
+        self.stopped = True
+
+    def close(self) -> None:
+        for feed in self.feeds:
+            feed.link.close()
+
+    def result(self, log_path: str) -> ExecutionResult:
+        lat = np.array(self.latencies) if self.latencies else np.zeros(1)
+        return ExecutionResult(
+            log_path=log_path, target=self.target, cycles=self.cycles, samples=self.end,
+            duration_s=self.now(), underruns=sum(f.status.underruns for f in self.feeds if f.status),
+            latency_p50_s=float(np.percentile(lat, 50)), latency_p99_s=float(np.percentile(lat, 99)),
+            latency_max_s=float(lat.max()), min_buffer_s=None if math.isinf(self.min_buffer) else float(self.min_buffer),
+            skew_p50_s=float(np.median(self.spreads)) if self.spreads else None)
 
     def skews(self, t_ref: float) -> tuple[list[float | None], float | None]:
         """Each running PLC's plan time minus the median, referred to the PC time ``t_ref`` (s), and a lower bound
@@ -371,7 +553,7 @@ class Streamer:
             "counts_planned": self.sp.counts[rows, cols], "counts_measured": counts_meas,
             "tension_planned_N": self.sp.tension_N[rows, cols], "tension_measured_N": load,
         })
-        now = time.perf_counter()
+        now = self.clock.now()
         if not check_skew:
             return
         if spread is None or spread <= self.opt.max_skew_s:
@@ -384,79 +566,3 @@ class Streamer:
                            f"sample {f.status.current_sample} for {(now - self.skew_since) * 1e3:.0f} ms (limit "
                            f"{self.opt.max_skew_s * 1e3:g} ms for {self.opt.skew_persist_s * 1e3:g} ms)")
 
-    def run(self) -> None:
-        """Stream the whole plan; returns when every PLC is DONE, raises RigError on any fault."""
-        self.prepare()
-        self.start()
-        deadline = time.perf_counter() + self.sp.duration_s + self.opt.lookahead_s + self.opt.finish_timeout_s
-        next_t = time.perf_counter()
-        while True:
-            lateness = max(time.perf_counter() - next_t, 0.0)
-            if self.cycle_once(lateness):
-                break
-            if time.perf_counter() > deadline:
-                raise RigError(f"the PLCs did not all finish within {self.opt.finish_timeout_s:g} s after the "
-                               f"plan's end: " + ", ".join(f"{f.name} {f.state.name}" for f in self.feeds))
-            next_t += self.opt.cycle_s
-            pause = next_t - time.perf_counter()
-            if pause > 0:
-                time.sleep(pause)
-            else:
-                next_t = time.perf_counter()       # late: do not try to catch up with a burst
-        self.event("all PLCs DONE")
-
-    def stop_all(self, reason: str) -> None:
-        """STOP (hold) on every PLC, reconnecting once to a PLC whose link broke, then wait (bounded) until each
-        reports HOLD; never raises."""
-        self.event(f"stopping all PLCs: {reason}", level="fault")
-        if not self.writable:
-            self.event("nothing was written to any PLC: nothing to stop", level="info")
-            return
-        self.command = p.Command.STOP
-        told: list[_Feed] = []
-        for feed in self.feeds:
-            if feed.link.layout is None:
-                continue                           # never reached a rig DB: nothing of ours to stop
-            for attempt in range(2):
-                try:
-                    if not feed.link.connected:
-                        feed.link.connect()
-                    self.heartbeat += 1
-                    self.control(feed, p.Command.STOP)
-                    told.append(feed)
-                    break
-                except (RigError, KeyboardInterrupt) as err:
-                    feed.link.close()
-                    if attempt == 1:
-                        self.event(f"could not write STOP: {err}", feed.name, "fault")
-        deadline = time.perf_counter() + max(self.opt.watchdog_ms * 1e-3, 0.1) + 0.2
-        settled = (p.PlcState.HOLD, p.PlcState.IDLE, p.PlcState.DONE, p.PlcState.FAULT)
-        pending = list(told)
-        while pending:
-            for feed in list(pending):
-                try:
-                    st = self.read(feed)
-                    if st.state in settled or time.perf_counter() > deadline:
-                        self.event(f"stop written; PLC in {st.state.name}", feed.name,
-                                   "info" if st.state in settled else "warning")
-                        pending.remove(feed)
-                    else:
-                        self.control(feed, p.Command.STOP)
-                except (RigError, KeyboardInterrupt) as err:
-                    self.event(f"STOP written, state unknown: {err}", feed.name, "warning")
-                    pending.remove(feed)
-            if pending:
-                time.sleep(0.005)
-
-    def close(self) -> None:
-        for feed in self.feeds:
-            feed.link.close()
-
-    def result(self, log_path: str) -> ExecutionResult:
-        lat = np.array(self.latencies) if self.latencies else np.zeros(1)
-        return ExecutionResult(
-            log_path=log_path, target=self.target, cycles=self.cycles, samples=self.end,
-            duration_s=self.now(), underruns=sum(f.status.underruns for f in self.feeds if f.status),
-            latency_p50_s=float(np.percentile(lat, 50)), latency_p99_s=float(np.percentile(lat, 99)),
-            latency_max_s=float(lat.max()), min_buffer_s=None if math.isinf(self.min_buffer) else float(self.min_buffer),
-            skew_p50_s=float(np.median(self.spreads)) if self.spreads else None)

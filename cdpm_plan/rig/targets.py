@@ -43,7 +43,7 @@ class PlcTarget:
     name = "plc"
     help = "the robot's PLCs (plcs: in the robot file)"
 
-    def open(self, robot: Robot, setpoints: Setpoints, options: Any, sim: Any) -> RigSession:
+    def open(self, robot: Robot, setpoints: Setpoints, options: Any, sim: Any, clock: Any = None) -> RigSession:
         from .transports import link_for
 
         links = [link_for(p, connect_timeout_s=options.connect_timeout_s, io_timeout_s=options.io_timeout_s)
@@ -57,7 +57,7 @@ class SimTarget:
     name = "sim"
     help = "an emulated rig on 127.0.0.1"
 
-    def open(self, robot: Robot, setpoints: Setpoints, options: Any, sim: Any) -> RigSession:
+    def open(self, robot: Robot, setpoints: Setpoints, options: Any, sim: Any, clock: Any = None) -> RigSession:
         from .emulator import EmulatedRig, PlannedLoadCell, PlcProgramOptions
         from .transports import link_for
 
@@ -65,11 +65,14 @@ class SimTarget:
         loadcell = sim.loadcell or PlannedLoadCell(setpoints.length_m, setpoints.tension_N, noise_N=sim.noise_N,
                                                    seed=sim.seed)
         rig = EmulatedRig(robot, loadcell, setpoints.length_m[0], ring_slots=sim.ring_slots, tick_s=sim.tick_s,
-                          tau_s=sim.tau_s, faults=sim.faults, program=sim.program or PlcProgramOptions())
+                          tau_s=sim.tau_s, faults=sim.faults, program=sim.program or PlcProgramOptions(),
+                          clock=clock)
         rig.start()
         wired = {p.name for p in wired_plcs(robot)}
         links = [link_for(p, connect_timeout_s=options.connect_timeout_s, io_timeout_s=options.io_timeout_s)
                  for p in rig.plcs if p.name in wired]
+        if sim.wrap_link is not None:
+            links = [sim.wrap_link(lk) for lk in links]
 
         def health() -> None:
             if rig.error is not None:

@@ -48,10 +48,9 @@ def check_normal_log(log_path: Path, plan_path: Path) -> None:
     np.testing.assert_allclose(last.mean(axis=0), plan.tension_anchor_N[-1], atol=4 * 0.5 / np.sqrt(10) + 0.05)
 
 
-@pytest.mark.slow
 def test_execute_streams_the_plan_to_the_emulated_rig(planned):
     t0 = time.monotonic()
-    res = invoke("execute", planned, *TIMEOUTS)
+    res = invoke("execute", planned, "--virtual-time", *TIMEOUTS)       # timing independent of the machine's load
     assert res.exit_code == 0, res.output
     assert time.monotonic() - t0 < 15
     log_path = planned.parent / "execute.mcap"          # beside the plan, where `cdpm report OUTDIR` looks
@@ -108,10 +107,9 @@ def check_fault(res, log_path: Path, match: str) -> None:
     assert any("stopping all PLCs" in e["text"] for e in log.events)
 
 
-@pytest.mark.slow
 def test_a_plc_that_disconnects_ends_in_exit_4_and_a_complete_log(planned, tmp_path):
     t0 = time.monotonic()
-    res = invoke("execute", planned, "-o", tmp_path / "f.mcap", "--sim-fault", "plc3:disconnect_after_s=0.4",
+    res = invoke("execute", planned, "-o", tmp_path / "f.mcap", "--sim-fault", "plc3:disconnect_after_s=0.4", "--virtual-time",
                  *TIMEOUTS)
     assert time.monotonic() - t0 < 10
     check_fault(res, tmp_path / "f.mcap", "plc3 (127.0.0.1:")
@@ -161,5 +159,5 @@ def test_bad_options_are_exit_2(planned, tmp_path):
     res = invoke("execute", planned, "--sim-fault", "plc9", "-o", tmp_path / "x.mcap")
     assert res.exit_code == 2 and "PLC:FIELD=VALUE" in res.stderr
     res = invoke("execute", planned, "--target", "plc", "--sim-fault", "plc1:slow_spike_s=0.05", "-o", tmp_path / "x.mcap")
-    assert res.exit_code == 2 and "needs --target sim" in res.stderr
+    assert res.exit_code == 2 and "need --target sim" in res.stderr
     assert not (tmp_path / "x.mcap").exists()

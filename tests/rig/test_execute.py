@@ -1,6 +1,9 @@
 """Streaming to the emulated rig over S7 on 127.0.0.1: a normal run and every fault, each bounded in time.
 
-Each fault must end in one clear line (RigError), every PLC told to hold, and a complete, readable log.
+Each fault must end in one clear line (RigError), every PLC told to hold, and a complete, readable log. The tests
+that assert timing run the streamer and the emulated PLCs on virtual time (``SteppedClock``): what they see does
+not depend on the machine's load. Those that need real time (Ctrl-C from a timer, answers delayed by real sleeps,
+socket timeouts) are marked slow.
 """
 from __future__ import annotations
 
@@ -16,14 +19,15 @@ import pytest
 from cdpm_plan.description.robot import Plc
 from cdpm_plan.errors import RigError
 from cdpm_plan.rig import PlannedLoadCell, PlcFaults, SimOptions, execute, read_execution_log
+from cdpm_plan.rig.clock import SteppedClock
 
 
-def run_fault(robot, plan, tmp_path, fast, *, target="sim", sim=SimOptions(), bound_s=8.0, match=""):
+def run_fault(robot, plan, tmp_path, fast, *, target="sim", sim=SimOptions(), bound_s=8.0, match="", clock=None):
     """Run, expect a RigError matching ``match`` within ``bound_s``; returns (message, log)."""
     log_path = tmp_path / "execute.mcap"
     t0 = time.monotonic()
     with pytest.raises(RigError, match=match) as info:
-        execute(robot, plan, target, log_path, options=fast, sim=sim)
+        execute(robot, plan, target, log_path, options=fast, sim=sim, clock=clock)
     assert time.monotonic() - t0 < bound_s
     message = str(info.value)
     assert "\n" not in message and "Traceback" not in message
@@ -35,9 +39,8 @@ def run_fault(robot, plan, tmp_path, fast, *, target="sim", sim=SimOptions(), bo
     return message, log
 
 
-@pytest.mark.slow
 def test_normal_run_follows_the_plan(robot, plan_1s, tmp_path, fast):
-    res = execute(robot, plan_1s, "sim", tmp_path / "execute.mcap", options=fast)
+    res = execute(robot, plan_1s, "sim", tmp_path / "execute.mcap", options=fast, clock=SteppedClock())
     assert res.underruns == 0 and res.samples == plan_1s.n_samples
     log = read_execution_log(tmp_path / "execute.mcap")
     assert log.complete and log.summary["outcome"] == "done" and log.summary["underruns"] == 0
@@ -66,7 +69,9 @@ def test_normal_run_follows_the_plan(robot, plan_1s, tmp_path, fast):
     assert np.abs(dev).max() < 30 and 0.2 < dev[-20:].std() < 1.5
 
 
+@pytest.mark.slow
 def test_ctrl_c_stops_everything(robot, plan_1s, tmp_path, fast):
+    """Real time: the interrupt comes from a timer thread."""
     timer = threading.Timer(0.4, _thread.interrupt_main)
     timer.start()
     try:
@@ -80,34 +85,34 @@ def test_ctrl_c_stops_everything(robot, plan_1s, tmp_path, fast):
 
 def test_plc_that_disconnects_midway(robot, plan_1s, tmp_path, fast):
     sim = SimOptions(faults={"plc3": PlcFaults(disconnect_after_s=0.3)})
-    message, log = run_fault(robot, plan_1s, tmp_path, fast, sim=sim, match=r"^plc3 \(127\.0\.0\.1:\d+ DB10\): ")
+    message, log = run_fault(robot, plan_1s, tmp_path, fast, sim=sim, match=r"^plc3 \(127\.0\.0\.1:\d+ DB10\): ",
+                             clock=SteppedClock())
     assert "failed" in message
     others = {e["plc"] for e in log.events if "stop written; PLC in HOLD" in e["text"]}
     assert others == {"plc1", "plc2", "plc4"}
     assert any(e["plc"] == "plc3" and "could not write STOP" in e["text"] for e in log.events)
-    assert 20 < log.plc_sample[-1].max() < 100  # it ran ~0.3 s (+ the time to notice), then stopped
+    # it ran 0.3 s (30 samples at 100 Hz) and was noticed at the next PC cycle, 10 ms later
+    assert 30 <= log.plc_sample[-1].max() <= 32
 
 
-@pytest.mark.slow
 def test_plc_that_stops_echoing_the_heartbeat(robot, plan_1s, tmp_path, fast):
     sim = SimOptions(faults={"plc2": PlcFaults(freeze_echo_after_s=0.1)})
-    message, log = run_fault(robot, plan_1s, tmp_path, fast, sim=sim,
-                             match=r"^plc2 .*stopped echoing the heartbeat: echo \d+ unchanged for 0\.[6-9]\d s")
+    message, log = run_fault(robot, plan_1s, tmp_path, fast, sim=sim, clock=SteppedClock(),
+                             match=r"^plc2 .*stopped echoing the heartbeat: echo \d+ unchanged for 0\.6[01] s")
     assert "limit 0.6 s" in message
 
 
 def test_load_cell_out_of_range(robot, plan_1s, tmp_path, fast):
     planned = PlannedLoadCell(plan_1s.length_m, plan_1s.tension_N, noise_N=0.5)
-    t_first: list[float] = []
+    clock = SteppedClock()
 
     def loadcell(length_m: np.ndarray) -> np.ndarray:
-        t_first.append(time.monotonic()) if not t_first else None
         out = planned(length_m)
-        if time.monotonic() - t_first[0] > 0.4:
+        if clock.now() > 0.4:
             out[4] = 1600.0                       # c5: above 1500 N + 50 N margin
         return out
 
-    message, log = run_fault(robot, plan_1s, tmp_path, fast, sim=SimOptions(loadcell=loadcell),
+    message, log = run_fault(robot, plan_1s, tmp_path, fast, sim=SimOptions(loadcell=loadcell), clock=clock,
                              match=r"^plc3 .*load cell of cable c5 reads 1600\.0 N at sample \d+")
     assert "outside [-40, 1550] N" in message
     assert np.isclose(log.tension_measured_N[-1, 4], 1600.0)
@@ -175,10 +180,9 @@ def test_start_position_is_checked(robot, plan_1s, tmp_path, fast):
         assert set(rig.states().values()) == {em.p.PlcState.IDLE}
 
 
-@pytest.mark.slow
 def test_a_log_cut_short_still_reads(robot, plan_1s, tmp_path, fast):
     """A crash leaves the file without its summary: everything up to the last flushed chunk reads back."""
-    execute(robot, plan_1s, "sim", tmp_path / "execute.mcap", options=fast)
+    execute(robot, plan_1s, "sim", tmp_path / "execute.mcap", options=fast, clock=SteppedClock())
     raw = (tmp_path / "execute.mcap").read_bytes()
     full = read_execution_log(tmp_path / "execute.mcap")
     cut = tmp_path / "cut.mcap"
@@ -271,23 +275,20 @@ def test_a_slack_cable_is_found_by_the_pc(robot, plan_1s, tmp_path, fast, tensio
 
     sim = SimOptions(faults={"plc3": PlcFaults(slack_axis=0, slack_at_sample=30, slack_tension_N=tension_N)},
                      program=PlcProgramOptions(slack_samples=NEVER))
-    message, log = run_fault(robot, plan_1s, tmp_path, fast, sim=sim,
+    message, log = run_fault(robot, plan_1s, tmp_path, fast, sim=sim, clock=SteppedClock(),
                              match=rf"^plc3 .*: fault SLACK: load cell of cable c5 reads {tension_N:.1f} N at sample")
-    where = log.summary["message"]
-    assert "below 50% of the planned" in where and "since sample 3" in where
-    # found at the first reading at least 5 samples (slack_samples) after it went slack, not later
+    assert "below 50% of the planned" in message
+    # found at the first reading 5 samples (slack_samples) after the first slack reading (the next PC cycle)
     k = int(message.split(" at sample ")[1].split()[0])
     since = int(message.split("since sample ")[1].split(":")[0])
-    assert since >= 30 and k - since >= 5 and k - 30 <= 5 + 3
+    assert since in (30, 31) and k == since + 5
 
 
 def test_a_broken_cable_is_found_by_the_plc_program(robot, plan_1s, tmp_path, fast):
     opts = dataclasses.replace(fast, slack_samples=NEVER)
     sim = SimOptions(faults={"plc2": PlcFaults(slack_axis=1, slack_at_sample=40)})
-    message, log = run_fault(robot, plan_1s, tmp_path, opts, sim=sim,
-                             match=r"^plc2 .*: PLC fault SLACK \(0x40\) in state FAULT at sample \d+ ")
-    k = int(message.split(" at sample ")[1].split()[0])
-    assert 45 <= k <= 47             # 5 samples after it broke (a late scan may skip a sample or two)
+    message, log = run_fault(robot, plan_1s, tmp_path, opts, sim=sim, clock=SteppedClock(),
+                             match=r"^plc2 .*: PLC fault SLACK \(0x40\) in state FAULT at sample 45 ")
     assert log.plc_fault[-1, 1] == 64 and log.tension_measured_N[-1, 3] == 0.0
 
 
@@ -298,7 +299,66 @@ def test_the_slack_floor(robot, static_1s, tmp_path, fast):
     off = PlcProgramOptions(slack_samples=NEVER)
     opts = dataclasses.replace(fast, slack_fraction=0.0, slack_floor_N=2.5)
     ok = SimOptions(faults={"plc1": PlcFaults(slack_axis=0, slack_at_sample=10, slack_tension_N=3.0)}, program=off)
-    res = execute(robot, static_1s, "sim", tmp_path / "ok.mcap", options=opts, sim=ok)
+    res = execute(robot, static_1s, "sim", tmp_path / "ok.mcap", options=opts, sim=ok, clock=SteppedClock())
     assert res.samples == static_1s.n_samples
     low = SimOptions(faults={"plc1": PlcFaults(slack_axis=0, slack_at_sample=10, slack_tension_N=2.0)}, program=off)
-    run_fault(robot, static_1s, tmp_path, opts, sim=low, match=r"^plc1 .*fault SLACK: .* cable c1 reads 2\.0 N")
+    run_fault(robot, static_1s, tmp_path, opts, sim=low, clock=SteppedClock(),
+              match=r"^plc1 .*fault SLACK: .* cable c1 reads 2\.0 N")
+
+
+class SilentLink:
+    """Wraps a RigLink; ``after_s`` (virtual time) after it first read RUNNING, every request hangs for ``hang_s``
+    and then fails, as a link whose socket stays open but never answers (a blackhole) does until its I/O timeout."""
+
+    def __init__(self, link, clock, after_s: float, hang_s: float) -> None:
+        self._link, self._clock, self._after, self._hang = link, clock, after_s, hang_s
+        self._t_run: float | None = None
+        self.plc_name, self.where = link.plc_name, link.where
+
+    def __getattr__(self, name):
+        return getattr(self._link, name)
+
+    def _maybe_hang(self, what: str) -> None:
+        if self._t_run is not None and self._clock.now() >= self._t_run + self._after:
+            self._clock.sleep_until(self._clock.now() + self._hang)
+            self._link.close()
+            raise RigError(f"{self.where}: {what} failed: timed out")
+
+    def read_status(self):
+        self._maybe_hang("status read")
+        st = self._link.read_status()
+        if self._t_run is None and st.state.name == "RUNNING":
+            self._t_run = self._clock.now()
+        return st
+
+    def write_control(self, control, what="control write"):
+        self._maybe_hang(what)
+        return self._link.write_control(control, what)
+
+    def write_slots(self, first, counts, ff):
+        self._maybe_hang("ring write")
+        return self._link.write_slots(first, counts, ff)
+
+
+def test_a_silent_plc_stops_every_other_plc_at_once(robot, plan_1s, tmp_path, fast):
+    """plc2 stops answering 0.3 s into the run (its requests hang for io_timeout_s = 0.8 s). The PC notices within
+    plc_timeout_s (0.6 s) and every other PLC has STOP within 100 ms of that, long before plc2's request gives
+    up; plc2 then gets its STOP after a reconnect."""
+    clock = SteppedClock()
+    links: list = []
+
+    def wrap(link):
+        if link.plc_name == "plc2":
+            link = SilentLink(link, clock, after_s=0.3, hang_s=fast.io_timeout_s)
+            links.append(link)
+        return link
+
+    message, log = run_fault(robot, plan_1s, tmp_path, fast, sim=SimOptions(wrap_link=wrap), clock=clock,
+                             match=r"^plc2 .*: PLC does not answer: no status for 0\.6\d s \(limit 0\.6 s\)")
+    t_detect = next(e["wall_s"] for e in log.events if "stopping all PLCs" in e["text"])
+    stops = {e["plc"]: e["wall_s"] for e in log.events if e["text"] == "STOP written"}
+    others = ("plc1", "plc3", "plc4")
+    assert max(stops[n] for n in others) - t_detect <= 0.1
+    assert stops.get("plc2", 1e9) > max(stops[n] for n in others)     # the silent one did not hold them up
+    held = {e["plc"] for e in log.events if "stop written; PLC in HOLD" in e["text"]}
+    assert held >= set(others)

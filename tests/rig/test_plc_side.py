@@ -1,29 +1,51 @@
-"""The emulated PLC program driven by hand over S7: state machine, PLC watchdog, underrun and step checks."""
-from __future__ import annotations
+"""The emulated PLC program driven by hand over S7: state machine, PLC watchdog, underrun and step checks.
 
-import time
+The emulator runs on virtual time (SteppedClock) and this test's thread takes part in it: the elapsed times and the
+samples asserted below are those of the PLC program, whatever the machine's load."""
+from __future__ import annotations
 
 import numpy as np
 import pytest
 
 from cdpm_plan.rig import protocol as p
+from cdpm_plan.rig.clock import SteppedClock
 from cdpm_plan.rig.emulator import EmulatedRig, PlannedLoadCell
 from cdpm_plan.rig.transports import link_for
 
 
 @pytest.fixture
-def rig(robot, static_1s):
-    r = EmulatedRig(robot, PlannedLoadCell(static_1s.length_m, static_1s.tension_N), static_1s.length_m[0])
+def clock():
+    c = SteppedClock()
+    with c.participant():           # this test's thread: virtual time stands still while it talks to the PLC
+        yield c
+
+
+@pytest.fixture
+def rig(robot, static_1s, clock):
+    r = EmulatedRig(robot, PlannedLoadCell(static_1s.length_m, static_1s.tension_N), static_1s.length_m[0],
+                    clock=clock)
     r.start()
     try:
         yield r
     finally:
-        r.stop()
+        with_time_running(clock, r.stop)
+
+
+def with_time_running(clock, fn):
+    """Call fn (which waits for the emulator's thread) from a thread that does not hold virtual time still."""
+    import threading
+
+    t = threading.Thread(target=fn)
+    t.start()
+    while t.is_alive():
+        clock.sleep_until(clock.now() + 0.01)
+        t.join(0.001)
 
 
 @pytest.fixture
-def link(rig):
+def link(rig, clock):
     lk = link_for(rig.plcs[0], connect_timeout_s=1.0, io_timeout_s=0.5)
+    lk.clock = clock                # the time base of wait_for
     lk.connect()
     try:
         lk.handshake()
@@ -41,8 +63,10 @@ HB_WATCHDOG_MS = 1000   # while this test keeps the heartbeat going: generous, s
 
 
 def wait_for(link, pred, timeout_s=3.0, hb=None):
-    """Poll the status until pred(status) (bounded); with ``hb`` keep the heartbeat going."""
-    t_end = time.monotonic() + timeout_s
+    """Poll the status every 5 ms of virtual time until pred(status) (bounded); with ``hb`` keep the heartbeat
+    going."""
+    clock = link.clock
+    t_end = clock.now() + timeout_s
     k = 1000
     while True:
         if hb is not None:
@@ -51,8 +75,8 @@ def wait_for(link, pred, timeout_s=3.0, hb=None):
         st = link.read_status()
         if pred(st):
             return st
-        assert time.monotonic() < t_end, f"timed out in {st.state.name} fault {st.fault!r}"
-        time.sleep(0.005)
+        assert clock.now() < t_end, f"timed out in {st.state.name} fault {st.fault!r}"
+        clock.sleep_until(clock.now() + 0.005)
 
 
 def test_server_is_bound_to_loopback_only(rig):
@@ -64,10 +88,10 @@ def test_arm_then_plc_watchdog_holds(link, rig):
     control(link, 1, p.Command.ARM)
     st = wait_for(link, lambda s: s.state == p.PlcState.ARMED)
     assert st.run_id_echo == 42 and st.heartbeat_echo == 1
-    t0 = time.monotonic()
+    t0 = link.clock.now()
     st = wait_for(link, lambda s: s.state == p.PlcState.FAULT)     # no more heartbeats
     assert st.fault == p.Fault.PC_WATCHDOG
-    assert 0.08 < time.monotonic() - t0 < 1.0                      # watchdog_ms = 100
+    assert 0.1 < link.clock.now() - t0 <= 0.11                     # watchdog_ms = 100, 2 ms scans, 5 ms polls
     control(link, 2, p.Command.RESET)
     st = wait_for(link, lambda s: s.state == p.PlcState.IDLE)
     assert st.fault == p.Fault.NONE
@@ -91,12 +115,12 @@ def test_underrun_faults_at_the_first_missing_sample(link, static_1s):
     control(link, 1, p.Command.ARM)
     wait_for(link, lambda s: s.state == p.PlcState.ARMED, hb=p.Command.ARM)
     fill(link, static_1s, 0, 10)                     # 10 samples = 100 ms of plan, then nothing
-    t0 = time.monotonic()
+    t0 = link.clock.now()
     st = wait_for(link, lambda s: s.state != p.PlcState.ARMED, hb=p.Command.START)
     st = wait_for(link, lambda s: s.state == p.PlcState.FAULT, hb=p.Command.START)
-    elapsed = time.monotonic() - t0
+    elapsed = link.clock.now() - t0
     assert st.fault == p.Fault.UNDERRUN and st.current_sample == 9 and st.underruns >= 1
-    assert 0.09 < elapsed < 1.0                      # consumed at the plan rate, 10 ms per sample
+    assert 0.1 <= elapsed <= 0.11                    # consumed at the plan rate, 10 ms per sample (2 ms scans, 5 ms polls)
 
 
 def test_a_setpoint_step_beyond_the_winch_faults(link, static_1s):
@@ -119,7 +143,7 @@ def test_stop_holds_at_the_actual_position(link, static_1s, rig):
     wait_for(link, lambda s: s.current_sample >= 20, hb=p.Command.START)
     st = wait_for(link, lambda s: s.state == p.PlcState.HOLD, hb=p.Command.STOP)
     held = st.actual_counts[0]
-    time.sleep(0.1)
+    link.clock.sleep_until(link.clock.now() + 0.1)
     st2 = wait_for(link, lambda s: True, hb=p.Command.STOP)
     assert abs(st2.actual_counts[0] - held) <= 1 and st2.setpoint_counts[0] == st2.actual_counts[0]
     assert ramp[10, 0] < held < ramp[49, 0]          # stopped part-way, behind the setpoint by the lag

@@ -1,0 +1,109 @@
+"""Clocks for the streamer and the emulated PLCs: real time, or virtual time that advances only when every
+participating thread sleeps.
+
+``RealClock`` is the monotonic clock. ``SteppedClock`` is a discrete-event clock: the threads that take part in a
+run (the streamer's monitor and PLC workers, the emulator's scan thread) register with ``participant()``; virtual
+time stands still while any of them works (socket requests included, whatever their real duration) and jumps to the
+earliest wake-up once all of them sleep. A run on a SteppedClock therefore sees the same timing on an idle machine
+and under load: the rig tests that assert timing run on it. Time that only real waiting can show (a request that
+never returns, a killed process) needs the RealClock.
+"""
+from __future__ import annotations
+
+import threading
+import time
+from contextlib import contextmanager
+from typing import Iterator, Protocol
+
+
+class Clock(Protocol):
+    """Seconds on some monotonic time base."""
+
+    def now(self) -> float: ...
+
+    def sleep_until(self, t: float, wake: threading.Event | None = None) -> None:
+        """Return at time ``t`` or, on a RealClock, as soon as ``wake`` is set."""
+
+    def participant(self) -> "contextmanager[None]":
+        """Context in which the calling thread takes part in advancing time (no-op on a RealClock)."""
+
+
+class RealClock:
+    """The monotonic clock (time.perf_counter)."""
+
+    def now(self) -> float:
+        return time.perf_counter()
+
+    def sleep_until(self, t: float, wake: threading.Event | None = None) -> None:
+        pause = t - time.perf_counter()
+        if pause <= 0:
+            return
+        if wake is None:
+            time.sleep(pause)
+        else:
+            wake.wait(pause)
+
+    @contextmanager
+    def participant(self) -> Iterator[None]:
+        yield
+
+
+class SteppedClock:
+    """Virtual time (s from ``start``) that advances when every participant sleeps (see the module docstring).
+
+    A thread that is not a participant takes part only while it sleeps. A ``wake`` event is polled every
+    ``poll_s`` of real time, so that a run can be stopped even while virtual time stands still.
+    """
+
+    def __init__(self, start: float = 0.0, poll_s: float = 0.05) -> None:
+        self._t = float(start)
+        self._poll_s = float(poll_s)
+        self._cond = threading.Condition()
+        self._running: dict[int, int] = {}        # participant thread -> nesting depth
+        self._sleeping: dict[int, tuple[float, int]] = {}   # sleeping thread -> (wake-up time, its depth)
+
+    def now(self) -> float:
+        return self._t
+
+    @contextmanager
+    def participant(self) -> Iterator[None]:
+        me = threading.get_ident()
+        with self._cond:
+            self._running[me] = self._running.get(me, 0) + 1
+        try:
+            yield
+        finally:
+            with self._cond:
+                depth = self._running.pop(me) - 1
+                if depth:
+                    self._running[me] = depth
+                self._advance()
+
+    def sleep_until(self, t: float, wake: threading.Event | None = None) -> None:
+        me = threading.get_ident()
+        with self._cond:
+            if t <= self._t:
+                return
+            self._sleeping[me] = (t, self._running.pop(me, 0))
+            self._advance()
+            while me in self._sleeping:
+                if wake is not None and wake.is_set():
+                    _, depth = self._sleeping.pop(me)
+                    if depth:
+                        self._running[me] = depth
+                    self._advance()
+                    break
+                self._cond.wait(self._poll_s if wake is not None else None)
+
+    def _advance(self) -> None:
+        """With every participant asleep: jump to the earliest wake-up and wake whoever is due (lock held). A woken
+        participant counts as running from here on, so time cannot jump again before it has run."""
+        if self._running or not self._sleeping:
+            return
+        self._t = max(self._t, min(t for t, _ in self._sleeping.values()))
+        for ident, (t, depth) in list(self._sleeping.items()):
+            if t <= self._t:
+                del self._sleeping[ident]
+                if depth:
+                    self._running[ident] = depth
+        self._cond.notify_all()
