@@ -98,9 +98,15 @@ class S7Link:
         self._client = client
 
     def close(self) -> None:
-        """Disconnect (never raises)."""
+        """Disconnect (never raises). Safe from another thread: a request blocked there fails at once."""
         client, self._client = self._client, None
         if client is not None:
+            sock = getattr(getattr(client, "connection", None), "socket", None)
+            if sock is not None:
+                try:
+                    sock.shutdown(socket.SHUT_RDWR)
+                except OSError:
+                    pass
             try:
                 client.disconnect()
             except Exception:  # noqa: BLE001 -- closing a broken link must not mask the fault being reported

@@ -88,6 +88,7 @@ class _Feed:
         self.state = p.PlcState.IDLE
         self.slack_since: np.ndarray | None = None   # (n_axes,) first sample of the current slack, -1 none
         self.thread: threading.Thread | None = None
+        self.silent = False                   # the monitor found it silent: its link is closed, not reconnected
 
     @property
     def used(self) -> np.ndarray:
@@ -370,6 +371,7 @@ class Streamer:
         for feed in self.feeds:
             silent = now - feed.answer_t
             if silent > self.opt.plc_timeout_s:
+                feed.silent = True
                 raise RigError(f"{feed.link.where}: PLC does not answer: no status for {silent:.2f} s (limit "
                                f"{self.opt.plc_timeout_s:g} s)", plc=feed.name)
         self.cycles += 1
@@ -402,6 +404,9 @@ class Streamer:
                 self.raise_fault(err)
             finally:
                 self.halt.set()
+                for feed in self.feeds:
+                    if feed.silent:
+                        feed.link.close()        # wakes its worker's blocked request: it holds by its own watchdog
                 if self.fault is not None:       # the readings that showed the fault
                     self.log_cycle(self.take_latency(), 0.0, self.clock.now(),
                                    [f.buffer for f in self.feeds], check_skew=False)
@@ -439,6 +444,10 @@ class Streamer:
     def stop_feed(self, feed: _Feed) -> None:
         """STOP to one PLC (reconnecting once if its link broke), then wait (bounded) until it reports HOLD."""
         if feed.link.layout is None or not self.writable:
+            return
+        if feed.silent:
+            self.event(f"no STOP: the PLC does not answer; it holds by its own watchdog within "
+                       f"{self.opt.watchdog_ms} ms of the last heartbeat", feed.name, "fault")
             return
         for attempt in range(2):
             try:

@@ -359,6 +359,38 @@ def test_a_silent_plc_stops_every_other_plc_at_once(robot, plan_1s, tmp_path, fa
     stops = {e["plc"]: e["wall_s"] for e in log.events if e["text"] == "STOP written"}
     others = ("plc1", "plc3", "plc4")
     assert max(stops[n] for n in others) - t_detect <= 0.1
-    assert stops.get("plc2", 1e9) > max(stops[n] for n in others)     # the silent one did not hold them up
+    assert "plc2" not in stops            # not reconnected: it holds by its own watchdog
+    assert any(e["plc"] == "plc2" and "holds by its own watchdog" in e["text"] for e in log.events)
     held = {e["plc"] for e in log.events if "stop written; PLC in HOLD" in e["text"]}
     assert held >= set(others)
+
+
+@pytest.mark.slow
+def test_a_blackholed_plc_stops_every_other_plc_within_100_ms(robot, plan_1s, tmp_path, fast):
+    """Real time and real sockets: plc2 is reached through a proxy that stops forwarding (its socket stays open)
+    0.4 s into the run. The PC notices within plc_timeout_s; every other PLC has STOP within 100 ms of that."""
+    from cdpm_plan.rig import emulator as em
+    from cdpm_plan.rig.setpoints import synthetic_setpoints
+    from helpers.blackhole import Blackhole
+
+    plan = synthetic_setpoints(robot, 3.0, 100.0, amplitude_m=0.02)      # still running when the fault is seen
+    rig = em.EmulatedRig(robot, PlannedLoadCell(plan.length_m, plan.tension_N), plan.length_m[0])
+    with rig:
+        plc2 = next(q for q in rig.plcs if q.name == "plc2")
+        with Blackhole(plc2.transport.port) as hole:
+            plcs = tuple(Plc(q.name, dataclasses.replace(q.transport, port=hole.port)) if q.name == "plc2" else q
+                         for q in rig.plcs)
+            timer = threading.Timer(0.4 + 0.3, hole.mute)         # + connecting and arming
+            timer.start()
+            try:
+                message, log = run_fault(dataclasses.replace(robot, plcs=plcs), plan, tmp_path, fast,
+                                         target="plc", match=r"^plc2 .*: PLC does not answer: no status for")
+            finally:
+                timer.cancel()
+        states = rig.states()
+        assert {states[n] for n in ("plc1", "plc3", "plc4")} == {em.p.PlcState.HOLD}
+    t_detect = next(e["wall_s"] for e in log.events if "stopping all PLCs" in e["text"])
+    stops = {e["plc"]: e["wall_s"] for e in log.events if e["text"] == "STOP written"}
+    assert max(stops[n] for n in ("plc1", "plc3", "plc4")) - t_detect <= 0.1
+    held = {e["plc"] for e in log.events if "stop written; PLC in HOLD" in e["text"]}
+    assert held >= {"plc1", "plc3", "plc4"}
