@@ -101,21 +101,25 @@ class ExecutionLogWriter:
         self._mcap = McapWriter(self.path, self._types, chunk_size=4 * 1024 * 1024)
         self._mcap.metadata("cdpm.execute", {k: json.dumps(_clean(v)) for k, v in metadata.items()})
         self._flush_every_s = float(flush_every_s)
-        self._last_flush = time.monotonic()
+        self._flush_t: float | None = None      # maybe_flush's last flush, on its caller's clock
 
     def write(self, topic: str, message: dict[str, Any]) -> None:
         """Append one message on ``topic`` (log time: now)."""
         self._mcap.add(topic, self._types[topic].encode(_clean(message)), time.time_ns())
 
-    def maybe_flush(self) -> None:
-        """Flush if the last flush is ``flush_every_s`` old (the streamer calls this outside its timed I/O)."""
-        if time.monotonic() - self._last_flush >= self._flush_every_s:
+    def maybe_flush(self, now: float | None = None) -> None:
+        """Flush if the last flush is ``flush_every_s`` old, on the caller's clock ``now`` (s; default monotonic
+        time). The streamer calls this outside its timed I/O."""
+        now = time.monotonic() if now is None else now
+        if self._flush_t is None:
+            self._flush_t = now
+        elif now - self._flush_t >= self._flush_every_s:
             self.flush()
+            self._flush_t = now
 
     def flush(self) -> None:
         """End the current chunk and push it to the file."""
         self._mcap.flush()
-        self._last_flush = time.monotonic()
 
     def close(self) -> None:
         """Finish the file (idempotent)."""
