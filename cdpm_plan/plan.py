@@ -10,7 +10,7 @@ import numpy as np
 from .description.robot import Robot
 from .description.trajectory import TrajectorySpec
 from .errors import InfeasiblePlanError, InputError
-from .result import CABLE_MODELS, OBJECTIVES, InputFile, Plan, PlanOptions, winch_setpoints
+from .result import CABLE_MODELS, InputFile, Plan, PlanOptions, winch_setpoints
 
 ProgressFn = Callable[[str, float], None]
 
@@ -24,14 +24,11 @@ VERIFY_START_OFFSET = np.array([0.005, -0.005, 0.005, 0.002, -0.002, 0.002])
 def _check_options(robot: Robot, spec: TrajectorySpec, o: PlanOptions) -> None:
     if o.cable_model not in CABLE_MODELS:
         raise InputError(f"--model {o.cable_model!r} is not one of {', '.join(CABLE_MODELS)}")
-    if o.objective not in OBJECTIVES:
-        raise InputError(f"--objective {o.objective!r} is not one of {', '.join(OBJECTIVES)}")
     if o.rate_hz is not None and not (np.isfinite(o.rate_hz) and o.rate_hz > 0):
         raise InputError(f"--rate {o.rate_hz:g} Hz must be positive and finite")
     if o.verify_every is not None and o.verify_every < 1:
         raise InputError(f"--verify-every {o.verify_every} must be at least 1")
-    if not o.smooth_tau_s > 0:
-        raise InputError(f"--smooth-tau {o.smooth_tau_s:g} s must be positive (inf for the paper's Eq. 55)")
+    o.tension_objective()                  # the objective's name and smooth_tau_s, checked where they are defined
     if robot.platform.type == "point":
         poses = spec.poses()
         bad = np.flatnonzero(np.any(poses[:, 3:] != 0.0, axis=1))
@@ -89,18 +86,17 @@ def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(
     shape = (n, robot.n_cables)
     out = {k: np.empty(shape) for k in ("tx_N", "tz_N", "length_m", "chord_m", "tension_platform_N",
                                         "tension_anchor_N")}
-    tx_prev = None
+    objective = options.tension_objective()
+    cont = None
     for start in range(0, n, CHUNK_SAMPLES):
         sl = slice(start, min(n, start + CHUNK_SAMPLES))
         pose, vel, acc = samples.pose[sl], samples.vel[sl], samples.acc[sl]
         wrench = required_wrench(robot, pose, vel, acc, dynamic=options.dynamic)
-        res = solve_statics(robot, pose, wrench, options.cable_model, options.objective,
-                            t_s=samples.t_s[sl], tx_start_N=tx_prev,
-                            t_start_s=float(samples.t_s[start - 1]) if start else None,
-                            smooth_tau_s=options.smooth_tau_s)
+        res = solve_statics(robot, pose, wrench, options.cable_model, objective, t_s=samples.t_s[sl],
+                            continuation=cont)
         for k in out:
             out[k][sl] = getattr(res, k)
-        tx_prev = res.tx_N[-1]
+        cont = res.continuation
         report("tensions and lengths", sl.stop / n)
 
     idx = verification_indices(n, options.verify_every, samples.waypoint_index)

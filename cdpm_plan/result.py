@@ -14,7 +14,6 @@ from .description.trajectory import TrajectorySpec
 from .statics.solve import SMOOTH_TAU_S
 
 CABLE_MODELS = ("exact", "paper", "parabolic", "straight")
-OBJECTIVES = ("smooth", "min-norm", "centroid")
 
 
 @dataclass(frozen=True)
@@ -27,6 +26,13 @@ class PlanOptions:
     rate_hz: float | None = None        # None: the trajectory file's rate
     verify_every: int | None = None     # None: enough to cover the path (at least 200 samples, or all)
     smooth_tau_s: float = SMOOTH_TAU_S  # time constant of the smooth objective's pull toward min-norm; inf: Eq. 55
+
+    def tension_objective(self):
+        """The objective from ``registry.OBJECTIVES`` with smooth_tau_s bound (InputError for an unknown name or a
+        bad time constant)."""
+        from .statics.objectives import resolve
+
+        return resolve(self.objective, self.smooth_tau_s)
 
 
 @dataclass(frozen=True)

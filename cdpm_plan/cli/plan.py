@@ -5,7 +5,8 @@ from pathlib import Path
 
 import click
 
-from ..result import CABLE_MODELS, OBJECTIVES
+from ..registry import OBJECTIVES
+from ..result import CABLE_MODELS
 from ..statics.solve import SMOOTH_TAU_S
 
 
@@ -16,7 +17,7 @@ from ..statics.solve import SMOOTH_TAU_S
               help="Output folder [default: outputs/<trajectory name>].")
 @click.option("--model", "cable_model", type=click.Choice(CABLE_MODELS), default="exact", show_default=True,
               help="Cable model for the tensions and lengths.")
-@click.option("--objective", type=click.Choice(OBJECTIVES), default="smooth", show_default=True,
+@click.option("--objective", type=click.Choice(OBJECTIVES.names()), default="smooth", show_default=True,
               help="Which feasible tension distribution to choose.")
 @click.option("--quasi-static/--dynamic", "quasi_static", default=True, show_default=True,
               help="Drop (quasi-static, the paper's choice) or keep the platform's inertial terms.")

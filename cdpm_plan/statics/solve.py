@@ -14,45 +14,40 @@ import numpy as np
 
 from ..description.robot import Robot
 from ..errors import InfeasiblePlanError, InputError
-from .distribution import OBJECTIVES, bmtv, bmv, conflicting_cables, distribute, spd_solve
+from .distribution import Distribution, conflicting_cables, distribute
+from .nullspace import bmtv, bmv, spd_solve
+from .objectives import DEFAULT_DT_S, SMOOTH_TAU_S, Nearest, Objective, Smooth, resolve
 from .geometry import cable_geometry
-from .structure import (evaluate_model, exact_limits, first_order_tangent, structure_matrix,
+from .structure import (Tangent, evaluate_model, exact_limits, first_order_tangent, structure_matrix,
                         tangent_limits)
 
 MODELS = ("exact", "paper", "parabolic", "straight")
 WRENCH_TOL = 1e-7        # N and N m: the exact equilibrium (issue goal 1e-6)
 LIMIT_TOL_N = 1e-6       # tension limits, N
 POLISH_AFTER = 2         # objective iterations before the nearest-point polish
-SMOOTH_TAU_S = 0.5       # default time constant of the smooth objective's pull toward the min-norm reference
-DEFAULT_DT_S = 0.01      # sample period assumed without t_s (the paper's 100 Hz)
+
+__all__ = ["Continuation", "DEFAULT_DT_S", "MODELS", "SMOOTH_TAU_S", "StaticsResult", "smooth_gains",
+           "solve_statics"]
 
 
 def smooth_gains(n_samples: int, t_s: np.ndarray | None, tau_s: float, t_start_s: float | None = None
                  ) -> np.ndarray:
-    """Per-sample pull a_k = 1 - exp(-dt_k / tau) (n_samples,) of the smooth tracker; dt_k = t_k - t_{k-1}; the
-    first sample's dt is t_0 - t_start_s when given, else the first interval (uniform sampling across chunks);
-    DEFAULT_DT_S without t_s (or for a single sample without t_start_s). tau = inf gives a = 0: the paper's
-    pure Eq. 55."""
-    if not (tau_s > 0):                               # also rejects NaN
-        raise InputError(f"smooth_tau_s {tau_s!r} must be positive (inf: the paper's pure Eq. 55)")
-    if np.isinf(tau_s):
-        return np.zeros(n_samples)
-    if t_s is None:
-        return np.full(n_samples, -np.expm1(-DEFAULT_DT_S / tau_s))
-    t = np.asarray(t_s, float)
-    if t.shape != (n_samples,):
-        raise InputError(f"t_s has shape {t.shape}, expected ({n_samples},): one time per pose")
-    dt = np.full(n_samples, DEFAULT_DT_S)
-    dt[1:] = np.diff(t)
-    if t_start_s is not None and n_samples:
-        dt[0] = t[0] - float(t_start_s)
-    elif n_samples > 1:
-        dt[0] = dt[1]
-    if not np.all(np.isfinite(dt) & (dt >= 0)):
-        k = int(np.argmin(np.isfinite(dt) & (dt >= 0)))
-        raise InputError(f"t_s must be non-decreasing: sample {k} has t = {t[k]:.6g} s"
-                         + (f" (t_start_s = {t_start_s:.6g} s)" if k == 0 and t_start_s is not None else ""))
-    return -np.expm1(-dt / tau_s)
+    """Per-sample pull a_k = 1 - exp(-dt_k / tau) (n_samples,) of the smooth tracker (``Smooth.gains``)."""
+    return Smooth(tau_s=tau_s).gains(n_samples, t_s, t_start_s)
+
+
+@dataclass(frozen=True)
+class Continuation:
+    """Where a series of solves stands after a chunk, for the next chunk to start from (the robot stays
+    immutable; this is the per-call state between calls).
+
+    tx_N (n,) horizontal forces at the last sample (None: start from the objective's own start); t_s its time
+    (s; None: the first interval of the next chunk's times); sample: samples before the next chunk (for messages).
+    """
+
+    tx_N: np.ndarray | None = None
+    t_s: float | None = None
+    sample: int = 0
 
 
 @dataclass(frozen=True)
@@ -71,6 +66,7 @@ class StaticsResult:
                                (round-off for ``exact``; the model's own error otherwise)
     lam, faces                 null-space coordinates of the last distribution solve (before the final Newton
                                polish steps, which move t_x by ~1e-3 N) and the active limits
+    continuation               where the series stands after the last sample (pass it to the next chunk)
     """
 
     model: str
@@ -88,140 +84,219 @@ class StaticsResult:
     closure_m: np.ndarray
     lam: np.ndarray
     faces: np.ndarray
-
-
-def _describe(robot: Robot, poses: np.ndarray, t_s: np.ndarray | None, k: int) -> str:
-    when = f"t = {t_s[k]:.6g} s (sample {k})" if t_s is not None else f"sample {k}"
-    pose = ", ".join(f"{v:.4g}" for v in poses[k])
-    return f"{when}, pose [{pose}]"
+    continuation: Continuation | None = None
 
 
 def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_name: str = "exact",
-                  objective: str = "smooth", t_s: np.ndarray | None = None, tx_start_N: np.ndarray | None = None,
-                  max_iterations: int = 8, eq54_margin_N: float = 0.0, smooth_tau_s: float = SMOOTH_TAU_S,
-                  t_start_s: float | None = None) -> StaticsResult:
+                  objective: str | Objective = "smooth", t_s: np.ndarray | None = None,
+                  tx_start_N: np.ndarray | None = None, max_iterations: int = 8, eq54_margin_N: float = 0.0,
+                  smooth_tau_s: float | None = None, t_start_s: float | None = None, *,
+                  continuation: Continuation | None = None) -> StaticsResult:
     """Feasible, balanced tensions and unstrained lengths for every pose.
 
     poses (N, 6) [x, y, z, alpha, beta, gamma] (m, rad); wrenches (N, 6) the required wrench about P (N, N m,
-    ``wrench.required_wrench``); t_s (N,) sample times (s) for messages and the smoother's rate; tx_start_N (n,)
-    the solution before the first sample (to continue a smooth series). Eq. 54 (Tx >= -b/|a| + eq54_margin_N)
-    applies to the ``paper`` model. ``smooth``: t_k = Proj_k(t_{k-1} + a_k (t_ref,k - t_{k-1})) with t_ref the
-    min-norm feasible solution and a_k = 1 - exp(-dt_k / smooth_tau_s); smooth_tau_s = inf is the paper's Eq. 55.
-    t_start_s: the time of tx_start_N's sample (the first dt; default: the first interval of t_s).
-    Raises InfeasiblePlanError naming the time, pose and conflicting cables of the first infeasible sample.
+    ``wrench.required_wrench``); t_s (N,) sample times (s) for messages and the smoother's rate. ``objective``: a
+    registered name (``registry.OBJECTIVES``) or an ``Objective``; smooth_tau_s binds the smoother's time constant
+    (default: the objective's own, 0.5 s for ``smooth``; inf is the paper's Eq. 55). Eq. 54
+    (Tx >= -b/|a| + eq54_margin_N) applies to the ``paper`` model. ``continuation``: the previous chunk's
+    ``StaticsResult.continuation`` (its last solution, time and sample count); tx_start_N (n,) and t_start_s (s)
+    give the same as separate values.
+    Raises InfeasiblePlanError for the first infeasible sample, with ``where`` fields sample, t_s, pose, cables.
     """
-    from ..cable import catenary
     from ..cable import get_model
 
     if model_name not in MODELS:
         raise InputError(f"cable model {model_name!r} is not one of {', '.join(MODELS)}")
-    if objective not in OBJECTIVES:
-        raise InputError(f"objective {objective!r} is not one of {', '.join(OBJECTIVES)}")
+    obj = resolve(objective, smooth_tau_s)
     poses = np.atleast_2d(np.asarray(poses, float))
     wrenches = np.atleast_2d(np.asarray(wrenches, float))
-    dof = robot.dof
+    if continuation is None:
+        continuation = Continuation(tx_N=tx_start_N, t_s=t_start_s)
     model = get_model(model_name)
-    geo = cable_geometry(robot, poses)
-    w_req = wrenches[:, :dof]
     margin = eq54_margin_N if model_name == "paper" else None
-    names = robot.cable_names
-    gain = smooth_gains(len(poses), t_s, smooth_tau_s, t_start_s)
-
-    def infeasible(h, offset, lo, hi):
-        def report(k: int, reason: str) -> None:
-            # tangent bounds are exact only at their tangent point: confirm with the model's exact bounds
-            lo_k, hi_k = exact_limits(model, _sample(geo, k), robot, margin)
-            from scipy.optimize import linprog
-            lp = linprog(np.zeros(h.shape[2]), A_eq=h[k], b_eq=w_req[k] - offset[k],
-                         bounds=list(zip(lo_k[0], np.where(np.isfinite(hi_k[0]), hi_k[0], None))), method="highs")
-            if lp.status == 0 and np.all(lo_k[0] <= hi_k[0]):
-                raise _Retry(k, lo_k[0], hi_k[0])
-            conflicts = conflicting_cables(h[k], w_req[k] - offset[k], lo_k[0], hi_k[0])
-            which = ", ".join(f"{names[i]} {side} limit (short by {s:.3g} N)" for i, side, s in conflicts)
-            raise InfeasiblePlanError(f"{_describe(robot, poses, t_s, k)}: {reason}"
-                                      + (f"; conflicting cables: {which}" if which else ""),
-                                      sample=k, t_s=None if t_s is None else float(t_s[k]),
-                                      cables=[names[i] for i, _, _ in conflicts])
-        return report
-
-    tangent = first_order_tangent(geo, robot, elastic=model_name == "exact")
-    lo_t, hi_t = tangent_limits(tangent, robot, margin)
-    fixed_lo: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    faces = ref = None
-    dist = None
-    iterations = 0
-    tx = None              # set by the first distribution; the polish that reads it starts after POLISH_AFTER
-    newton_ok = True
-    h, offset = structure_matrix(geo, tangent.slope, tangent.intercept_N, dof)
-
-    def advance(tx):
-        """The model's tangents at tx, the next structure (exact at tx: its residual is the exact one), limits."""
-        tangent = evaluate_model(model, geo, robot, tx)
-        h, offset = structure_matrix(geo, tangent.slope, tangent.intercept_N, dof)
-        resid = np.abs(bmv(h, tx) + offset - w_req).max(axis=1)
-        lo_t, hi_t = tangent_limits(tangent, robot, margin)
-        limits_ok = np.all((tx >= lo_t - LIMIT_TOL_N) & (tx <= hi_t + LIMIT_TOL_N))
-        return tangent, h, offset, resid, lo_t, hi_t, resid.max() <= WRENCH_TOL and limits_ok
-
-    for it in range(max_iterations + 1):
-        lo, hi = lo_t.copy(), hi_t.copy()
-        for k, (lk, hk) in fixed_lo.items():
-            lo[k], hi[k] = lk, hk
+    work = _Work(robot, model, poses, wrenches[:, :robot.dof], t_s, margin, continuation.sample)
+    gain = obj.gains(len(poses), t_s, continuation.t_s)
+    it = work.start(elastic=model_name == "exact")
+    for _ in range(max_iterations + 1):
+        lo, hi = work.limits(it)
         # Two iterations place the objective on the tangent structure; the next ones only move each sample to the
         # nearest point of the updated structure (Newton on the exact balance: quadratic, no objective drift),
         # first with the active limits held (a closed-form step), else by a full projection.
-        polish = iterations >= POLISH_AFTER
-        if polish and newton_ok:
-            tx_new = _newton_step(h, offset, w_req, tx, faces, lo, hi)
-            out = ~np.all((tx_new >= lo - LIMIT_TOL_N) & (tx_new <= hi + LIMIT_TOL_N) & np.isfinite(tx_new), axis=1)
-            newton_ok = out.sum() <= max(16, len(poses) // 8)
-            if newton_ok and out.any():        # a limit became active: those samples get the full projection
-                idx = np.flatnonzero(out)
-                report = infeasible(h, offset, lo, hi)
-                try:
-                    sub = distribute(h[idx], offset[idx], w_req[idx], lo[idx], hi[idx], "nearest",
-                                     on_infeasible=lambda k, why: report(int(idx[k]), why), target_N=tx[idx])
-                except _Retry as retry:
-                    _remember_exact_bounds(fixed_lo, retry, robot, poses, t_s)
-                    continue
-                tx_new[idx] = sub.tx_N
-                faces = faces.copy()
-                faces[idx] = sub.faces
-            if newton_ok:
-                iterations += 1
-                tx = np.maximum(tx_new, 1e-9)
-                tangent, h, offset, resid, lo_t, hi_t, done = advance(tx)
-                if done:
+        polish = it.iterations >= POLISH_AFTER
+        if polish and it.newton_ok:
+            stepped = work.newton(it, lo, hi)
+            if stepped is None:                          # held a sample's exact bounds: solve again
+                continue
+            if stepped:
+                if it.done:
                     break
                 continue
-        try:
-            dist = distribute(h, offset, w_req, lo, hi, "nearest" if polish else objective, tx_start_N, faces, ref,
-                              infeasible(h, offset, lo, hi), target_N=tx if polish else None, smooth_gain=gain)
-        except _Retry as retry:
-            _remember_exact_bounds(fixed_lo, retry, robot, poses, t_s)
-            continue
-        iterations += 1
-        faces = dist.faces
-        ref = dist.null_basis if dist.null_basis.shape[2] > 0 else None
-        tx = np.maximum(dist.tx_N, 1e-9)
-        tangent, h, offset, resid, lo_t, hi_t, done = advance(tx)
-        if done:
+        target = Nearest(it.tx) if polish else obj
+        if work.solve(it, lo, hi, target, continuation.tx_N, gain) and it.done:
             break
     else:
-        k = int(np.argmax(resid))
-        raise InfeasiblePlanError(f"{_describe(robot, poses, t_s, k)}: the {model_name} tension distribution did "
-                                  f"not converge in {max_iterations} iterations (wrench residual "
-                                  f"{resid[k]:.3g})", sample=k)
-    tz, length = tangent.tz_N, tangent.length_m
-    w = robot.weight_per_length_Npm[None, :]
-    ea = robot.stiffness_N[None, :]
-    span, dz = catenary.end_position(tx, tz, length, w, ea)
-    closure = np.maximum(np.abs(span - geo.span_m), np.abs(dz - geo.dz_m)).max(axis=1)
-    return StaticsResult(model=model_name, objective=objective, tx_N=tx, tz_N=tz, length_m=length,
-                         chord_m=geo.chord_m, tension_platform_N=np.hypot(tx, tz),
-                         tension_anchor_N=np.hypot(tx, tz + w * length), tx_lo_N=lo_t, tx_hi_N=hi_t,
-                         iterations=iterations, wrench_residual=resid, closure_m=closure, lam=dist.lam,
-                         faces=faces)
+        k = int(np.argmax(it.resid))
+        raise InfeasiblePlanError(f"{work.describe(k)}: the {model_name} tension distribution did not converge in "
+                                  f"{max_iterations} iterations (wrench residual {it.resid[k]:.3g})", **work.where(k))
+    return work.result(it, model_name, obj.name)
+
+
+@dataclass
+class _Iterate:
+    """The tangent-line iteration's state: the structure at the current t_x and what the next solve starts from."""
+
+    tangent: Tangent
+    h: np.ndarray
+    offset: np.ndarray
+    lo_t: np.ndarray
+    hi_t: np.ndarray
+    resid: np.ndarray
+    done: bool = False
+    tx: np.ndarray | None = None           # set by the first distribution; the polish reads it after POLISH_AFTER
+    faces: np.ndarray | None = None
+    ref: np.ndarray | None = None
+    dist: Distribution | None = None
+    iterations: int = 0
+    newton_ok: bool = True
+
+
+class _Work:
+    """solve_statics' per-call workspace: the poses, their geometry and the exact bounds held for retries (the
+    robot and the cable model stay immutable)."""
+
+    def __init__(self, robot: Robot, model, poses: np.ndarray, w_req: np.ndarray, t_s: np.ndarray | None,
+                 margin: float | None, sample_offset: int) -> None:
+        self.robot, self.model, self.poses, self.w_req, self.t_s = robot, model, poses, w_req, t_s
+        self.margin, self.sample_offset = margin, sample_offset
+        self.geo = cable_geometry(robot, poses)
+        self.fixed: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    # ------------------------------------------------------------------ messages
+    def describe(self, k: int) -> str:
+        g = self.sample_offset + k
+        when = f"t = {self.t_s[k]:.6g} s (sample {g})" if self.t_s is not None else f"sample {g}"
+        pose = ", ".join(f"{v:.4g}" for v in self.poses[k])
+        return f"{when}, pose [{pose}]"
+
+    def where(self, k: int, cables: list[str] | None = None) -> dict:
+        out = {"sample": self.sample_offset + k, "t_s": None if self.t_s is None else float(self.t_s[k]),
+               "pose": [float(v) for v in self.poses[k]]}
+        if cables is not None:
+            out["cables"] = cables
+        return out
+
+    # ------------------------------------------------------------------ structure
+    def start(self, elastic: bool) -> _Iterate:
+        """The first structure: the first-order tangents (elastic for the exact catenary), no model call."""
+        tangent = first_order_tangent(self.geo, self.robot, elastic=elastic)
+        lo_t, hi_t = tangent_limits(tangent, self.robot, self.margin)
+        h, offset = structure_matrix(self.geo, tangent.slope, tangent.intercept_N, self.robot.dof)
+        return _Iterate(tangent, h, offset, lo_t, hi_t, resid=np.full(len(self.poses), np.inf))
+
+    def limits(self, it: _Iterate) -> tuple[np.ndarray, np.ndarray]:
+        """The tangent limits, with the exact bounds held at retried samples."""
+        lo, hi = it.lo_t.copy(), it.hi_t.copy()
+        for k, (lk, hk) in self.fixed.items():
+            lo[k], hi[k] = lk, hk
+        return lo, hi
+
+    def advance(self, it: _Iterate, tx: np.ndarray) -> None:
+        """The model's tangents at tx, the next structure (exact at tx: its residual is the exact one), limits."""
+        it.iterations += 1
+        it.tx = np.maximum(tx, 1e-9)
+        it.tangent = evaluate_model(self.model, self.geo, self.robot, it.tx)
+        it.h, it.offset = structure_matrix(self.geo, it.tangent.slope, it.tangent.intercept_N, self.robot.dof)
+        it.resid = np.abs(bmv(it.h, it.tx) + it.offset - self.w_req).max(axis=1)
+        it.lo_t, it.hi_t = tangent_limits(it.tangent, self.robot, self.margin)
+        limits_ok = np.all((it.tx >= it.lo_t - LIMIT_TOL_N) & (it.tx <= it.hi_t + LIMIT_TOL_N))
+        it.done = bool(it.resid.max() <= WRENCH_TOL and limits_ok)
+
+    # ------------------------------------------------------------------ steps
+    def solve(self, it: _Iterate, lo: np.ndarray, hi: np.ndarray, objective: Objective,
+              tx_start_N: np.ndarray | None, gain: np.ndarray) -> bool:
+        """One distribution on the current structure; False if a failed sample was re-checked (solve again)."""
+        dist = distribute(it.h, it.offset, self.w_req, lo, hi, objective, tx_start_N, it.faces, it.ref,
+                          smooth_gain=gain, raise_infeasible=False)
+        if not self.accept(it, dist, lo, hi):
+            return False
+        it.faces = dist.faces
+        it.ref = dist.null_basis if dist.null_basis.shape[2] > 0 else None
+        it.dist = dist
+        self.advance(it, dist.tx_N)
+        return True
+
+    def newton(self, it: _Iterate, lo: np.ndarray, hi: np.ndarray) -> bool | None:
+        """The Newton polish with the active limits held; samples where a free cable crosses a limit get the full
+        projection. True: stepped; False: too many crossings (the caller projects everything); None: retry."""
+        tx_new = _newton_step(it.h, it.offset, self.w_req, it.tx, it.faces, lo, hi)
+        out = ~np.all((tx_new >= lo - LIMIT_TOL_N) & (tx_new <= hi + LIMIT_TOL_N) & np.isfinite(tx_new), axis=1)
+        it.newton_ok = out.sum() <= max(16, len(self.poses) // 8)
+        if not it.newton_ok:
+            return False
+        if out.any():        # a limit became active: those samples get the full projection
+            idx = np.flatnonzero(out)
+            sub = distribute(it.h[idx], it.offset[idx], self.w_req[idx], lo[idx], hi[idx], Nearest(it.tx[idx]),
+                             raise_infeasible=False)
+            if not self.accept(it, sub, lo, hi, idx):
+                return None
+            tx_new[idx] = sub.tx_N
+            it.faces = it.faces.copy()
+            it.faces[idx] = sub.faces
+        self.advance(it, tx_new)
+        return True
+
+    # ------------------------------------------------------------------ failures
+    def accept(self, it: _Iterate, dist: Distribution, lo: np.ndarray, hi: np.ndarray,
+               idx: np.ndarray | None = None) -> bool:
+        """True if every sample of dist (samples idx of the path) is feasible. Otherwise the first failed sample is
+        re-checked with the model's exact bounds (tangent bounds are exact only at their tangent point): feasible
+        with them, they are held for the next solves (False); infeasible, InfeasiblePlanError."""
+        k = dist.first_failure()
+        if k is None:
+            return True
+        reason = dist.reason(k)
+        k = k if idx is None else int(idx[k])
+        from scipy.optimize import linprog
+
+        lo_k, hi_k = exact_limits(self.model, _sample(self.geo, k), self.robot, self.margin)
+        rhs = self.w_req[k] - it.offset[k]
+        lp = linprog(np.zeros(it.h.shape[2]), A_eq=it.h[k], b_eq=rhs,
+                     bounds=list(zip(lo_k[0], np.where(np.isfinite(hi_k[0]), hi_k[0], None))), method="highs")
+        if lp.status == 0 and np.all(lo_k[0] <= hi_k[0]):
+            self.hold_exact_bounds(k, lo_k[0], hi_k[0])
+            return False
+        names = self.robot.cable_names
+        conflicts = conflicting_cables(it.h[k], rhs, lo_k[0], hi_k[0])
+        which = ", ".join(f"{names[i]} {side} limit (short by {s:.3g} N)" for i, side, s in conflicts)
+        raise InfeasiblePlanError(f"{self.describe(k)}: {reason}" + (f"; conflicting cables: {which}" if which else ""),
+                                  **self.where(k, [names[i] for i, _, _ in conflicts]))
+
+    def hold_exact_bounds(self, k: int, lo: np.ndarray, hi: np.ndarray) -> None:
+        """Hold a sample's exact Tx bounds for the next solves; a sample that needs it twice is feasible only
+        within round-off (InfeasiblePlanError)."""
+        if len(self.fixed) > 50 or k in self.fixed:
+            raise InfeasiblePlanError(f"{self.describe(k)}: the tension limits are met only within round-off",
+                                      **self.where(k))
+        self.fixed[k] = (lo, hi)
+
+    # ------------------------------------------------------------------ result
+    def result(self, it: _Iterate, model_name: str, objective_name: str) -> StaticsResult:
+        from ..cable import catenary
+
+        tx, tz, length = it.tx, it.tangent.tz_N, it.tangent.length_m
+        w = self.robot.weight_per_length_Npm[None, :]
+        ea = self.robot.stiffness_N[None, :]
+        span, dz = catenary.end_position(tx, tz, length, w, ea)
+        closure = np.maximum(np.abs(span - self.geo.span_m), np.abs(dz - self.geo.dz_m)).max(axis=1)
+        n_s = len(self.poses)
+        cont = Continuation(tx_N=tx[-1].copy() if n_s else None,
+                            t_s=float(self.t_s[-1]) if self.t_s is not None and n_s else None,
+                            sample=self.sample_offset + n_s)
+        return StaticsResult(model=model_name, objective=objective_name, tx_N=tx, tz_N=tz, length_m=length,
+                             chord_m=self.geo.chord_m, tension_platform_N=np.hypot(tx, tz),
+                             tension_anchor_N=np.hypot(tx, tz + w * length), tx_lo_N=it.lo_t, tx_hi_N=it.hi_t,
+                             iterations=it.iterations, wrench_residual=it.resid, closure_m=closure,
+                             lam=it.dist.lam, faces=it.faces, continuation=cont)
 
 
 def _newton_step(h: np.ndarray, offset: np.ndarray, w_req: np.ndarray, tx: np.ndarray, faces: np.ndarray,
@@ -247,22 +322,6 @@ def _newton_step(h: np.ndarray, offset: np.ndarray, w_req: np.ndarray, tx: np.nd
     except np.linalg.LinAlgError:          # singular: no Newton step (the caller's limit check rejects NaN)
         return np.full_like(tx, np.nan)
     return tx + delta + bmtv(hf, y)
-
-
-class _Retry(Exception):
-    def __init__(self, k: int, lo: np.ndarray, hi: np.ndarray) -> None:
-        super().__init__(k)
-        self.k, self.lo, self.hi = k, lo, hi
-
-
-def _remember_exact_bounds(fixed: dict, retry: _Retry, robot: Robot, poses: np.ndarray,
-                           t_s: np.ndarray | None) -> None:
-    """Hold a sample's exact Tx bounds for the next solves; a sample that needs it twice is feasible only within
-    round-off (InfeasiblePlanError)."""
-    if len(fixed) > 50 or retry.k in fixed:
-        raise InfeasiblePlanError(f"{_describe(robot, poses, t_s, retry.k)}: the tension limits are met only "
-                                  f"within round-off", sample=retry.k) from None
-    fixed[retry.k] = (retry.lo, retry.hi)
 
 
 def _sample(geo, k: int):

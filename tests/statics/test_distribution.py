@@ -5,8 +5,8 @@ from scipy.optimize import linprog, minimize
 from scipy.spatial import ConvexHull, HalfspaceIntersection
 
 from cdpm_plan.errors import InfeasiblePlanError, InputError
-from cdpm_plan.statics.distribution import (OBJECTIVES, constraints, distribute, feasible_polygon,
-                                            polygon_centroid)
+from cdpm_plan.registry import OBJECTIVES
+from cdpm_plan.statics.distribution import constraints, distribute, feasible_polygon, polygon_centroid
 
 
 def random_case(rng, n_s, dof, n, spread=1.0):
@@ -49,7 +49,7 @@ def lp_range(h, rhs, lo, hi, i):
 
 
 @pytest.mark.parametrize("dof,n", [(6, 6), (6, 7), (6, 8), (6, 10), (3, 3), (3, 4), (3, 5)])
-@pytest.mark.parametrize("objective", OBJECTIVES)
+@pytest.mark.parametrize("objective", OBJECTIVES.names())
 def test_balance_and_limits_every_objective(dof, n, objective):
     rng = np.random.default_rng(dof * 100 + n)
     n_s = 40 if n - dof <= 2 else 6
