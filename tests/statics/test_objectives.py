@@ -1,13 +1,10 @@
 """Tension objectives as registered strategies, the feasible-set solvers by redundancy, statuses per sample and the
 continuation between chunks. Independent references: HiGHS linprog (feasibility of every sample), the objective run
 on the feasible samples alone, one long call against chunks."""
-from pathlib import Path
-
 import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from cdpm_plan.description import load_robot
 from cdpm_plan.errors import InfeasiblePlanError, InputError
 from cdpm_plan.registry import OBJECTIVES
 from cdpm_plan.result import PlanOptions
@@ -17,9 +14,9 @@ from cdpm_plan.statics.objectives import Objective, Smooth, check_tau, resolve
 from cdpm_plan.statics.solve import Continuation, solve_statics
 from cdpm_plan.statics.wrench import required_wrench
 
+from helpers import bundled_robot
 from test_distribution import check_balance_and_limits, moving_case, random_case
 
-ROOT = Path(__file__).resolve().parents[2]
 SHAPES = [(6, 6), (6, 7), (6, 8), (6, 9), (3, 5)]             # r = 0, 1, 2, 3, 2
 
 
@@ -130,7 +127,7 @@ def test_cli_objective_choices_come_from_the_registry():
 
 @pytest.fixture(scope="module")
 def cogiro():
-    return load_robot(ROOT / "robots" / "cogiro_sim.yaml")
+    return bundled_robot("cogiro_sim")
 
 
 def rectangle(n):
