@@ -5,8 +5,7 @@ from pathlib import Path
 
 import click
 
-from ..registry import OBJECTIVES
-from ..result import CABLE_MODELS
+from ..registry import CABLE_MODELS, OBJECTIVES
 from ..statics.solve import SMOOTH_TAU_S
 
 
@@ -15,7 +14,8 @@ from ..statics.solve import SMOOTH_TAU_S
 @click.argument("path_file", metavar="PATH.yaml", type=click.Path(dir_okay=False))
 @click.option("-o", "--outdir", type=click.Path(file_okay=False), default=None,
               help="Output folder [default: outputs/<trajectory name>].")
-@click.option("--model", "cable_model", type=click.Choice(CABLE_MODELS), default="exact", show_default=True,
+@click.option("--model", "cable_model", type=click.Choice(CABLE_MODELS.names()), default="exact",
+              show_default=True,
               help="Cable model for the tensions and lengths.")
 @click.option("--objective", type=click.Choice(OBJECTIVES.names()), default="smooth", show_default=True,
               help="Which feasible tension distribution to choose.")

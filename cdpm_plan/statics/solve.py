@@ -13,20 +13,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..description.robot import Robot
-from ..errors import InfeasiblePlanError, InputError
+from ..errors import InfeasiblePlanError
 from .distribution import Distribution, conflicting_cables, distribute
 from .nullspace import bmtv, bmv, spd_solve
 from .objectives import DEFAULT_DT_S, SMOOTH_TAU_S, Nearest, Objective, Smooth, resolve
 from .geometry import cable_geometry
-from .structure import (Tangent, evaluate_model, exact_limits, first_order_tangent, structure_matrix,
+from .structure import (Tangent, evaluate_model, exact_limits, first_order_tangent, model_for, structure_matrix,
                         tangent_limits)
 
-MODELS = ("exact", "paper", "parabolic", "straight")
 WRENCH_TOL = 1e-7        # N and N m: the exact equilibrium (issue goal 1e-6)
 LIMIT_TOL_N = 1e-6       # tension limits, N
 POLISH_AFTER = 2         # objective iterations before the nearest-point polish
 
-__all__ = ["Continuation", "DEFAULT_DT_S", "MODELS", "SMOOTH_TAU_S", "StaticsResult", "smooth_gains",
+__all__ = ["Continuation", "DEFAULT_DT_S", "SMOOTH_TAU_S", "StaticsResult", "smooth_gains",
            "solve_statics"]
 
 
@@ -66,6 +65,8 @@ class StaticsResult:
                                (round-off for ``exact``; the model's own error otherwise)
     lam, faces                 null-space coordinates of the last distribution solve (before the final Newton
                                polish steps, which move t_x by ~1e-3 N) and the active limits
+    wrap_rad, exit_m           with pulleys: wrap angle (N, n) and exit point E (N, n, 3, world); chord_m is then
+                               |B - E| and tension_anchor_N the tension at E (None without pulleys)
     continuation               where the series stands after the last sample (pass it to the next chunk)
     """
 
@@ -84,12 +85,14 @@ class StaticsResult:
     closure_m: np.ndarray
     lam: np.ndarray
     faces: np.ndarray
+    wrap_rad: np.ndarray | None = None
+    exit_m: np.ndarray | None = None
     continuation: Continuation | None = None
 
 
 def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_name: str = "exact",
                   objective: str | Objective = "smooth", t_s: np.ndarray | None = None,
-                  tx_start_N: np.ndarray | None = None, max_iterations: int = 8, eq54_margin_N: float = 0.0,
+                  tx_start_N: np.ndarray | None = None, max_iterations: int = 8, eq54_margin_N: float | None = None,
                   smooth_tau_s: float | None = None, t_start_s: float | None = None, *,
                   continuation: Continuation | None = None) -> StaticsResult:
     """Feasible, balanced tensions and unstrained lengths for every pose.
@@ -97,26 +100,26 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
     poses (N, 6) [x, y, z, alpha, beta, gamma] (m, rad); wrenches (N, 6) the required wrench about P (N, N m,
     ``wrench.required_wrench``); t_s (N,) sample times (s) for messages and the smoother's rate. ``objective``: a
     registered name (``registry.OBJECTIVES``) or an ``Objective``; smooth_tau_s binds the smoother's time constant
-    (default: the objective's own, 0.5 s for ``smooth``; inf is the paper's Eq. 55). Eq. 54
-    (Tx >= -b/|a| + eq54_margin_N) applies to the ``paper`` model. ``continuation``: the previous chunk's
+    (default: the objective's own, 0.5 s for ``smooth``; inf is the paper's Eq. 55). model_name: a registered
+    cable model (or a model object), taken for the robot (``for_robot``). Eq. 54 (Tx >= -b/|a| + margin) applies to
+    the models that declare it (``paper``): margin = eq54_margin_N, default the model's ``eq54_margin_N``.
+    ``continuation``: the previous chunk's
     ``StaticsResult.continuation`` (its last solution, time and sample count); tx_start_N (n,) and t_start_s (s)
     give the same as separate values.
     Raises InfeasiblePlanError for the first infeasible sample, with ``where`` fields sample, t_s, pose, cables.
     """
-    from ..cable import get_model
-
-    if model_name not in MODELS:
-        raise InputError(f"cable model {model_name!r} is not one of {', '.join(MODELS)}")
+    model = model_for(robot, model_name)
     obj = resolve(objective, smooth_tau_s)
     poses = np.atleast_2d(np.asarray(poses, float))
     wrenches = np.atleast_2d(np.asarray(wrenches, float))
     if continuation is None:
         continuation = Continuation(tx_N=tx_start_N, t_s=t_start_s)
-    model = get_model(model_name)
-    margin = eq54_margin_N if model_name == "paper" else None
+    margin = model.eq54_margin_N              # None: Eq. 54 does not apply to this model
+    if margin is not None and eq54_margin_N is not None:
+        margin = eq54_margin_N
     work = _Work(robot, model, poses, wrenches[:, :robot.dof], t_s, margin, continuation.sample)
     gain = obj.gains(len(poses), t_s, continuation.t_s)
-    it = work.start(elastic=model_name == "exact")
+    it = work.start(elastic=model.elastic_start)
     for _ in range(max_iterations + 1):
         lo, hi = work.limits(it)
         # Two iterations place the objective on the tangent structure; the next ones only move each sample to the
@@ -136,9 +139,9 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
             break
     else:
         k = int(np.argmax(it.resid))
-        raise InfeasiblePlanError(f"{work.describe(k)}: the {model_name} tension distribution did not converge in "
+        raise InfeasiblePlanError(f"{work.describe(k)}: the {model.name} tension distribution did not converge in "
                                   f"{max_iterations} iterations (wrench residual {it.resid[k]:.3g})", **work.where(k))
-    return work.result(it, model_name, obj.name)
+    return work.result(it, model.name, obj.name)
 
 
 @dataclass
@@ -169,6 +172,9 @@ class _Work:
         self.robot, self.model, self.poses, self.w_req, self.t_s = robot, model, poses, w_req, t_s
         self.margin, self.sample_offset = margin, sample_offset
         self.geo = cable_geometry(robot, poses)
+        if robot.has_pulleys:
+            from .pulleys import check_reach
+            check_reach(self.geo, robot, t_s)
         self.fixed: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     # ------------------------------------------------------------------ messages
@@ -204,7 +210,7 @@ class _Work:
         """The model's tangents at tx, the next structure (exact at tx: its residual is the exact one), limits."""
         it.iterations += 1
         it.tx = np.maximum(tx, 1e-9)
-        it.tangent = evaluate_model(self.model, self.geo, self.robot, it.tx)
+        it.tangent = evaluate_model(self.model, self.geo, self.robot, it.tx, t_s=self.t_s)
         it.h, it.offset = structure_matrix(self.geo, it.tangent.slope, it.tangent.intercept_N, self.robot.dof)
         it.resid = np.abs(bmv(it.h, it.tx) + it.offset - self.w_req).max(axis=1)
         it.lo_t, it.hi_t = tangent_limits(it.tangent, self.robot, self.margin)
@@ -288,15 +294,20 @@ class _Work:
         ea = self.robot.stiffness_N[None, :]
         span, dz = catenary.end_position(tx, tz, length, w, ea)
         closure = np.maximum(np.abs(span - self.geo.span_m), np.abs(dz - self.geo.dz_m)).max(axis=1)
+        chord, t_anchor, extra = self.geo.chord_m, np.hypot(tx, tz + w * length), {}
+        if it.tangent.pulley is not None:
+            from .pulleys import pulley_outputs
+            out = pulley_outputs(it.tangent, self.geo, self.robot)
+            chord, t_anchor, closure = out.chord_m, out.tension_anchor_N, out.closure_m
+            extra = {"wrap_rad": out.wrap_rad, "exit_m": out.exit_world_m}
         n_s = len(self.poses)
         cont = Continuation(tx_N=tx[-1].copy() if n_s else None,
                             t_s=float(self.t_s[-1]) if self.t_s is not None and n_s else None,
                             sample=self.sample_offset + n_s)
         return StaticsResult(model=model_name, objective=objective_name, tx_N=tx, tz_N=tz, length_m=length,
-                             chord_m=self.geo.chord_m, tension_platform_N=np.hypot(tx, tz),
-                             tension_anchor_N=np.hypot(tx, tz + w * length), tx_lo_N=it.lo_t, tx_hi_N=it.hi_t,
-                             iterations=it.iterations, wrench_residual=it.resid, closure_m=closure,
-                             lam=it.dist.lam, faces=it.faces, continuation=cont)
+                             chord_m=chord, tension_platform_N=np.hypot(tx, tz), tension_anchor_N=t_anchor,
+                             tx_lo_N=it.lo_t, tx_hi_N=it.hi_t, iterations=it.iterations, wrench_residual=it.resid,
+                             closure_m=closure, lam=it.dist.lam, faces=it.faces, continuation=cont, **extra)
 
 
 def _newton_step(h: np.ndarray, offset: np.ndarray, w_req: np.ndarray, tx: np.ndarray, faces: np.ndarray,
