@@ -30,8 +30,11 @@ def main() -> None:
     run("report", "outputs/paper-sim", "--compare", "outputs/paper-sim-paper-model")
     run("report", "outputs/paper-static-poses")
     run("report", "outputs/prototype-hop")
+    # a synthetic "real rig" (the prototype with its anchors, winch zeros and cable off) calibrated from measurements
+    print("$ python scripts/calibration_demo.py", flush=True)
+    subprocess.run([sys.executable, "scripts/calibration_demo.py"], cwd=ROOT, check=True)
     print("reports: outputs/paper-sim/report.html, outputs/paper-static-poses/report.html, "
-          "outputs/prototype-hop/report.html")
+          "outputs/prototype-hop/report.html, outputs/calibration/report.html")
 
 
 if __name__ == "__main__":

@@ -108,6 +108,15 @@ def calibrate(robot: Robot, meas: Measurements, fit: tuple[str, ...] = GROUPS, *
 
     InputError when the nominal robot cannot reach a measured pose's lengths, for too few rows, a bad holdout.
     """
+    from threadpoolctl import threadpool_limits
+
+    # every matrix here is small (hundreds x tens): BLAS threads only contend, 10x slower on a loaded machine
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _calibrate(robot, meas, fit, per_cable, holdout, sigmas, max_relative_se)
+
+
+def _calibrate(robot: Robot, meas: Measurements, fit: tuple[str, ...], per_cable: bool, holdout: int,
+               sigmas: Sigmas, max_relative_se: float) -> Calibration:
     t0 = time.perf_counter()
     for name, v in (("sigma_pos_m", sigmas.pos_m), ("sigma_rot_rad", sigmas.rot_rad),
                     ("sigma_force_N", sigmas.force_N)):
