@@ -5,9 +5,13 @@ from pathlib import Path
 
 import click
 
+<<<<<<< HEAD
 from ..io.writers import table_formats
 from ..registry import CABLE_MODELS
 from ..result import OBJECTIVES
+=======
+from ..registry import CABLE_MODELS, OBJECTIVES
+>>>>>>> main
 from ..statics.solve import SMOOTH_TAU_S
 
 
@@ -19,7 +23,7 @@ from ..statics.solve import SMOOTH_TAU_S
 @click.option("--model", "cable_model", type=click.Choice(CABLE_MODELS.names()), default="exact",
               show_default=True,
               help="Cable model for the tensions and lengths.")
-@click.option("--objective", type=click.Choice(OBJECTIVES), default="smooth", show_default=True,
+@click.option("--objective", type=click.Choice(OBJECTIVES.names()), default="smooth", show_default=True,
               help="Which feasible tension distribution to choose.")
 @click.option("--quasi-static/--dynamic", "quasi_static", default=True, show_default=True,
               help="Drop (quasi-static, the paper's choice) or keep the platform's inertial terms.")
