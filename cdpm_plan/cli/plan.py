@@ -5,13 +5,8 @@ from pathlib import Path
 
 import click
 
-<<<<<<< HEAD
 from ..io.writers import table_formats
-from ..registry import CABLE_MODELS
-from ..result import OBJECTIVES
-=======
 from ..registry import CABLE_MODELS, OBJECTIVES
->>>>>>> main
 from ..statics.solve import SMOOTH_TAU_S
 
 
