@@ -47,11 +47,17 @@ def fail(err: Exception) -> NoReturn:
 class CdpmGroup(LazyGroup):
     def invoke(self, ctx: click.Context):
         from ..errors import CdpmError
+        from .signals import Interrupted, handled
 
         try:
-            return super().invoke(ctx)
+            with handled():
+                return super().invoke(ctx)
         except CdpmError as err:
             fail(err)
+        except KeyboardInterrupt as err:      # SIGINT, SIGTERM, SIGHUP (cli/signals.py): one line, 128 + signal
+            code = err.exit_code if isinstance(err, Interrupted) else 130
+            click.echo(f"error: interrupted by {err.args[0] if isinstance(err, Interrupted) else 'SIGINT'}", err=True)
+            sys.exit(code)
 
 
 @click.group(cls=CdpmGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -59,7 +65,8 @@ class CdpmGroup(LazyGroup):
 def cli() -> None:
     """Plan, execute and report motions of cable-driven parallel robots with sagging cables.
 
-    Exit status: 0 success, 2 invalid input, 3 infeasible plan, 4 rig fault or aborted execution.
+    Exit status: 0 success, 2 invalid input, 3 infeasible plan, 4 rig fault or aborted execution; 130, 143, 129
+    interrupted by SIGINT (Ctrl-C), SIGTERM or SIGHUP (128 + the signal; execute: 4).
     """
 
 

@@ -209,6 +209,9 @@ def read_plan_tables(folder: Path, head) -> Plan | None:
     fields = [f for f in table_fields("platform") if f.name is not None]
     plat = read_table(paths[0], tuple(c for f in fields if not f.optional for c in f.columns))
     n_s = plat["t_s"].shape[0]
+    if n_s == 0:
+        raise InputError(f"{paths[0]}: no samples (a header without rows)", file=str(paths[0]), line=2)
+    _check_finite(paths[0], plat, fields)
     arrays: dict[str, np.ndarray | None] = {}
     for f in fields:
         if all(c in plat for c in f.columns):
@@ -224,6 +227,7 @@ def read_plan_tables(folder: Path, head) -> Plan | None:
         wanted = [c for f in cable_fields if not f.optional and not (f.winch_only and cable.winch is None)
                   for c in f.columns]
         cols = read_table(path, ("t_s", *wanted))
+        _check_finite(path, cols, [f for f in cable_fields if not (f.winch_only and cable.winch is None)])
         if cols["t_s"].shape != plat["t_s"].shape or not np.array_equal(cols["t_s"], plat["t_s"]):
             raise InputError(f"{path}: its time base differs from {paths[0].name}'s", file=str(path), column="t_s")
         tables.append(cols)
@@ -240,3 +244,19 @@ def read_plan_tables(folder: Path, head) -> Plan | None:
     arrays = {k: v for k, v in arrays.items() if v is not None}
     check_shapes(paths[0], arrays, n_s, n)
     return plan_from_fields(head, arrays)
+
+
+def _check_finite(path: Path, cols: dict[str, np.ndarray], fields) -> None:
+    """InputError naming the line and column of the first empty or non-finite value of a column that must have
+    one at every sample (the schema's fields that are not nullable)."""
+    for f in fields:
+        if f.nullable:
+            continue
+        for c in f.columns:
+            if c in cols:
+                bad = np.flatnonzero(~np.isfinite(cols[c]))
+                if bad.size:
+                    line = int(bad[0]) + 2
+                    raise InputError(f"{path}: line {line}: {c} is empty or not finite"
+                                     + (f" ({bad.size} rows)" if bad.size > 1 else ""),
+                                     file=str(path), line=line, column=c)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -30,31 +31,36 @@ def _label(run: PlanRun) -> str:
 
 
 class _Figures:
-    """Renders figures, writes each to OUTDIR/figures/<name>.png and keeps the bytes for embedding."""
+    """Renders figures into memory (the bytes are embedded in the page); `commit()` writes them all to
+    OUTDIR/figures/ at once, replacing the folder, after everything else has succeeded."""
 
     def __init__(self, folder: Path) -> None:
         self.folder = folder
         self.written: dict[str, bytes] = {}
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-        except OSError as err:
-            raise InputError(f"{folder}: cannot create the figures folder ({err.strerror})") from err
 
     def add(self, name: str, fig, caption: str) -> str:
         png = figures.to_png(fig)
-        try:
-            (self.folder / f"{name}.png").write_bytes(png)
-        except OSError as err:
-            raise InputError(f"{self.folder / (name + '.png')}: cannot write ({err.strerror})") from err
         self.written[name] = png
         return H.figure(png, caption, name)
 
-    def remove_stale(self) -> None:
-        """Remove figures of an earlier report that this one does not have (e.g. a comparison)."""
-        for name in FIGURE_NAMES:
-            p = self.folder / f"{name}.png"
-            if name not in self.written and p.exists():
-                p.unlink()
+    def commit(self) -> None:
+        """Write the figures into a temporary folder beside OUTDIR/figures, then swap it in (an earlier report's
+        figures that this one does not have go with the old folder)."""
+        tmp = self.folder.with_name(f".{self.folder.name}.tmp-{os.getpid()}")
+        old = self.folder.with_name(f".{self.folder.name}.old-{os.getpid()}")
+        try:
+            tmp.mkdir(parents=True, exist_ok=True)
+            for name, png in self.written.items():
+                (tmp / f"{name}.png").write_bytes(png)
+            if self.folder.exists():
+                os.rename(self.folder, old)
+            os.rename(tmp, self.folder)
+        except OSError as err:
+            raise InputError(f"{self.folder}: cannot write the figures ({err.strerror})", file=str(self.folder)) \
+                from err
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+            shutil.rmtree(old, ignore_errors=True)
 
 
 def _summary_rows(run: PlanRun, stats: dict, worst: analysis.Worst | None, verdict: analysis.Verdict) -> list:
@@ -243,18 +249,18 @@ def build_report(outdir: str | Path, compare: str | Path | None = None, output: 
     too. Returns the path of the HTML file. InputError when a folder holds no readable plan.
     """
     outdir = Path(outdir)
+    # read and check everything first, then draw (in memory), then write: a failure leaves nothing behind
     run = read_plan_folder(outdir)
     other = read_plan_folder(compare) if compare is not None else None
+    log_path = outdir / "execute.mcap"
+    trace = load_execution(log_path, run.plan) if log_path.is_file() else None
     figs = _Figures(outdir / "figures")
     info = _plan_numbers(run)
     sections = _plan_sections(run, info, figs)
-
-    log_path = outdir / "execute.mcap"
-    if log_path.is_file():
-        sections.append(("execution", "Execution", _execution_section(load_execution(log_path, run.plan), figs)))
+    if trace is not None:
+        sections.append(("execution", "Execution", _execution_section(trace, figs)))
     if other is not None:
         sections.append(("compare", "Comparison", _compare_section(run, other, info, _plan_numbers(other), figs)))
-    figs.remove_stale()
 
     plan = run.plan
     title = f"cdpm plan: {plan.trajectory.name} on {plan.robot.name}"
@@ -263,11 +269,13 @@ def build_report(outdir: str | Path, compare: str | Path | None = None, output: 
     text = H.page(title, subtitle, sections)
     target = Path(output) if output is not None else outdir / "report.html"
     tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
+    figs.commit()
     try:
         tmp.write_text(text, encoding="utf-8")
         os.replace(tmp, target)
     except OSError as err:
+        raise InputError(f"{target}: cannot write the report ({err.strerror})") from err
+    finally:
         with contextlib.suppress(OSError):   # e.g. the folder does not exist: nothing to remove
             tmp.unlink(missing_ok=True)
-        raise InputError(f"{target}: cannot write the report ({err.strerror})") from err
     return target

@@ -49,7 +49,30 @@ def read_plan_folder(folder: str | Path) -> PlanRun:
         except (ValueError, OSError) as err:
             raise InputError(f"{json_path}: not readable JSON ({err})") from err
         if not isinstance(summary, dict):
-            raise InputError(f"{json_path}: not a JSON object")
+            raise InputError(f"{json_path}: not a JSON object", file=str(json_path))
+        _check_summary(json_path, summary)
     else:
         summary = plan_summary(plan)
     return PlanRun(folder=folder, plan=plan, summary=summary)
+
+
+_NUMBER = (int, float)
+SUMMARY_TYPES: dict[str, tuple[tuple[type, ...], str]] = {
+    "samples": ((int,), "an integer"),
+    "rate_hz": ((*_NUMBER, type(None)), "a number or null"),
+    "duration_s": (_NUMBER, "a number"),
+    "infeasible_samples": ((list,), "a list"),
+    "waypoint_times_s": ((list,), "a list"),
+    "positioning_error_mm": ((dict,), "an object"),
+    "tension_N": ((dict,), "an object"),
+    "tension_margin_N": ((dict,), "an object"),
+    "cables": ((list,), "a list"),
+}
+
+
+def _check_summary(path: Path, summary: dict) -> None:
+    """InputError naming the key when a plan.json entry the report uses has the wrong type."""
+    for key, (types, what) in SUMMARY_TYPES.items():
+        if key in summary and (not isinstance(summary[key], types) or isinstance(summary[key], bool)):
+            raise InputError(f"{path}: {key} must be {what}, got {type(summary[key]).__name__}", file=str(path),
+                             key=key)

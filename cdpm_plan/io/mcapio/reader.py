@@ -31,8 +31,9 @@ def _describe(path: Path, err: BaseException) -> InputError:
         return InputError(f"{path}: cannot read ({err.strerror or err})", file=str(path))
     name = type(err).__name__
     detail = str(err).splitlines()[0] if str(err) else "the file is empty or truncated"
-    if "zstd" in name.lower() or "zstd" in detail.lower() or "lz4" in detail.lower() or "frame" in detail.lower():
-        detail = f"a compressed chunk is corrupt: {detail}"
+    low = f"{name} {detail}".lower()
+    if "zstd" in low or "lz4" in low or "frame" in low or "crc" in low:
+        detail = f"a chunk is corrupt: {detail}"
     return InputError(f"{path}: not a readable MCAP file ({detail})", file=str(path))
 
 
@@ -49,7 +50,7 @@ class McapReader:
         except OSError as err:
             raise _describe(self.path, err) from err
         try:
-            self._reader = make_reader(self._fp)
+            self._reader = make_reader(self._fp, validate_crcs=True)   # a flipped bit is an error, not data
         except self._errors as err:
             self._fp.close()
             raise _describe(self.path, err) from err
@@ -109,7 +110,7 @@ def stream_records(path: str | Path) -> Iterator[tuple[str, object]]:
         raise _describe(path, err) from err
     with fp:
         seen = False
-        records = StreamReader(fp).records
+        records = StreamReader(fp, validate_crcs=True).records
         while True:
             try:
                 record = next(records)
