@@ -452,3 +452,37 @@ def forces_status(span_m, dz_m, length_m, w_Npm, ea_N, radius_m, sign,
         v = np.where(status == OK, v, np.nan)
         out.append(v.reshape(shape))
     return out[0], out[1], out[2], status.reshape(shape)
+
+
+def tx_from_length(model, length_m, span_m, dz_m, w_Npm, ea_N, radius_m, sign,
+                   gravity_mps2: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(tx_N, tz_N, status) of a cable over its pulley with unstrained length L counted from the anchor: the exact
+    catenary by ``forces_status``, an affine model by Newton on log Tx of log(L(Tx)/L) with the pulley's dL/dTx,
+    started from the fixed-anchor model at L minus a quarter turn of the wheel."""
+    if is_exact(model):
+        tx, tz, _, status = forces_status(span_m, dz_m, length_m, w_Npm, ea_N, radius_m, sign)
+        return tx, tz, status
+    shape, arrs = as_float(length_m, span_m, dz_m, w_Npm, ea_N, radius_m, sign)
+    length, span, dz, w, ea, r, s = (np.broadcast_to(v, shape).ravel() for v in arrs)
+    obj = getattr(model, "MODEL", model)
+    if gravity_mps2 is not None and hasattr(obj, "with_gravity"):
+        obj = obj.with_gravity(gravity_mps2)
+    tx0, _, status = obj.tx_from_length(np.maximum(length - 0.5 * np.pi * r, 0.5 * length), span, dz, w, ea)
+    status = status.copy()
+    y = np.log(np.where(status == OK, tx0, 1.0))
+    conv = np.zeros(y.shape, bool)
+    for _ in range(40):
+        ps, st = tz_and_length_status(obj, np.exp(y), span, dz, w, ea, r, s)
+        f = np.log(ps.state.length_m / length)
+        df = np.exp(y) * ps.state.dlength_dtx / ps.state.length_m
+        step = np.where(np.isfinite(f) & (df < 0), f / np.where(df < 0, df, -1.0), -1.0)
+        conv = (np.abs(f) <= 4e-16) | (np.abs(step) <= 1e-14)
+        if np.all(conv | (status != OK)):
+            break
+        y = y - np.clip(step, -2.0, 2.0)
+    ps, st = tz_and_length_status(obj, np.exp(y), span, dz, w, ea, r, s)
+    status[(status == OK) & (st != OK)] = st[(status == OK) & (st != OK)]
+    status[(status == OK) & ~conv] = NO_CONVERGENCE
+    tx = np.where(status == OK, np.exp(y), np.nan)
+    tz = np.where(status == OK, ps.state.tz_N, np.nan)
+    return tx.reshape(shape), tz.reshape(shape), status.reshape(shape)

@@ -21,15 +21,24 @@ from ..registry import CABLE_MODELS
 
 INPUT_COLUMNS = ("span_m", "dz_m", "rho_kgpm", "E_Pa", "A_m2", "L_m", "Tx_N")
 OUTPUT_COLUMNS = INPUT_COLUMNS + ("Tz_N", "Tplat_N", "Tanchor_N", "sag_m", "status")
+PULLEY_COLUMNS = ("R_m", "inlet")                  # optional batch columns: a swivel pulley at the anchor
+PULLEY_OUTPUTS = ("wrap_rad", "ex_m", "ez_m")      # its wrap and exit point (the anchor at the origin)
 
 
 def solve_cases(model_name: str, span_m, dz_m, w_Npm, ea_N, length_m, tx_N,
-                gravity_mps2: float = STANDARD_GRAVITY) -> dict[str, np.ndarray]:
+                gravity_mps2: float = STANDARD_GRAVITY, radius_m=None, sign=None) -> dict[str, np.ndarray]:
     """Solve cables given either L (where length_m is finite) or Tx (where tx_N is finite), 1-D arrays.
 
     Returns arrays L_m, Tx_N, Tz_N, Tplat_N, Tanchor_N, sag_m (NaN where unsolved) and status (int8 codes).
     The model (a registered name) is taken at gravity_mps2 (m/s^2), as the planner takes it at the robot's g.
+    radius_m, sign (1-D, optional): a swivel pulley at the anchor (radius 0: none; sign +1 inlet below, -1 above);
+    then also wrap_rad, ex_m, ez_m (the exit point, anchor at the origin), L counts from the anchor and Tanchor is
+    the tension at the exit point.
     """
+    if radius_m is not None and np.any(np.asarray(radius_m, float) > 0):
+        from ._cable_pulley import solve_pulley_cases
+        return solve_pulley_cases(model_name, span_m, dz_m, w_Npm, ea_N, length_m, tx_N, gravity_mps2, radius_m,
+                                  sign)
     model = get_model(model_name).with_gravity(gravity_mps2)
     span, dz, w, ea, length, tx = (np.asarray(v, dtype=float) for v in (span_m, dz_m, w_Npm, ea_N, length_m, tx_N))
     n = span.size
@@ -80,10 +89,12 @@ def _read_cases(path: Path) -> tuple[list[list[str]], dict[str, np.ndarray]]:
     if not rows:
         raise InputError(f"{path}: empty file, expected the header {','.join(INPUT_COLUMNS)}", path=str(path))
     header = [h.strip() for h in rows[0]]
-    if sorted(header) != sorted(INPUT_COLUMNS):
-        missing = [c for c in INPUT_COLUMNS if c not in header]
-        extra = [c for c in header if c not in INPUT_COLUMNS]
-        raise InputError(f"{path}:1: header must be {','.join(INPUT_COLUMNS)} (missing: {', '.join(missing) or '-'};"
+    pulleys = [c for c in PULLEY_COLUMNS if c in header]
+    if sorted(header) != sorted(INPUT_COLUMNS + tuple(pulleys)) or len(pulleys) == 1:
+        missing = [c for c in INPUT_COLUMNS + (PULLEY_COLUMNS if pulleys else ()) if c not in header]
+        extra = [c for c in header if c not in INPUT_COLUMNS + PULLEY_COLUMNS]
+        raise InputError(f"{path}:1: header must be {','.join(INPUT_COLUMNS)} (and optionally "
+                         f"{','.join(PULLEY_COLUMNS)}) (missing: {', '.join(missing) or '-'};"
                          f" unknown: {', '.join(extra) or '-'})", path=str(path))
     order = [header.index(c) for c in INPUT_COLUMNS]
     body = [r for r in rows[1:] if any(cell.strip() for cell in r)]
@@ -108,7 +119,30 @@ def _read_cases(path: Path) -> tuple[list[list[str]], dict[str, np.ndarray]]:
             cols[name][k] = value
         if (cells[5] == "") == (cells[6] == ""):
             raise InputError(f"{where}give exactly one of L_m and Tx_N (the other empty)", path=str(path))
+        if pulleys:
+            radius, inlet = (row[header.index(c)].strip() for c in PULLEY_COLUMNS)
+            cols.setdefault("R_m", np.zeros(len(body)))[k], cols.setdefault("sign", np.ones(len(body)))[k] = \
+                _pulley(radius, inlet, where)
+            text_rows[-1] += [radius, inlet]
     return text_rows, cols
+
+
+def _pulley(radius: str, inlet: str, where: str, labels: tuple[str, str] = PULLEY_COLUMNS) -> tuple[float, float]:
+    """(R_m, sign) of a batch row's or the options' pulley: empty radius = none; radius > 0, finite; inlet
+    below (sign +1, the default) or above (-1)."""
+    if radius == "":
+        if inlet:
+            raise InputError(f"{where}{labels[1]} = {inlet!r} without {labels[0]}", key=labels[1])
+        return 0.0, 1.0
+    try:
+        value = float(radius)
+    except ValueError:
+        raise InputError(f"{where}{labels[0]} = {radius!r} is not a number", key=labels[0]) from None
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(f"{where}{labels[0]} = {radius} must be a positive finite number", key=labels[0])
+    if inlet not in ("", "below", "above"):
+        raise InputError(f"{where}{labels[1]} = {inlet!r} is not one of below, above", key=labels[1])
+    return value, -1.0 if inlet == "above" else 1.0
 
 
 def _fmt(v: float) -> str:
@@ -119,17 +153,21 @@ def _batch(cases: Path, output: Path, model: str, gravity: float) -> None:
     text_rows, cols = _read_cases(cases)
     w = cols["rho_kgpm"] * gravity
     ea = cols["E_Pa"] * cols["A_m2"]
-    res = solve_cases(model, cols["span_m"], cols["dz_m"], w, ea, cols["L_m"], cols["Tx_N"], gravity)
+    res = solve_cases(model, cols["span_m"], cols["dz_m"], w, ea, cols["L_m"], cols["Tx_N"], gravity,
+                      cols.get("R_m"), cols.get("sign"))
     tokens = {code: STATUS[code][0] for code in STATUS}
-    lines = [",".join(OUTPUT_COLUMNS)]
+    pulleys = "R_m" in cols
+    lines = [",".join(OUTPUT_COLUMNS + ((PULLEY_COLUMNS + PULLEY_OUTPUTS) if pulleys else ()))]
     computed = [res[k].tolist() for k in ("L_m", "Tx_N", "Tz_N", "Tplat_N", "Tanchor_N", "sag_m")]
+    extra = [res[k].tolist() if k in res else [0.0] * len(text_rows) for k in PULLEY_OUTPUTS] if pulleys else []
     status = res["status"].tolist()
     for k, cells in enumerate(text_rows):
         ok = status[k] == 0
         l_txt = cells[5] or (_fmt(computed[0][k]) if ok else "")
         tx_txt = cells[6] or (_fmt(computed[1][k]) if ok else "")
         rest = [_fmt(c[k]) if ok else "" for c in computed[2:]]
-        lines.append(",".join(cells[:5] + [l_txt, tx_txt] + rest + [tokens[status[k]]]))
+        more = cells[7:9] + [_fmt(c[k]) if ok else "" for c in extra] if pulleys else []
+        lines.append(",".join(cells[:5] + [l_txt, tx_txt] + rest + [tokens[status[k]]] + more))
     try:
         output.write_text("\n".join(lines) + "\n")
     except OSError as err:
@@ -143,15 +181,17 @@ def _batch(cases: Path, output: Path, model: str, gravity: float) -> None:
 
 
 def _single(span: float, dz: float, rho: float, young: float, area: float, length: float | None,
-            tx: float | None, model: str, gravity: float, as_json: bool) -> None:
+            tx: float | None, model: str, gravity: float, as_json: bool, radius: float | None = None,
+            inlet: str | None = None) -> None:
     for name, label, value in (("span_m", "--span", span), ("dz_m", "--dz", dz), ("rho_kgpm", "--rho", rho),
                                ("E_Pa", "--E", young), ("A_m2", "--area", area), ("L_m", "--length", length),
                                ("Tx_N", "--tx", tx)):
         if value is not None:
             _check_number(name, value, "", label)
     w, ea = rho * gravity, young * area
+    r, sign = _pulley("" if radius is None else repr(radius), inlet or "", "", ("--pulley-radius", "--inlet"))
     res = solve_cases(model, [span], [dz], [w], [ea], [np.nan if length is None else length],
-                      [np.nan if tx is None else tx], gravity)
+                      [np.nan if tx is None else tx], gravity, [r], [sign])
     code = int(res["status"][0])
     if code != 0:
         msg = f"cable ({model}): {STATUS[code][1]} (span = {span:g} m, dz = {dz:g} m, " + \
@@ -159,6 +199,9 @@ def _single(span: float, dz: float, rho: float, young: float, area: float, lengt
         raise (InfeasiblePlanError if code in NO_SOLUTION else CableModelError)(msg)
     values = {"model": model, "span_m": span, "dz_m": dz, "w_Npm": w, "EA_N": ea}
     values.update({k: float(res[k][0]) for k in ("L_m", "Tx_N", "Tz_N", "Tplat_N", "Tanchor_N", "sag_m")})
+    if r > 0:
+        values.update({"R_m": r, "inlet": inlet or "below"})
+        values.update({k: float(res[k][0]) for k in PULLEY_OUTPUTS})
     values["status"] = "ok"
     if as_json:   # strict JSON: an inextensible cable's EA_N = inf becomes null
         click.echo(json.dumps({k: None if isinstance(v, float) and not math.isfinite(v) else v
@@ -179,11 +222,17 @@ def _single(span: float, dz: float, rho: float, young: float, area: float, lengt
 @click.option("--model", type=click.Choice(CABLE_MODELS.names()), default="exact", show_default=True,
               help="Cable model.")
 @click.option("--gravity", type=float, default=STANDARD_GRAVITY, show_default=True, help="g (m/s^2).")
+@click.option("--pulley-radius", "radius", type=float,
+              help="A swivel pulley at the anchor: wheel radius (m, to the cable's centreline); L counts from the "
+                   "anchor, where the cable first touches the wheel.")
+@click.option("--inlet", type=click.Choice(["below", "above"]),
+              help="Where the cable reaches the pulley from (with --pulley-radius; default below).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (single mode).")
 @click.option("--cases", type=click.Path(dir_okay=False, path_type=Path),
-              help="Batch mode: CSV with columns span_m,dz_m,rho_kgpm,E_Pa,A_m2,L_m,Tx_N (one of L_m, Tx_N empty).")
+              help="Batch mode: CSV with columns span_m,dz_m,rho_kgpm,E_Pa,A_m2,L_m,Tx_N (one of L_m, Tx_N empty) "
+                   "and optionally R_m,inlet (a pulley; empty R_m: none).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), help="Batch mode: results CSV.")
-def cable(span, dz, rho, young, area, length, tx, model, gravity, as_json, cases, output) -> None:
+def cable(span, dz, rho, young, area, length, tx, model, gravity, radius, inlet, as_json, cases, output) -> None:
     """Size one cable (L from Tx or Tx from L) or a batch of cases; prints L, Tx, Tz, both end tensions, sag.
 
     Exit status: 0 all solved, 2 invalid input or file, 3 a cable (or any case) without solution.
@@ -191,7 +240,7 @@ def cable(span, dz, rho, young, area, length, tx, model, gravity, as_json, cases
     if not (gravity > 0 and math.isfinite(gravity)):
         raise click.BadParameter(f"--gravity = {gravity} must be a positive number", param_hint="--gravity")
     single = {"--span": span, "--dz": dz, "--rho": rho, "--E": young, "--area": area, "--length": length,
-              "--tx": tx}
+              "--tx": tx, "--pulley-radius": radius, "--inlet": inlet}
     if cases is not None:
         given = [k for k, v in single.items() if v is not None]
         if given:
@@ -207,4 +256,6 @@ def cable(span, dz, rho, young, area, length, tx, model, gravity, as_json, cases
         raise click.UsageError(f"missing {', '.join(missing)} (or use --cases)")
     if (length is None) == (tx is None):
         raise click.UsageError("give exactly one of --length and --tx")
-    _single(span, dz, rho, young, area, length, tx, model, gravity, as_json)
+    if inlet is not None and radius is None:
+        raise InputError("--inlet needs --pulley-radius", key="inlet")
+    _single(span, dz, rho, young, area, length, tx, model, gravity, as_json, radius, inlet)

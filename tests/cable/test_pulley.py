@@ -175,3 +175,13 @@ def test_forces_from_the_length_invert_tz_and_length():
     ref = catenary.forces(SPAN, DZ, got.state.length_m, W, EA)
     np.testing.assert_array_equal(tx0, ref[0])
     np.testing.assert_array_equal(lf0, got.state.length_m)
+
+
+@pytest.mark.parametrize("model", [catenary, straight, parabolic, paper])
+def test_tx_from_length_inverts_every_model_over_its_pulley(model):
+    tx = np.where(model is straight, 3 * TX, TX)          # a straight cable needs L < D: keep it taut
+    got = pulley.tz_and_length(model, tx, SPAN, DZ, W, EA, R, SIGN)
+    back, tz, status = pulley.tx_from_length(model, got.state.length_m, SPAN, DZ, W, EA, R, SIGN)
+    assert np.all(status == 0)
+    np.testing.assert_allclose(back, tx, rtol=1e-8)
+    np.testing.assert_allclose(tz, got.state.tz_N, rtol=1e-8, atol=1e-8)
