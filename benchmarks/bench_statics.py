@@ -1,7 +1,8 @@
 """Throughput of the sag-aware statics: tension distribution + IK (poses/s) and the truth simulator (ms/pose).
 
 Poses: the bundled paper_sim rectangle (z = 1.5 m) sampled densely, as a planner sees a trajectory.
-Run: OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_statics.py [n_poses]
+Run: OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/bench_statics.py [n_poses [pulleys]]
+(``pulleys``: only the swivel-pulley case, which the full run also ends with)
 """
 from __future__ import annotations
 
@@ -89,6 +90,41 @@ def main() -> None:
               f"{cold / len(sub) * 1e3:.4f} ms/pose ({sim.iterations} Newton iterations), "
               f"max error {sim.error_mm.max():.2e} mm, unstable poses {int((~sim.stable).sum())}/{len(sub)}")
 
+    pulley_case(poses)
+
+
+def pulley_case(poses: np.ndarray) -> None:
+    """The same robots and poses with 40 mm swivel pulleys at every anchor (inlet below), in the same run: exact
+    smooth statics with IK (poses/s) with and without pulleys, and the pulley simulator's error on the plan."""
+    from dataclasses import replace
+
+    from cdpm_plan.description.robot import Pulley
+
+    n = len(poses)
+    print(f"{'robot':<12} {'pulleys':<8} {'iter':>4} {'us/pose':>8} {'poses/s':>9} {'max resid':>9}")
+    for name in ("cogiro_sim", "ipanema_sim"):
+        robot = load_robot(ROOT / "robots" / f"{name}.yaml")
+        with_p = replace(robot, cables=tuple(replace(c, pulley=Pulley(0.04, "below")) for c in robot.cables))
+        wr = required_wrench(robot, poses)
+        per = {}
+        for label, r in (("none", robot), ("40 mm", with_p)):
+            res = solve_statics(r, poses, wr, "exact", "smooth")
+            el = best_of(lambda: solve_statics(r, poses, wr, "exact", "smooth"), 2)
+            per[label] = el
+            print(f"{name:<12} {label:<8} {res.iterations:>4} {el / n * 1e6:>8.1f} {n / el:>9.0f} "
+                  f"{res.wrench_residual.max():>9.1e}")
+        sub = poses[:: max(1, n // 1000)][:1000]
+        res = solve_statics(with_p, sub, required_wrench(with_p, sub), "exact")
+        start = sub + np.r_[0.005, -0.005, 0.005, 0.002, -0.002, 0.002]
+        el = best_of(lambda: simulate_equilibrium(with_p, res.length_m, start, desired_poses=sub), 1)
+        sim = simulate_equilibrium(with_p, res.length_m, start, desired_poses=sub)
+        print(f"{name:<12} pulleys: throughput {per['none'] / per['40 mm']:.2f} of the fixed anchors'; simulator "
+              f"{el / len(sub) * 1e3:.3f} ms/pose, max error {sim.error_mm.max():.2e} mm, "
+              f"converged {int(sim.converged.sum())}/{len(sub)}, unstable {int((~sim.stable).sum())}")
+
 
 if __name__ == "__main__":
-    main()
+    if len(sys.argv) > 2 and sys.argv[2] == "pulleys":
+        pulley_case(rectangle_poses(int(sys.argv[1])))
+    else:
+        main()

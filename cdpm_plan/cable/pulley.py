@@ -274,26 +274,29 @@ def _exact(tx, span, dz, w, ea, r, s):
         eh, ez, _, _ = exit_point(1.0, np.sinh(u0), ri, si)
         ok_start = spi - eh > 0
         ui, lam = _fixed_exit_angles(txi, np.where(ok_start, spi - eh, spi), dzi - ez, wi, invi)
-        scale = RTOL * (spi + np.abs(dzi))
+        # Newton: quadratic from a start ~R^2/D off, so a step below 2e-7 leaves an error ~1e-14; the derivatives
+        # are taken at the last evaluation (2e-7 relative: only the tangent slopes use them), L and Tz at the end
         for _ in range(NEWTON_ITER):
             f1, f2, a11, a12, a21, a22, length, sm, cm, sl, cl, q = _angles_residual(ui, lam, txi, spi, dzi, p, ie,
                                                                                      ri, si)
-            ci = np.maximum(np.abs(f1), np.abs(f2)) <= scale
+            det = a11 * a22 - a12 * a21
+            du = (a22 * f1 - a12 * f2) / det
+            dl = (a11 * f2 - a21 * f1) / det
+            ui = ui - du
+            lam = np.maximum(lam - dl, 0.5 * lam)
+            ci = (np.abs(du) <= 2e-7 * (1.0 + np.abs(ui))) & (np.abs(dl) <= 2e-7 * lam)
             if ci.all():
                 break
-            det = a11 * a22 - a12 * a21
-            ui = ui - np.where(ci, 0.0, (a22 * f1 - a12 * f2) / det)
-            lam = np.maximum(lam - np.where(ci, 0.0, (a11 * f2 - a21 * f1) / det), 0.5 * lam)
         # derivatives along Tx: dF/dTx at fixed (u, lam), then the implicit function theorem
         f1_t = (p * lam + 2.0 * ie * length) / txi
         f2_t = sm * (2.0 * ie * length * cl + p * sl) / txi
-        det = a11 * a22 - a12 * a21
         du_t = -(a22 * f1_t - a12 * f2_t) / det
         dl_t = -(a11 * f2_t - a21 * f1_t) / det
         bottom = ui - 2.0 * lam                      # asinh(Tz / Tx)
-        tz[i] = txi * np.sinh(bottom)
-        lf[i] = length
-        d_tz[i] = np.sinh(bottom) + txi * np.cosh(bottom) * (du_t - 2.0 * dl_t)
+        sb = np.sinh(bottom)
+        tz[i] = txi * sb
+        lf[i] = p * np.sinh(lam) * np.cosh(ui - lam)
+        d_tz[i] = sb + txi * np.sqrt(1.0 + sb * sb) * (du_t - 2.0 * dl_t)
         d_lf[i] = length / txi + p * sl * sm * du_t + p * (cl * cm - sl * sm) * dl_t
         conv[i] = ci & (lam > 0) & np.isfinite(tz[i]) & np.isfinite(d_tz[i])
     tze = tz + w * lf
