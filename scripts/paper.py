@@ -2,7 +2,8 @@
 
 Plans paper_sim on both simulation robots with the paper's model and the exact one, and paper_static_poses on the
 prototype, all verified with the exact forward-statics simulator; writes each plan into outputs/paper/ and prints
-the positioning errors beside the paper's as a Markdown table (also saved as outputs/paper/summary.md).
+the positioning errors beside the paper's as a Markdown table (also saved as outputs/paper/summary.md). Ends with
+what ignoring the prototype's swivel pulleys costs (``pulley_cost``).
 """
 from __future__ import annotations
 
@@ -55,9 +56,38 @@ def main() -> None:
         cells = [f"{plans[m].err_mm[idx[m][i]]:.4g}" for m in ("paper", "exact")]
         table2.append(f"| P{i + 1} | ({pos[0]:.2f}, {pos[1]:.2f}, {pos[2]:.2f}) | {TABLE2_MM[i]:.4g} | "
                       f"{cells[0]} | {cells[1]} |")
-    text = "\n".join(lines + table2) + "\n"
+    text = "\n".join(lines + table2 + pulley_cost(out)) + "\n"
     (out / "summary.md").write_text(text)
     print(text)
+
+
+def pulley_cost(out: Path) -> list[str]:
+    """What ignoring the prototype's 40 mm swivel pulleys costs (issue 15): plan paper_static_poses on the robot with
+    pulleys (exact, verified with the pulley simulator), plan it again as if the anchors were fixed points at
+    `anchor`, set the winch zeros at the start pose (the second plan's lengths shifted so that they equal the first
+    plan's at sample 0), and simulate those lengths on the robot with pulleys at the ten test positions."""
+    from cdpm_plan.statics.simulate import simulate_equilibrium
+
+    with_p = run("paper_prototype_pulleys", "paper_static_poses", "exact", out)
+    fixed = run("paper_prototype", "paper_static_poses", "exact", out)
+    idx = np.searchsorted(with_p.t_s, with_p.waypoint_times_s[:10] - 1e-9)
+    desired = with_p.pose[idx]
+    zeroed = fixed.length_m[idx] + (with_p.length_m[0] - fixed.length_m[0])[None, :]
+    start = desired + np.array([0.005, -0.005, 0.005, 0.002, -0.002, 0.002])
+    sim = simulate_equilibrium(with_p.robot, zeroed, start, desired_poses=desired)
+    raw = simulate_equilibrium(with_p.robot, fixed.length_m[idx], start, desired_poses=desired)
+    if not (sim.converged.all() and raw.converged.all()):
+        raise CdpmError("pulley comparison: the simulator did not converge")
+    dl = np.abs(fixed.length_m - with_p.length_m)
+    e = with_p.error_stats_mm()
+    return ["", "Swivel pulleys (40 mm, inlet below) on the prototype, paper_static_poses, exact model", "",
+            "| plan | max error (mm) | mean (mm) |", "| --- | --- | --- |",
+            f"| with the pulleys (paper_prototype_pulleys) | {e['max']:.2g} | {e['mean']:.2g} |",
+            f"| anchors as fixed points, winch zeros at the start pose | {sim.error_mm.max():.3g} | "
+            f"{sim.error_mm.mean():.3g} |",
+            f"| anchors as fixed points, no zeroing | {raw.error_mm.max():.3g} | {raw.error_mm.mean():.3g} |", "",
+            f"Length difference between the two plans: {dl.min() * 1e3:.1f} to {dl.max() * 1e3:.1f} mm per cable; "
+            f"errors at P1..P10 with zeroing: " + ", ".join(f"{v:.3g}" for v in sim.error_mm) + " mm."]
 
 
 if __name__ == "__main__":

@@ -50,3 +50,25 @@ def test_static_poses_on_the_prototype():
     # winch setpoints follow the lengths
     w = r.cables[0].winch
     np.testing.assert_allclose(p.winch_counts[:, 0], np.rint(p.length_m[:, 0] * w.counts_per_metre()))
+
+
+# The README's pulley table (`make paper`): fixed-anchor lengths on the pulley prototype, winch zeros at the start.
+README_PULLEY_MM = {"max": 28.4, "mean": 18.1}
+
+
+def test_ignoring_the_pulleys_costs_what_the_readme_says():
+    from cdpm_plan.statics.simulate import simulate_equilibrium
+
+    s = bundled_trajectory("paper_static_poses")
+    with_p = plan(bundled_robot("paper_prototype_pulleys"), s, PlanOptions(cable_model="exact", rate_hz=10.0))
+    fixed = plan(bundled_robot("paper_prototype"), s, PlanOptions(cable_model="exact", rate_hz=10.0))
+    verified = np.isfinite(with_p.err_mm)
+    assert with_p.err_mm[verified].max() < 1e-6                    # mm: exact with the pulleys
+    _limits_hold_at_both_ends(with_p, with_p.robot)
+    at = np.searchsorted(with_p.t_s, with_p.waypoint_times_s[:10] - 1e-9)
+    zeroed = fixed.length_m[at] + (with_p.length_m[0] - fixed.length_m[0])[None, :]
+    start = with_p.pose[at] + np.array([0.005, -0.005, 0.005, 0.002, -0.002, 0.002])
+    sim = simulate_equilibrium(with_p.robot, zeroed, start, desired_poses=with_p.pose[at])
+    assert sim.converged.all() and sim.stable.all()
+    assert sim.error_mm.max() == pytest.approx(README_PULLEY_MM["max"], rel=0.05)
+    assert sim.error_mm.mean() == pytest.approx(README_PULLEY_MM["mean"], rel=0.05)
