@@ -75,12 +75,17 @@ def cable_curves(robot: Robot, poses: np.ndarray, tx_N: np.ndarray, tz_N: np.nda
     """Every cable drawn as its elastic catenary: world points (n_samples, n_cables, n_points, 3), m.
 
     poses (n_samples, 6); tx_N, tz_N, length_m (n_samples, n_cables) the cable's pull on the platform and its
-    unstrained length. The curve starts at the attachment B; for an exact plan it ends at the anchor A (for an
-    approximate model's numbers, within that model's error).
+    unstrained length. The curve starts at the attachment B; for an exact plan it ends at the anchor A, or at the
+    exit point E of the cable's pulley (for an approximate model's numbers, within that model's error).
     """
     from ..cable import catenary
 
     geo = cable_geometry(robot, poses)
+    if robot.has_pulleys:        # the free catenary from B to the exit point E (the wrap is on the wheel)
+        from ..cable.pulley import hanging_length
+
+        length_m = hanging_length(tx_N, tz_N, length_m, robot.weight_per_length_Npm, robot.stiffness_N,
+                                  robot.pulley_radius_m, robot.pulley_sign)
     hz = catenary.curve(tx_N, tz_N, length_m, robot.weight_per_length_Npm, robot.stiffness_N, n_points)
     world = geo.attach_world_m[:, :, None, :] + hz[..., 0:1] * geo.horizontal[:, :, None, :]
     world[..., 2] += hz[..., 1]

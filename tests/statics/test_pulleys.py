@@ -167,3 +167,12 @@ def test_exit_point_beyond_the_attachment_is_infeasible_naming_cable_and_time():
     assert err.value.exit_code == 3
     assert err.value.where["cable"] == "c8" and err.value.where["t_s"] == 1.0
     assert "t = 1 s (sample 2), cable c8: the pulley's exit point would lie beyond the attachment" in str(err.value)
+
+
+def test_drawn_cable_ends_at_the_exit_point():
+    from cdpm_plan.statics.geometry import cable_curves
+
+    res = solve_statics(PULLEYS, POSES, required_wrench(PULLEYS, POSES), "exact", "min-norm")
+    pts = cable_curves(PULLEYS, POSES, res.tx_N, res.tz_N, res.length_m, n_points=5)
+    np.testing.assert_allclose(pts[:, :, 0], cable_geometry(PULLEYS, POSES).attach_world_m, atol=1e-12)
+    np.testing.assert_allclose(pts[:, :, -1], res.exit_m, atol=1e-9)
