@@ -156,9 +156,12 @@ def _project_nd(c: np.ndarray, d: np.ndarray, q: np.ndarray) -> tuple[np.ndarray
     lp = linprog(np.zeros(q.size), A_ub=c, b_ub=d, bounds=[(None, None)] * q.size, method="highs")
     if lp.status != 0:
         return q.copy(), False
-    res = minimize(lambda x: 0.5 * ((x - q) ** 2).sum(), lp.x, jac=lambda x: x - q, method="SLSQP",
-                   constraints=[{"type": "ineq", "fun": lambda x: d - c @ x, "jac": lambda x: -c}],
-                   options={"ftol": 1e-14, "maxiter": 200})
+    # SLSQP's ftol bounds the objective's change absolutely: scaled to order 1 at the start, 1e-12 is what double
+    # precision gives (the raw objective, ~1e4 N^2, with ftol 1e-14 stopped early on about half of the solves)
+    scale = 1.0 + ((lp.x - q) ** 2).sum()
+    res = minimize(lambda x: 0.5 * ((x - q) ** 2).sum() / scale, lp.x, jac=lambda x: (x - q) / scale,
+                   method="SLSQP", constraints=[{"type": "ineq", "fun": lambda x: d - c @ x, "jac": lambda x: -c}],
+                   options={"ftol": 1e-12, "maxiter": 200})
     x = res.x if np.all(c @ res.x - d <= 1e-6) else lp.x
     return x, True
 

@@ -1,41 +1,13 @@
 """Tension distribution on random affine structures, checked against scipy (HiGHS linprog, SLSQP, Qhull)."""
 import numpy as np
 import pytest
-from scipy.optimize import linprog, minimize
+from scipy.optimize import linprog
 from scipy.spatial import ConvexHull, HalfspaceIntersection
 
 from cdpm_plan.errors import InfeasiblePlanError, InputError
 from cdpm_plan.registry import OBJECTIVES
 from cdpm_plan.statics.distribution import constraints, distribute, feasible_polygon, polygon_centroid
-
-
-def random_case(rng, n_s, dof, n, spread=1.0):
-    """A feasible random case: wrench produced by tensions inside the limits."""
-    h = rng.normal(size=(n_s, dof, n))
-    off = rng.normal(size=(n_s, dof)) * 10
-    lo = rng.uniform(5, 20, (n_s, n))
-    hi = lo + rng.uniform(50, 300, (n_s, n))
-    t_in = lo + (hi - lo) * rng.uniform(0.5 - 0.5 * spread, 0.5 + 0.5 * spread, (n_s, n))
-    w = np.einsum("kdi,ki->kd", h, t_in) + off
-    return h, off, w, lo, hi
-
-
-def moving_case(n_s, dof, n, seed=3):
-    """A structure, limits and wrench that all vary smoothly with the sample index."""
-    rng = np.random.default_rng(seed)
-    s = np.linspace(0, 1, n_s)[:, None, None]
-    h = rng.normal(size=(1, dof, n)) + 0.3 * np.sin(2 * np.pi * s + rng.normal(size=(1, dof, n)))
-    lo = 10 + 5 * np.cos(3 * s[..., 0] + rng.normal(size=(1, n)))
-    hi = lo + 200
-    t_in = lo + 60 + 40 * np.sin(5 * s[..., 0] + rng.normal(size=(1, n)))
-    off = np.zeros((n_s, dof))
-    w = np.einsum("kdi,ki->kd", h, t_in)
-    return h, off, w, lo, hi
-
-
-def check_balance_and_limits(h, off, w, lo, hi, tx):
-    np.testing.assert_allclose(np.einsum("kdi,ki->kd", h, tx) + off, w, atol=1e-8 * (1 + np.abs(w).max()))
-    assert np.all(tx >= lo - 1e-6) and np.all(tx <= hi + 1e-6)
+from helpers.distribution import check_balance_and_limits, moving_case, random_case, slsqp_nearest
 
 
 def lp_range(h, rhs, lo, hi, i):
@@ -110,12 +82,9 @@ def test_min_norm_is_the_least_norm_feasible_point(dof, n):
     h, off, w, lo, hi = random_case(rng, 8, dof, n)
     dist = distribute(h, off, w, lo, hi, "min-norm")
     for k in range(8):
-        res = minimize(lambda t: 0.5 * t @ t, np.clip(dist.tx0_N[k], lo[k], hi[k]), jac=lambda t: t,
-                       bounds=list(zip(lo[k], hi[k])), method="SLSQP",
-                       constraints=[{"type": "eq", "fun": lambda t: h[k] @ t + off[k] - w[k],
-                                     "jac": lambda t: h[k]}], options={"ftol": 1e-14, "maxiter": 500})
-        assert np.linalg.norm(dist.tx_N[k]) <= np.linalg.norm(res.x) + 1e-6
-        np.testing.assert_allclose(dist.tx_N[k], res.x, atol=1e-4)
+        ref = slsqp_nearest(h[k], off[k], w[k], lo[k], hi[k], np.zeros(n), start=dist.tx0_N[k])
+        assert np.linalg.norm(dist.tx_N[k]) <= np.linalg.norm(ref) + 1e-6
+        np.testing.assert_allclose(dist.tx_N[k], ref, atol=1e-4)
 
 
 @pytest.mark.parametrize("dof,n", [(6, 7), (6, 8), (3, 5)])
@@ -127,12 +96,9 @@ def test_smooth_is_the_projection_of_the_previous_solution(dof, n):
     np.testing.assert_allclose(dist.tx_N[0], mn.tx_N[0], atol=1e-9)       # starts from the min-norm solution
     for k in range(1, 60):
         prev = dist.tx_N[k - 1]
-        res = minimize(lambda t: 0.5 * ((t - prev) ** 2).sum(), np.clip(prev, lo[k], hi[k]), jac=lambda t: t - prev,
-                       bounds=list(zip(lo[k], hi[k])), method="SLSQP",
-                       constraints=[{"type": "eq", "fun": lambda t: h[k] @ t + off[k] - w[k],
-                                     "jac": lambda t: h[k]}], options={"ftol": 1e-15, "maxiter": 500})
-        assert np.linalg.norm(dist.tx_N[k] - prev) <= np.linalg.norm(res.x - prev) + 1e-6
-        np.testing.assert_allclose(dist.tx_N[k], res.x, atol=1e-4)
+        ref = slsqp_nearest(h[k], off[k], w[k], lo[k], hi[k], prev)
+        assert np.linalg.norm(dist.tx_N[k] - prev) <= np.linalg.norm(ref - prev) + 1e-6
+        np.testing.assert_allclose(dist.tx_N[k], ref, atol=1e-4)
 
 
 def test_smooth_series_has_no_jumps_and_uses_active_limits():

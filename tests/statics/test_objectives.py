@@ -15,7 +15,7 @@ from cdpm_plan.statics.solve import Continuation, solve_statics
 from cdpm_plan.statics.wrench import required_wrench
 
 from helpers import bundled_robot
-from test_distribution import check_balance_and_limits, moving_case, random_case
+from helpers.distribution import check_balance_and_limits, moving_case, random_case
 
 SHAPES = [(6, 6), (6, 7), (6, 8), (6, 9), (3, 5)]             # r = 0, 1, 2, 3, 2
 

@@ -2,12 +2,12 @@
 Qhull (scipy.spatial), SLSQP, the brute-force face enumeration and the KKT conditions."""
 import numpy as np
 import pytest
-from scipy.optimize import minimize
 from scipy.spatial import ConvexHull, HalfspaceIntersection
 
 from cdpm_plan.statics.distribution import (_feasible_polygon_enumerate, _project_enumerate, _verify,
                                             feasible_polygon, project)
 from cdpm_plan.statics.polygon import edges_centroid, polygon_edges, strip_edges
+from helpers.distribution import slsqp_project
 
 
 def strips(rng, n_s, n=8, parallel=False, coincide=False):
@@ -78,11 +78,9 @@ def test_projection_agrees_with_slsqp_and_enumeration_and_kkt(parallel, coincide
     outside = np.any(np.einsum("kjr,kr->kj", c, q) > d + 1e-9, axis=1)
     assert 0.3 < outside.mean() < 1.0
     for k in range(0, n_s, 40):
-        res = minimize(lambda x: 0.5 * ((x - q[k]) ** 2).sum(), ref[k], jac=lambda x: x - q[k], method="SLSQP",
-                       constraints=[{"type": "ineq", "fun": lambda x: d[k] - c[k] @ x, "jac": lambda x: -c[k]}],
-                       options={"ftol": 1e-15, "maxiter": 300})
-        assert np.linalg.norm(lam[k] - q[k]) <= np.linalg.norm(res.x - q[k]) + 1e-7
-        np.testing.assert_allclose(lam[k], res.x, atol=1e-5)
+        x = slsqp_project(c[k], d[k], q[k], ref[k])
+        assert np.linalg.norm(lam[k] - q[k]) <= np.linalg.norm(x - q[k]) + 1e-7
+        np.testing.assert_allclose(lam[k], x, atol=1e-5)
 
 
 def test_degenerate_polygons():

@@ -7,7 +7,6 @@ own start (closed paths), the truth simulator's stability check (energy Hessian)
 
 import numpy as np
 import pytest
-from scipy.optimize import minimize
 
 from cdpm_plan.description import load_robot
 from cdpm_plan.description.load import load_trajectory
@@ -18,7 +17,7 @@ from cdpm_plan.statics.solve import smooth_gains, solve_statics
 from cdpm_plan.statics.wrench import required_wrench
 from cdpm_plan.trajectory.quintic import generate_quintic
 
-from test_distribution import check_balance_and_limits, moving_case, random_case
+from helpers.distribution import check_balance_and_limits, moving_case, random_case, slsqp_nearest
 
 from helpers import ROOT
 
@@ -33,11 +32,7 @@ def rectangle_poses(n, z=1.5):
 
 def slsqp_projection(h, off, w, lo, hi, target):
     """The feasible t nearest to target (min |t - target|), by SLSQP: an independent projection."""
-    res = minimize(lambda t: 0.5 * ((t - target) ** 2).sum(), np.clip(target, lo, hi), jac=lambda t: t - target,
-                   bounds=list(zip(lo, hi)), method="SLSQP",
-                   constraints=[{"type": "eq", "fun": lambda t: h @ t + off - w, "jac": lambda t: h}],
-                   options={"ftol": 1e-15, "maxiter": 500})
-    return res.x
+    return slsqp_nearest(h, off, w, lo, hi, target)
 
 
 @pytest.mark.parametrize("dof,n", [(6, 7), (6, 8), (3, 5), (6, 9)])
@@ -141,8 +136,11 @@ def test_bad_time_constant_and_times():
     np.testing.assert_allclose(smooth_gains(3, None, np.inf), 0.0)
 
 
-COMBOS = [("cogiro_sim", "paper_sim"), ("ipanema_sim", "paper_sim"), ("cogiro_sim", "paper_static_poses"),
-          ("ipanema_sim", "paper_static_poses"), ("paper_prototype", "paper_static_poses")]
+_SLOW = pytest.mark.slow          # paper_static_poses: 21,459 samples, a truth-simulator solve at every 5th
+COMBOS = [("cogiro_sim", "paper_sim"), ("ipanema_sim", "paper_sim"),
+          pytest.param("cogiro_sim", "paper_static_poses", marks=_SLOW),
+          pytest.param("ipanema_sim", "paper_static_poses", marks=_SLOW),
+          pytest.param("paper_prototype", "paper_static_poses", marks=_SLOW)]
 
 
 @pytest.mark.parametrize("robot_name,traj", COMBOS)
