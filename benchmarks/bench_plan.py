@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -50,14 +51,18 @@ sys.exit(code)
 """
 
 
-def run(robot: str, path: Path, model: str, out: Path) -> dict:
-    cmd = [sys.executable, "-c", _CHILD, "plan", robot, str(path), "-o", str(out), "--model", model, "--force"]
+def run(robot: str, path: Path, model: str, out: Path, fmt: str = "csv") -> dict:
+    cmd = [sys.executable, "-c", _CHILD, "plan", robot, str(path), "-o", str(out), "--model", model, "--force",
+           "--format", fmt]
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.run(cmd, cwd=ROOT, check=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     wall = time.perf_counter() - t0
+    written = re.search(r"^wrote .* in ([0-9.]+) s$", proc.stdout, re.M)
     rss_kb = int(proc.stderr.strip().splitlines()[-1])
     summary = json.loads((out / "plan.json").read_text())
+    size = sum(p.stat().st_size for p in out.iterdir()) / 1e6
     return {"model": model, "wall_s": wall, "plan_wall_s": summary["wall_s"], "samples": summary["samples"],
+            "write_s": float(written.group(1)) if written else float("nan"), "size_MB": size, "format": fmt,
             "max_rss_MB": rss_kb / 1024.0, "err_max_mm": summary["positioning_error_mm"]["max"],
             "verified": summary["positioning_error_mm"]["verified_samples"]}
 
@@ -67,19 +72,24 @@ def main() -> None:
     ap.add_argument("--minutes", type=float, default=10.0)
     ap.add_argument("--rate", type=float, default=1000.0)
     ap.add_argument("--robot", default=str(ROOT / "robots" / "cogiro_sim.yaml"))
+    ap.add_argument("--format", default="csv", help="table format (csv or parquet)")
+    ap.add_argument("--models", default="exact,paper")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.yaml"
         path.write_text(yaml.safe_dump(long_path(args.minutes, args.rate)))
-        rows = [run(args.robot, path, m, Path(tmp) / m) for m in ("exact", "paper")]
+        rows = [run(args.robot, path, m, Path(tmp) / m, args.format) for m in args.models.split(",")]
     print(f"cdpm plan, {args.minutes:g} min at {args.rate:g} Hz on {Path(args.robot).name}, "
           f"{os.cpu_count()} CPUs, one process per model")
-    print(f"{'model':<8}{'samples':>10}{'wall s':>9}{'in plan s':>11}{'samples/s':>12}{'max RSS MB':>12}"
-          f"{'verified':>10}{'max err mm':>12}")
+    print(f"{'model':<8}{'samples':>10}{'wall s':>9}{'in plan s':>11}{'write s':>9}{'write/plan':>11}"
+          f"{'max RSS MB':>12}{'out MB':>8}{'verified':>10}{'max err mm':>12}")
     for r in rows:
-        print(f"{r['model']:<8}{r['samples']:>10}{r['wall_s']:>9.1f}{r['plan_wall_s']:>11.1f}"
-              f"{r['samples'] / r['wall_s']:>12.0f}{r['max_rss_MB']:>12.0f}{r['verified']:>10}{r['err_max_mm']:>12.3g}")
-    print(f"exact / paper wall time: {rows[0]['wall_s'] / rows[1]['wall_s']:.2f}")
+        print(f"{r['model']:<8}{r['samples']:>10}{r['wall_s']:>9.1f}{r['plan_wall_s']:>11.1f}{r['write_s']:>9.1f}"
+              f"{r['write_s'] / r['plan_wall_s']:>11.2f}{r['max_rss_MB']:>12.0f}{r['size_MB']:>8.0f}"
+              f"{r['verified']:>10}{r['err_max_mm']:>12.3g}")
+    print(f"load average before/after: {os.getloadavg()}")
+    if len(rows) > 1:
+        print(f"exact / paper wall time: {rows[0]['wall_s'] / rows[1]['wall_s']:.2f}")
 
 
 if __name__ == "__main__":

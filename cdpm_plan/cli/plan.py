@@ -1,6 +1,7 @@
 """`cdpm plan ROBOT PATH`"""
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import click
@@ -57,13 +58,15 @@ def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, 
     try:
         result = run_plan(robot, spec, options, progress=bar)
         bar("writing outputs", 0.0)
+        t_write = time.perf_counter()
         summary = write_plan_outputs(result, target, force=force, table_format=table_format, progress=bar)
+        write_s = time.perf_counter() - t_write
     finally:
         bar.close()
-    click.echo(format_summary(summary, target))
+    click.echo(format_summary(summary, target, write_s))
 
 
-def format_summary(s: dict, target: Path) -> str:
+def format_summary(s: dict, target: Path, write_s: float | None = None) -> str:
     """A short table for the terminal."""
     e = s["positioning_error_mm"]
     err = "not verified" if e["max"] is None else \
@@ -76,5 +79,5 @@ def format_summary(s: dict, target: Path) -> str:
         lines.append(f"{name:<8}{t['min']:>14.2f}{t['max']:>14.2f}")
     lines.append(f"tension margin: {s['tension_margin_N']['to_min']:.2f} N to min, "
                  f"{s['tension_margin_N']['to_max']:.2f} N to max; planned in {s['wall_s']:.2f} s")
-    lines.append(f"wrote {target}")
+    lines.append(f"wrote {target}" + ("" if write_s is None else f" in {write_s:.2f} s"))
     return "\n".join(lines)

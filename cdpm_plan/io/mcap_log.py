@@ -198,10 +198,9 @@ def write_plan_mcap(plan: Plan, path: Path, robot_yaml: bytes, trajectory_yaml: 
         n = plan.n_samples
         for start in range(0, n, MCAP_BLOCK):
             rows = slice(start, min(n, start + MCAP_BLOCK))
-            for topic, mtype, table in (("/plan/platform", platform_t, "platform"),
-                                        ("/plan/cables", cable_t, "cable")):
-                cols, present = _columns(plan, table, rows)
-                w.add_many(topic, mtype.encode_many(cols, present), t_ns[rows].tolist())
+            msgs = [mtype.encode_many(*_columns(plan, table, rows))
+                    for mtype, table in ((platform_t, "platform"), (cable_t, "cable"))]
+            w.add_rows(["/plan/platform", "/plan/cables"], msgs, t_ns[rows])
             if progress is not None:
                 progress(rows.stop / n)
         scene_t, scene_msgs = _scene_messages(plan)

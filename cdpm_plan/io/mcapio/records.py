@@ -109,9 +109,7 @@ class ProtoMessage:
         mask = np.column_stack([present.get(f.key, np.ones(n, bool)) if f.optional else np.ones(n, bool)
                                 for f in self.fields]) if n else np.zeros((0, len(self.fields)), bool)
         out: list[bytes] = [b""] * n
-        patterns, inverse = np.unique(mask, axis=0, return_inverse=True)
-        for k, pattern in enumerate(patterns):
-            rows = np.flatnonzero(inverse.ravel() == k)
+        for pattern, rows in _groups(mask):
             mat = np.concatenate([b[rows] for b, keep in zip(blocks, pattern) if keep], axis=1)
             width = mat.shape[1]
             buf = mat.tobytes()
@@ -133,9 +131,7 @@ class ProtoMessage:
             mat = np.frombuffer(b"".join([messages[i] for i in rows.tolist()]), dtype=np.uint8)
             mat = mat.reshape(rows.size, length)
             mask = self._layout(mat)
-            patterns, inverse = np.unique(mask, axis=0, return_inverse=True)
-            for k, pattern in enumerate(patterns):
-                sub = np.flatnonzero(inverse.ravel() == k)
+            for pattern, sub in _groups(mask):
                 offset = 0
                 for f, head, width, keep in zip(self.fields, self._heads, self._widths, pattern):
                     if keep:
@@ -163,3 +159,11 @@ class ProtoMessage:
         if not np.all(cursor == length):
             raise ValueError(f"{self.name}: bytes left after the last field")
         return mask
+
+
+def _groups(mask: np.ndarray):
+    """(pattern, rows) for each distinct row of a (n, k) bool mask (k <= 63), rows in order."""
+    code = (mask.astype(np.int64) << np.arange(mask.shape[1], dtype=np.int64)).sum(axis=1)
+    for value in np.unique(code).tolist():
+        rows = np.flatnonzero(code == value)
+        yield mask[rows[0]], rows
