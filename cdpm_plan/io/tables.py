@@ -76,12 +76,13 @@ def write_csv(path: Path, columns: list[tuple[str, np.ndarray]], progress: Calla
 
 def write_parquet(path: Path, columns: list[tuple[str, np.ndarray]], progress: Callable[[int], None] | None = None
                   ) -> None:
-    """One Parquet table (zstd compressed)."""
+    """One Parquet table (zstd level 1, no dictionary encoding: the values are nearly all distinct, and trying
+    a dictionary per column made writing 6x slower)."""
     import pyarrow.parquet as pq
 
     n = columns[0][1].shape[0]
     table = _arrow_table(columns, slice(0, n))
-    with pq.ParquetWriter(path, table.schema, compression="zstd") as w:
+    with pq.ParquetWriter(path, table.schema, compression="zstd", compression_level=1, use_dictionary=False) as w:
         for start in range(0, n, CSV_BLOCK):
             w.write_table(table.slice(start, CSV_BLOCK))
             if progress is not None:
