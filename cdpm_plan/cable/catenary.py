@@ -42,8 +42,9 @@ from ._common import (BAD_SPAN, BAD_TX, NAN_INPUT, NO_CONVERGENCE, OK, SLACK, UN
                       run_selected, sinhc, status_from)
 from .model import CableModel
 
-__all__ = ["MODEL", "CableState", "CatenaryModel", "Sag", "TOLERANCES", "Tolerances", "anchor_tension", "curve", "end_position", "end_position_jacobian", "forces",
-           "forces_status", "platform_tension", "sag", "sag_m", "tx_from_length", "tz_and_length", "tz_and_length_status"]
+__all__ = ["MODEL", "CableState", "CatenaryModel", "Sag", "TOLERANCES", "Tolerances", "anchor_tension", "curve",
+           "end_position", "end_position_jacobian", "forces", "forces_status", "platform_tension", "sag", "sag_m",
+           "tx_from_length", "tz_and_length", "tz_and_length_status"]
 
 
 LAMBDA_MAX = 700.0  # cosh/sinh overflow beyond ~710: a cable that slack is out of any robot's range

@@ -109,8 +109,9 @@ def solve_statics(robot: Robot, poses: np.ndarray, wrenches: np.ndarray, model_n
     ``wrench.required_wrench``); t_s (N,) sample times (s) for messages and the smoother's rate; tx_start_N (n,)
     the solution before the first sample (to continue a smooth series). model_name: a registered cable model (or
     a model object), taken for the robot (``for_robot``). Eq. 54 (Tx >= -b/|a| + margin) applies to the models
-    that declare it (``paper``): margin = eq54_margin_N, default the model's ``eq54_margin_N``. ``smooth``: t_k = Proj_k(t_{k-1} + a_k (t_ref,k - t_{k-1})) with t_ref the
-    min-norm feasible solution and a_k = 1 - exp(-dt_k / smooth_tau_s); smooth_tau_s = inf is the paper's Eq. 55.
+    that declare it (``paper``): margin = eq54_margin_N, default the model's ``eq54_margin_N``.
+    ``smooth``: t_k = Proj_k(t_{k-1} + a_k (t_ref,k - t_{k-1})) with t_ref the min-norm feasible solution and
+    a_k = 1 - exp(-dt_k / smooth_tau_s); smooth_tau_s = inf is the paper's Eq. 55.
     t_start_s: the time of tx_start_N's sample (the first dt; default: the first interval of t_s).
     Raises InfeasiblePlanError naming the time, pose and conflicting cables of the first infeasible sample.
     """

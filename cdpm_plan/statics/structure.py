@@ -69,8 +69,8 @@ def evaluate_model(model: "CableModel", geometry: CableGeometry, robot: Robot, t
         from .pulleys import pulley_tangent
 
         return pulley_tangent(model.for_robot(robot), geometry, robot, tx_N, t_s)
-    st = model.for_robot(robot).tz_and_length(tx_N, geometry.span_m, geometry.dz_m, robot.weight_per_length_Npm[None, :],
-                             robot.stiffness_N[None, :])
+    st = model.for_robot(robot).tz_and_length(tx_N, geometry.span_m, geometry.dz_m,
+                                              robot.weight_per_length_Npm[None, :], robot.stiffness_N[None, :])
     tz = np.asarray(st.tz_N, float)
     a = np.asarray(st.dtz_dtx, float)
     return Tangent(tx_N=tx_N, tz_N=tz, length_m=np.asarray(st.length_m, float), slope=a,

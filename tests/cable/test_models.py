@@ -115,8 +115,8 @@ def test_straight_is_the_massless_catenary():
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.sampled_from(sorted(CABLE_MODELS.names())), st.floats(5.0, 3000.0), st.floats(0.5, 15.0), st.floats(-1.4, 1.4),
-       st.sampled_from([EXPERIMENT, SIMULATION]))
+@given(st.sampled_from(sorted(CABLE_MODELS.names())), st.floats(5.0, 3000.0), st.floats(0.5, 15.0),
+       st.floats(-1.4, 1.4), st.sampled_from([EXPERIMENT, SIMULATION]))
 def test_every_model_derivatives_and_inverse(name, tx, chord, beta, cable):
     model = get_model(name)
     w, ea = cable[0] * G, cable[1] * cable[2]
