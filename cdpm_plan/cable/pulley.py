@@ -274,26 +274,29 @@ def _exact(tx, span, dz, w, ea, r, s):
         eh, ez, _, _ = exit_point(1.0, np.sinh(u0), ri, si)
         ok_start = spi - eh > 0
         ui, lam = _fixed_exit_angles(txi, np.where(ok_start, spi - eh, spi), dzi - ez, wi, invi)
-        scale = RTOL * (spi + np.abs(dzi))
+        # Newton: quadratic from a start ~R^2/D off, so a step below 2e-7 leaves an error ~1e-14; the derivatives
+        # are taken at the last evaluation (2e-7 relative: only the tangent slopes use them), L and Tz at the end
         for _ in range(NEWTON_ITER):
             f1, f2, a11, a12, a21, a22, length, sm, cm, sl, cl, q = _angles_residual(ui, lam, txi, spi, dzi, p, ie,
                                                                                      ri, si)
-            ci = np.maximum(np.abs(f1), np.abs(f2)) <= scale
+            det = a11 * a22 - a12 * a21
+            du = (a22 * f1 - a12 * f2) / det
+            dl = (a11 * f2 - a21 * f1) / det
+            ui = ui - du
+            lam = np.maximum(lam - dl, 0.5 * lam)
+            ci = (np.abs(du) <= 2e-7 * (1.0 + np.abs(ui))) & (np.abs(dl) <= 2e-7 * lam)
             if ci.all():
                 break
-            det = a11 * a22 - a12 * a21
-            ui = ui - np.where(ci, 0.0, (a22 * f1 - a12 * f2) / det)
-            lam = np.maximum(lam - np.where(ci, 0.0, (a11 * f2 - a21 * f1) / det), 0.5 * lam)
         # derivatives along Tx: dF/dTx at fixed (u, lam), then the implicit function theorem
         f1_t = (p * lam + 2.0 * ie * length) / txi
         f2_t = sm * (2.0 * ie * length * cl + p * sl) / txi
-        det = a11 * a22 - a12 * a21
         du_t = -(a22 * f1_t - a12 * f2_t) / det
         dl_t = -(a11 * f2_t - a21 * f1_t) / det
         bottom = ui - 2.0 * lam                      # asinh(Tz / Tx)
-        tz[i] = txi * np.sinh(bottom)
-        lf[i] = length
-        d_tz[i] = np.sinh(bottom) + txi * np.cosh(bottom) * (du_t - 2.0 * dl_t)
+        sb = np.sinh(bottom)
+        tz[i] = txi * sb
+        lf[i] = p * np.sinh(lam) * np.cosh(ui - lam)
+        d_tz[i] = sb + txi * np.sqrt(1.0 + sb * sb) * (du_t - 2.0 * dl_t)
         d_lf[i] = length / txi + p * sl * sm * du_t + p * (cl * cm - sl * sm) * dl_t
         conv[i] = ci & (lam > 0) & np.isfinite(tz[i]) & np.isfinite(d_tz[i])
     tze = tz + w * lf
@@ -452,3 +455,37 @@ def forces_status(span_m, dz_m, length_m, w_Npm, ea_N, radius_m, sign,
         v = np.where(status == OK, v, np.nan)
         out.append(v.reshape(shape))
     return out[0], out[1], out[2], status.reshape(shape)
+
+
+def tx_from_length(model, length_m, span_m, dz_m, w_Npm, ea_N, radius_m, sign,
+                   gravity_mps2: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(tx_N, tz_N, status) of a cable over its pulley with unstrained length L counted from the anchor: the exact
+    catenary by ``forces_status``, an affine model by Newton on log Tx of log(L(Tx)/L) with the pulley's dL/dTx,
+    started from the fixed-anchor model at L minus a quarter turn of the wheel."""
+    if is_exact(model):
+        tx, tz, _, status = forces_status(span_m, dz_m, length_m, w_Npm, ea_N, radius_m, sign)
+        return tx, tz, status
+    shape, arrs = as_float(length_m, span_m, dz_m, w_Npm, ea_N, radius_m, sign)
+    length, span, dz, w, ea, r, s = (np.broadcast_to(v, shape).ravel() for v in arrs)
+    obj = getattr(model, "MODEL", model)
+    if gravity_mps2 is not None and hasattr(obj, "with_gravity"):
+        obj = obj.with_gravity(gravity_mps2)
+    tx0, _, status = obj.tx_from_length(np.maximum(length - 0.5 * np.pi * r, 0.5 * length), span, dz, w, ea)
+    status = status.copy()
+    y = np.log(np.where(status == OK, tx0, 1.0))
+    conv = np.zeros(y.shape, bool)
+    for _ in range(40):
+        ps, st = tz_and_length_status(obj, np.exp(y), span, dz, w, ea, r, s)
+        f = np.log(ps.state.length_m / length)
+        df = np.exp(y) * ps.state.dlength_dtx / ps.state.length_m
+        step = np.where(np.isfinite(f) & (df < 0), f / np.where(df < 0, df, -1.0), -1.0)
+        conv = (np.abs(f) <= 4e-16) | (np.abs(step) <= 1e-14)
+        if np.all(conv | (status != OK)):
+            break
+        y = y - np.clip(step, -2.0, 2.0)
+    ps, st = tz_and_length_status(obj, np.exp(y), span, dz, w, ea, r, s)
+    status[(status == OK) & (st != OK)] = st[(status == OK) & (st != OK)]
+    status[(status == OK) & ~conv] = NO_CONVERGENCE
+    tx = np.where(status == OK, np.exp(y), np.nan)
+    tz = np.where(status == OK, ps.state.tz_N, np.nan)
+    return tx.reshape(shape), tz.reshape(shape), status.reshape(shape)
