@@ -85,6 +85,8 @@ def execute(plan_file: str, robot_file: str | None, target: str, log_file: str |
             from ..rig.clock import SteppedClock
 
             clock = SteppedClock() if virtual_time else None
+            if virtual_time:
+                sim = dataclasses.replace(sim, processes=False)   # virtual time needs the PLCs in this process
             res = run_execute(robot, sp, target, log_path, options=options, sim=sim, clock=clock)
         except RigError as err:
             text = str(err)

@@ -15,6 +15,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "plan": ("cdpm_plan.cli.plan", "plan", "Plan a trajectory: tensions, cable lengths, winch setpoints."),
     "report": ("cdpm_plan.cli.report", "report", "Write an HTML report with figures of a plan folder."),
     "execute": ("cdpm_plan.cli.execute", "execute", "Stream a plan to the winch PLCs or to an emulated rig."),
+    "emulate": ("cdpm_plan.cli.emulate", "emulate", "Run a robot's PLCs, emulated, on 127.0.0.1 until Ctrl-C."),
     "calibrate": ("cdpm_plan.cli.calibrate", "calibrate", "Identify a rig's anchors, offsets, density, EA from measurements."),
 }
 

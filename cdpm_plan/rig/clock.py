@@ -84,16 +84,18 @@ class SteppedClock:
         with self._cond:
             if t <= self._t:
                 return
-            self._sleeping[me] = (t, self._running.pop(me, 0))
-            self._advance()
-            while me in self._sleeping:
-                if wake is not None and wake.is_set():
-                    _, depth = self._sleeping.pop(me)
-                    if depth:
-                        self._running[me] = depth
-                    self._advance()
-                    break
-                self._cond.wait(self._poll_s if wake is not None else None)
+            depth = self._running.pop(me, 0)
+            self._sleeping[me] = (t, depth)
+            try:
+                self._advance()
+                while me in self._sleeping:
+                    if wake is not None and wake.is_set():
+                        break
+                    self._cond.wait(self._poll_s if wake is not None else None)
+            finally:                   # woken early (wake, or an exception such as Ctrl-C): running again
+                if self._sleeping.pop(me, None) is not None and depth:
+                    self._running[me] = depth
+                self._advance()
 
     def _advance(self) -> None:
         """With every participant asleep: jump to the earliest wake-up and wake whoever is due (lock held). A woken

@@ -33,7 +33,7 @@ LOOPBACK = "127.0.0.1"
 LoadCell = Callable[[np.ndarray], np.ndarray]
 
 
-def _s7(plc: Plc) -> S7Settings:
+def s7_settings(plc: Plc) -> S7Settings:
     """The S7 settings the emulated PLC serves (rack, slot and DB of the robot file; an s7 PLC's own, else the
     defaults): the emulator is an S7 server whatever transport the robot file names."""
     t = plc.transport
@@ -87,6 +87,16 @@ class PlannedLoadCell:
     def __call__(self, length_m: np.ndarray) -> np.ndarray:
         k = self.nearest(np.asarray(length_m, float))
         return self._tension[k] + self._noise * self._rng.standard_normal(self._tension.shape[1])
+
+
+class ConstantLoadCell:
+    """Load cells that read fixed tensions ``tension_N`` (n,) N whatever the lengths (a rig at rest, no plan)."""
+
+    def __init__(self, tension_N: np.ndarray) -> None:
+        self.tension_N = np.array(tension_N, float)
+
+    def __call__(self, length_m: np.ndarray) -> np.ndarray:
+        return self.tension_N.copy()
 
 
 @dataclass(frozen=True)
@@ -163,12 +173,14 @@ class EmulatedRig:
 
     ``loadcell(length_m (n_cables,)) -> tension_N (n_cables,)``; ``initial_length_m`` (n_cables,) is where the
     winches stand (the homed start pose). ``ports`` maps PLC names to TCP ports (default: free ports from the OS).
+    ``only``: emulate these PLCs only (one PLC per process, rig.procs); the load cell still gets every cable's length
+    (0 for the cables of the PLCs emulated elsewhere). ``clock`` (rig.clock) times the PLC programs.
     """
 
     def __init__(self, robot: Robot, loadcell: LoadCell, initial_length_m: np.ndarray, *, ring_slots: int = 512,
                  tick_s: float = 0.002, tau_s: float = 0.02, faults: dict[str, PlcFaults] | None = None,
                  ports: dict[str, int] | None = None, program: PlcProgramOptions = PlcProgramOptions(),
-                 clock: Clock | None = None) -> None:
+                 clock: Clock | None = None, only: tuple[str, ...] | None = None) -> None:
         if not robot.plcs:
             raise RigError(f"{robot.source or robot.name}: no plcs: the rig needs at least one PLC")
         cpm = counts_per_metre(robot)
@@ -188,6 +200,8 @@ class EmulatedRig:
         initial = np.rint(np.asarray(initial_length_m, float) * cpm)
         self._programs: list[_PlcProgram] = []
         for plc in robot.plcs:
+            if only is not None and plc.name not in only:
+                continue                  # another process emulates it (rig.procs)
             idx = [i for i, c in enumerate(robot.cables) if c.winch.plc == plc.name]
             n_axes = max([robot.cables[i].winch.axis for i in idx], default=-1) + 1
             cable_index = np.full(n_axes, -1)
@@ -203,7 +217,7 @@ class EmulatedRig:
             if len(db) >= 8:
                 p.encode_identity(db, layout, version=f.protocol_version, magic=f.magic)
             server = snap7.Server(log=False)
-            prog = _PlcProgram(plc, layout, db, f.db_number if f.db_number is not None else _s7(plc).db, server,
+            prog = _PlcProgram(plc, layout, db, f.db_number if f.db_number is not None else s7_settings(plc).db, server,
                                _Axes(cable_index, ax_cpm, vmax, pos.astype(float), pos.astype(float)), f)
             self._programs.append(prog)
 
@@ -244,7 +258,7 @@ class EmulatedRig:
     @property
     def plcs(self) -> tuple[Plc, ...]:
         """The robot's PLCs with the emulator's host and ports (what the client connects to)."""
-        return tuple(Plc(g.plc.name, replace(_s7(g.plc), host=LOOPBACK, port=g.port)) for g in self._programs)
+        return tuple(Plc(g.plc.name, replace(s7_settings(g.plc), host=LOOPBACK, port=g.port)) for g in self._programs)
 
     def start_times_s(self) -> dict[str, float | None]:
         """Monotonic time at which each PLC entered RUNNING (None if it did not)."""

@@ -32,6 +32,8 @@ class SimOptions:
     faults: dict = field(default_factory=dict)
     program: object = None        # emulator.PlcProgramOptions (None: its defaults)
     wrap_link: object = None      # for tests: link -> RigLink around it (e.g. one that stops answering)
+    processes: bool = True        # each PLC in its own process (rig.procs); False: a thread of this process (needed
+    #                               for a SteppedClock, or a load cell that cannot be pickled)
 
 
 def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: str | Path = "execute.mcap", *,
@@ -62,7 +64,11 @@ def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: s
     res: ExecutionResult | None = None
     outcome, message = "fault", ""
     try:
-        session = chosen.open(robot, setpoints, options, sim, clock)
+        try:
+            session = chosen.open(robot, setpoints, options, sim, clock)
+        except KeyboardInterrupt:
+            outcome, message = "aborted", "execution aborted by Ctrl-C before streaming; nothing moved"
+            raise RigError(f"{message}; log {log_path}") from None
         streamer = Streamer(robot, setpoints, session.links, log, options, target, session.health, clock)
         try:
             streamer.run()

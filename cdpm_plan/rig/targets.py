@@ -58,25 +58,45 @@ class SimTarget:
     help = "an emulated rig on 127.0.0.1"
 
     def open(self, robot: Robot, setpoints: Setpoints, options: Any, sim: Any, clock: Any = None) -> RigSession:
-        from .emulator import EmulatedRig, PlannedLoadCell, PlcProgramOptions
+        import numpy as np
+
+        from .clock import RealClock
+        from .emulator import PlannedLoadCell, PlcProgramOptions
         from .transports import link_for
 
-        wired_plcs(robot)
+        wired = {p.name for p in wired_plcs(robot)}
         loadcell = sim.loadcell or PlannedLoadCell(setpoints.length_m, setpoints.tension_N, noise_N=sim.noise_N,
                                                    seed=sim.seed)
-        rig = EmulatedRig(robot, loadcell, setpoints.length_m[0], ring_slots=sim.ring_slots, tick_s=sim.tick_s,
-                          tau_s=sim.tau_s, faults=sim.faults, program=sim.program or PlcProgramOptions(),
-                          clock=clock)
+        program = sim.program or PlcProgramOptions()
+        if sim.processes:
+            if clock is not None and not isinstance(clock, RealClock):
+                raise InputError("emulated PLCs in their own processes run on real time: give "
+                                 "SimOptions(processes=False) with a virtual clock", key="clock")
+            from .procs import ProcessRig, RigSpec
+
+            rig = ProcessRig(RigSpec(robot, np.asarray(setpoints.length_m[0], float), loadcell,
+                                     ring_slots=sim.ring_slots, tick_s=sim.tick_s, tau_s=sim.tau_s,
+                                     faults=dict(sim.faults), program=program))
+        else:
+            from .emulator import EmulatedRig
+
+            rig = EmulatedRig(robot, loadcell, setpoints.length_m[0], ring_slots=sim.ring_slots, tick_s=sim.tick_s,
+                              tau_s=sim.tau_s, faults=sim.faults, program=program, clock=clock)
         rig.start()
-        wired = {p.name for p in wired_plcs(robot)}
-        links = [link_for(p, connect_timeout_s=options.connect_timeout_s, io_timeout_s=options.io_timeout_s)
-                 for p in rig.plcs if p.name in wired]
-        if sim.wrap_link is not None:
-            links = [sim.wrap_link(lk) for lk in links]
+        try:
+            links = [link_for(p, connect_timeout_s=options.connect_timeout_s, io_timeout_s=options.io_timeout_s)
+                     for p in rig.plcs if p.name in wired]
+            if sim.wrap_link is not None:
+                links = [sim.wrap_link(lk) for lk in links]
+        except BaseException:
+            rig.stop()
+            raise
 
         def health() -> None:
             if rig.error is not None:
-                raise RigError(f"emulated rig stopped: {type(rig.error).__name__}: {rig.error}")
+                err = rig.error
+                text = err if isinstance(err, str) else f"{type(err).__name__}: {err}"
+                raise RigError(f"emulated rig stopped: {text}")
 
         return RigSession(links, health, rig.stop, {lk.plc_name: lk.where for lk in links})
 

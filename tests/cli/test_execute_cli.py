@@ -120,7 +120,7 @@ def test_ctrl_c_ends_in_exit_4_and_a_complete_log(planned, tmp_path):
     timer = threading.Timer(0.8, _thread.interrupt_main)
     timer.start()
     try:
-        res = invoke("execute", planned, "-o", tmp_path / "c.mcap", *TIMEOUTS)
+        res = invoke("execute", planned, "-o", tmp_path / "c.mcap", "--virtual-time", *TIMEOUTS)
     finally:
         timer.cancel()
     check_fault(res, tmp_path / "c.mcap", "aborted by Ctrl-C")

@@ -25,6 +25,7 @@ from cdpm_plan.rig.clock import SteppedClock
 def run_fault(robot, plan, tmp_path, fast, *, target="sim", sim=SimOptions(), bound_s=8.0, match="", clock=None):
     """Run, expect a RigError matching ``match`` within ``bound_s``; returns (message, log)."""
     log_path = tmp_path / "execute.mcap"
+    sim = dataclasses.replace(sim, processes=False)       # the emulator as a thread: virtual time, test callables
     t0 = time.monotonic()
     with pytest.raises(RigError, match=match) as info:
         execute(robot, plan, target, log_path, options=fast, sim=sim, clock=clock)
@@ -39,8 +40,11 @@ def run_fault(robot, plan, tmp_path, fast, *, target="sim", sim=SimOptions(), bo
     return message, log
 
 
+INPROC = SimOptions(processes=False)     # the emulated PLCs as a thread of this process (virtual time possible)
+
+
 def test_normal_run_follows_the_plan(robot, plan_1s, tmp_path, fast):
-    res = execute(robot, plan_1s, "sim", tmp_path / "execute.mcap", options=fast, clock=SteppedClock())
+    res = execute(robot, plan_1s, "sim", tmp_path / "execute.mcap", options=fast, clock=SteppedClock(), sim=INPROC)
     assert res.underruns == 0 and res.samples == plan_1s.n_samples
     log = read_execution_log(tmp_path / "execute.mcap")
     assert log.complete and log.summary["outcome"] == "done" and log.summary["underruns"] == 0
@@ -120,7 +124,7 @@ def test_load_cell_out_of_range(robot, plan_1s, tmp_path, fast):
 
 @pytest.mark.slow
 def test_slow_plc_with_50ms_spikes_is_absorbed(robot, plan_1s, tmp_path, fast):
-    sim = SimOptions(faults={"plc1": PlcFaults(slow_spike_s=0.05, slow_every_s=0.1)})
+    sim = SimOptions(faults={"plc1": PlcFaults(slow_spike_s=0.05, slow_every_s=0.1)}, processes=False)
     res = execute(robot, plan_1s, "sim", tmp_path / "execute.mcap", options=fast, sim=sim)
     assert res.underruns == 0 and res.latency_max_s >= 0.05     # the spikes did happen
     log = read_execution_log(tmp_path / "execute.mcap")
@@ -182,7 +186,7 @@ def test_start_position_is_checked(robot, plan_1s, tmp_path, fast):
 
 def test_a_log_cut_short_still_reads(robot, plan_1s, tmp_path, fast):
     """A crash leaves the file without its summary: everything up to the last flushed chunk reads back."""
-    execute(robot, plan_1s, "sim", tmp_path / "execute.mcap", options=fast, clock=SteppedClock())
+    execute(robot, plan_1s, "sim", tmp_path / "execute.mcap", options=fast, clock=SteppedClock(), sim=INPROC)
     raw = (tmp_path / "execute.mcap").read_bytes()
     full = read_execution_log(tmp_path / "execute.mcap")
     cut = tmp_path / "cut.mcap"
@@ -298,7 +302,8 @@ def test_the_slack_floor(robot, static_1s, tmp_path, fast):
 
     off = PlcProgramOptions(slack_samples=NEVER)
     opts = dataclasses.replace(fast, slack_fraction=0.0, slack_floor_N=2.5)
-    ok = SimOptions(faults={"plc1": PlcFaults(slack_axis=0, slack_at_sample=10, slack_tension_N=3.0)}, program=off)
+    ok = SimOptions(faults={"plc1": PlcFaults(slack_axis=0, slack_at_sample=10, slack_tension_N=3.0)}, program=off,
+                    processes=False)
     res = execute(robot, static_1s, "sim", tmp_path / "ok.mcap", options=opts, sim=ok, clock=SteppedClock())
     assert res.samples == static_1s.n_samples
     low = SimOptions(faults={"plc1": PlcFaults(slack_axis=0, slack_at_sample=10, slack_tension_N=2.0)}, program=off)
@@ -394,3 +399,28 @@ def test_a_blackholed_plc_stops_every_other_plc_within_100_ms(robot, plan_1s, tm
     assert max(stops[n] for n in ("plc1", "plc3", "plc4")) - t_detect <= 0.1
     held = {e["plc"] for e in log.events if "stop written; PLC in HOLD" in e["text"]}
     assert held >= {"plc1", "plc3", "plc4"}
+
+
+def test_the_stepped_clock():
+    """Virtual time jumps to the earliest wake-up once every participant sleeps, and stands still while one works."""
+    clock = SteppedClock()
+    seen: dict[str, list[float]] = {"a": [], "b": []}
+
+    def run(name: str, period: float, n: int) -> None:
+        with clock.participant():
+            t = 0.0
+            for _ in range(n):
+                t += period
+                clock.sleep_until(t)
+                seen[name].append(clock.now())
+                time.sleep(0.002)                      # real work: no virtual time passes
+    threads = [threading.Thread(target=run, args=("a", 0.002, 50)), threading.Thread(target=run, args=("b", 0.01, 10))]
+    with clock.participant():                          # hold time still until both have started
+        for t in threads:
+            t.start()
+        time.sleep(0.05)
+    for t in threads:
+        t.join(10)
+    np.testing.assert_allclose(seen["a"], 0.002 * np.arange(1, 51), atol=1e-12)
+    np.testing.assert_allclose(seen["b"], 0.01 * np.arange(1, 11), atol=1e-12)
+    assert clock.now() == pytest.approx(0.1)

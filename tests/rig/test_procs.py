@@ -1,0 +1,197 @@
+"""Emulated PLCs in their own processes: `cdpm emulate`, the `sim` target's child processes, a killed PLC process,
+and a killed executor that leaves no emulator behind. Real time and real processes (each test spawns Python
+interpreters: seconds on a loaded machine), so all are marked slow; every process started is stopped."""
+from __future__ import annotations
+
+import dataclasses
+import os
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+import yaml
+
+from cdpm_plan.description.robot import Plc
+from cdpm_plan.errors import RigError
+from cdpm_plan.registry import TRANSPORTS
+from cdpm_plan.rig import PlannedLoadCell, execute, read_execution_log
+from cdpm_plan.rig import protocol as p
+from cdpm_plan.rig.procs import ProcessRig, RigSpec
+from cdpm_plan.rig.setpoints import synthetic_setpoints
+from cdpm_plan.rig.transports import link_for
+from helpers import PROTO
+
+pytestmark = pytest.mark.slow
+S7 = TRANSPORTS.get("s7")
+CDPM = [str(Path(sys.executable).parent / "cdpm")]
+
+
+def tagged(tag: str) -> list[int]:
+    """Processes whose environment carries CDPM_TEST_TAG=tag (this test's children, grandchildren ...)."""
+    want = f"CDPM_TEST_TAG={tag}".encode()
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit() and int(d) != os.getpid():
+            try:
+                env = Path(f"/proc/{d}/environ").read_bytes()
+                state = Path(f"/proc/{d}/stat").read_text().split(") ")[1][0]
+            except OSError:
+                continue
+            if want in env.split(b"\0") and state != "Z":
+                out.append(int(d))
+    return out
+
+
+def wait_until(pred, timeout_s: float, what: str):
+    t_end = time.monotonic() + timeout_s
+    while True:
+        value = pred()
+        if value:
+            return value
+        assert time.monotonic() < t_end, f"timed out waiting for {what}"
+        time.sleep(0.05)
+
+
+def lines_of(proc) -> queue.Queue:
+    q: queue.Queue = queue.Queue()
+
+    def run():
+        for line in proc.stdout:
+            q.put(line.rstrip("\n"))
+    threading.Thread(target=run, daemon=True).start()
+    return q
+
+
+def test_cdpm_emulate_serves_each_plc_from_its_own_process_until_sigterm():
+    tag = uuid.uuid4().hex
+    env = {**os.environ, "CDPM_TEST_TAG": tag}
+    proc = subprocess.Popen([*CDPM, "emulate", str(PROTO), "--ports", "0,0,0,0"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        out = lines_of(proc)
+        lines = [out.get(timeout=90) for _ in range(4)]
+        names = [line.split()[0] for line in lines]
+        assert names == ["plc1", "plc2", "plc3", "plc4"]
+        endpoints = {line.split()[0]: line.split()[1] for line in lines}
+        assert all(e.startswith("127.0.0.1:") for e in endpoints.values()) and all(ln.endswith(" DB10") for ln in lines)
+        assert len(tagged(tag)) == 5                       # cdpm emulate + one process per PLC
+        for name, endpoint in endpoints.items():
+            lk = link_for(Plc(name, S7.loopback(int(endpoint.split(":")[1]))), connect_timeout_s=2.0,
+                          io_timeout_s=2.0)
+            lk.connect()
+            try:
+                assert lk.handshake().n_axes == 2 and lk.read_status().state == p.PlcState.IDLE
+            finally:
+                lk.close()
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=15) == 0
+        assert "stopped" in proc.stderr.read()
+        wait_until(lambda: not tagged(tag), 10, "every emulator process to end")
+        for endpoint in endpoints.values():
+            lk = link_for(Plc("x", S7.loopback(int(endpoint.split(":")[1]))), connect_timeout_s=1.0,
+                          io_timeout_s=1.0)
+            with pytest.raises(RigError, match="cannot connect"):
+                lk.connect()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def test_a_killed_plc_process_stops_the_other_plcs(robot, tmp_path, monkeypatch):
+    tag = uuid.uuid4().hex
+    monkeypatch.setenv("CDPM_TEST_TAG", tag)
+    plan = synthetic_setpoints(robot, 3.0, 100.0, amplitude_m=0.02)
+    spec = RigSpec(robot, plan.length_m[0], PlannedLoadCell(plan.length_m, plan.tension_N))
+    with ProcessRig(spec) as rig:
+        assert len(set(rig.pids.values()) | {os.getpid(), rig.supervisor_pid}) == 6
+        timer = threading.Timer(1.0, os.kill, (rig.pids["plc2"], signal.SIGKILL))
+        timer.start()
+        try:
+            with pytest.raises(RigError, match=r"^plc2 \(127\.0\.0\.1:\d+ DB10\): .*failed") as info:
+                execute(dataclasses.replace(robot, plcs=rig.plcs), plan, "plc", tmp_path / "x.mcap")
+        finally:
+            timer.cancel()
+        assert info.value.exit_code == 4
+    wait_until(lambda: not tagged(tag), 10, "every emulator process to end")
+    log = read_execution_log(tmp_path / "x.mcap")
+    t_detect = next(e["wall_s"] for e in log.events if "stopping all PLCs" in e["text"])
+    stops = {e["plc"]: e["wall_s"] for e in log.events if e["text"] == "STOP written"}
+    assert max(stops[n] for n in ("plc1", "plc3", "plc4")) - t_detect <= 0.1
+    assert {e["plc"] for e in log.events if "stop written; PLC in HOLD" in e["text"]} == {"plc1", "plc3", "plc4"}
+
+
+def test_the_sim_target_runs_the_plcs_as_child_processes_and_stops_them(robot, tmp_path, monkeypatch):
+    tag = uuid.uuid4().hex
+    monkeypatch.setenv("CDPM_TEST_TAG", tag)
+    plan = synthetic_setpoints(robot, 1.0, 100.0, amplitude_m=0.02)
+    seen: list[int] = []
+
+    def watch():
+        while not done.is_set():
+            seen.append(len(tagged(tag)))
+            time.sleep(0.2)
+    done = threading.Event()
+    threading.Thread(target=watch, daemon=True).start()
+    try:
+        res = execute(robot, plan, "sim", tmp_path / "x.mcap")
+    finally:
+        done.set()
+    assert res.underruns == 0 and read_execution_log(tmp_path / "x.mcap").summary["outcome"] == "done"
+    assert max(seen) == 5                                  # a supervisor and one process per PLC
+    assert not tagged(tag)                                 # all stopped when execute returned
+
+
+def test_killing_the_executor_leaves_no_emulator(tmp_path):
+    """`cdpm execute --target sim` killed with SIGKILL mid-run: its emulated PLCs notice and end."""
+    from click.testing import CliRunner
+
+    from cdpm_plan.cli.main import cli
+
+    doc = {"name": "hop", "generator": "quintic", "rate": 100, "start": [0, 0, 1.5, 0, 0, 0],
+           "limits": {"velocity": [0.05] * 3 + [0.1] * 3, "acceleration": [0.1] * 3 + [0.1] * 3},
+           "waypoints": [{"pose": [0.04, 0.03, 1.47, 0, 0, 0], "dwell": 5.0}, {"pose": [0, 0, 1.5, 0, 0, 0]}]}
+    (tmp_path / "hop.yaml").write_text(yaml.safe_dump(doc))
+    res = CliRunner().invoke(cli, ["plan", str(PROTO), str(tmp_path / "hop.yaml"), "-o", str(tmp_path / "out")])
+    assert res.exit_code == 0, res.output
+    tag = uuid.uuid4().hex
+    env = {**os.environ, "CDPM_TEST_TAG": tag}
+    proc = subprocess.Popen([*CDPM, "execute", str(tmp_path / "out" / "plan.mcap"), "--planned-loadcell"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    try:
+        wait_until(lambda: len(tagged(tag)) >= 6, 90, "the executor's emulator processes")
+        time.sleep(1.0)
+        assert proc.poll() is None                         # still streaming
+        proc.kill()
+        proc.wait(timeout=5)
+        wait_until(lambda: not tagged(tag), 10, "every emulator process to end after the executor was killed")
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for pid in tagged(tag):
+            os.kill(pid, signal.SIGKILL)
+
+
+def test_ctrl_c_while_the_plc_processes_start(robot, tmp_path, monkeypatch):
+    import _thread
+
+    tag = uuid.uuid4().hex
+    monkeypatch.setenv("CDPM_TEST_TAG", tag)
+    plan = synthetic_setpoints(robot, 1.0, 100.0, amplitude_m=0.02)
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    timer.start()
+    try:
+        with pytest.raises(RigError, match=r"^execution aborted by Ctrl-C before streaming; nothing moved; log "):
+            execute(robot, plan, "sim", tmp_path / "x.mcap")
+    finally:
+        timer.cancel()
+    log = read_execution_log(tmp_path / "x.mcap")
+    assert log.complete and log.summary["outcome"] == "aborted" and log.wall_s.size == 0
+    wait_until(lambda: not tagged(tag), 10, "every emulator process to end")
