@@ -104,7 +104,7 @@ def test_cdpm_emulate_serves_each_plc_from_its_own_process_until_sigterm():
             proc.wait()
 
 
-def test_a_killed_plc_process_stops_the_other_plcs(robot, tmp_path, monkeypatch):
+def test_a_killed_plc_process_stops_the_other_plcs(robot, tmp_path, monkeypatch, fast):
     tag = uuid.uuid4().hex
     monkeypatch.setenv("CDPM_TEST_TAG", tag)
     plan = synthetic_setpoints(robot, 3.0, 100.0, amplitude_m=0.02)
@@ -115,7 +115,7 @@ def test_a_killed_plc_process_stops_the_other_plcs(robot, tmp_path, monkeypatch)
         timer.start()
         try:
             with pytest.raises(RigError, match=r"^plc2 \(127\.0\.0\.1:\d+ DB10\): .*failed") as info:
-                execute(dataclasses.replace(robot, plcs=rig.plcs), plan, "plc", tmp_path / "x.mcap")
+                execute(dataclasses.replace(robot, plcs=rig.plcs), plan, "plc", tmp_path / "x.mcap", options=fast)
         finally:
             timer.cancel()
         assert info.value.exit_code == 4
@@ -127,7 +127,7 @@ def test_a_killed_plc_process_stops_the_other_plcs(robot, tmp_path, monkeypatch)
     assert {e["plc"] for e in log.events if "stop written; PLC in HOLD" in e["text"]} == {"plc1", "plc3", "plc4"}
 
 
-def test_the_sim_target_runs_the_plcs_as_child_processes_and_stops_them(robot, tmp_path, monkeypatch):
+def test_the_sim_target_runs_the_plcs_as_child_processes_and_stops_them(robot, tmp_path, monkeypatch, fast):
     tag = uuid.uuid4().hex
     monkeypatch.setenv("CDPM_TEST_TAG", tag)
     plan = synthetic_setpoints(robot, 1.0, 100.0, amplitude_m=0.02)
@@ -140,7 +140,7 @@ def test_the_sim_target_runs_the_plcs_as_child_processes_and_stops_them(robot, t
     done = threading.Event()
     threading.Thread(target=watch, daemon=True).start()
     try:
-        res = execute(robot, plan, "sim", tmp_path / "x.mcap")
+        res = execute(robot, plan, "sim", tmp_path / "x.mcap", options=fast)
     finally:
         done.set()
     assert res.underruns == 0 and read_execution_log(tmp_path / "x.mcap").summary["outcome"] == "done"
