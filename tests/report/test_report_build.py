@@ -203,7 +203,8 @@ FAST = dict(plc_timeout_s=0.3, watchdog_ms=250, connect_timeout_s=1.0, io_timeou
 def test_execution_on_the_emulated_rig_is_reported(tmp_path):
     """A 1 s plan streamed to the emulated rig (4 snap7 servers on 127.0.0.1) by the rig module: the report of
     OUTDIR with its execute.mcap shows planned against measured, with the numbers of the log itself."""
-    from cdpm_plan.rig import execute, read_execution_log
+    from cdpm_plan.rig import SimOptions, execute, read_execution_log
+    from cdpm_plan.rig.clock import SteppedClock
     from cdpm_plan.rig.setpoints import setpoints_from_lengths
     from cdpm_plan.rig.stream import StreamOptions
 
@@ -211,7 +212,8 @@ def test_execution_on_the_emulated_rig_is_reported(tmp_path):
     out = tmp_path / "run"
     write_plan_outputs(plan, out)
     sp = setpoints_from_lengths(plan.robot, plan.t_s, plan.length_m, plan.tension_anchor_N, 100.0)
-    res = execute(plan.robot, sp, "sim", out / "execute.mcap", options=StreamOptions(**FAST))
+    res = execute(plan.robot, sp, "sim", out / "execute.mcap", options=StreamOptions(**FAST),   # virtual time:
+                  sim=SimOptions(processes=False), clock=SteppedClock())                         # load-independent
     assert res.underruns == 0
     text = build_report(out).read_text()
     assert_self_contained(text)
