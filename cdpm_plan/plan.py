@@ -86,6 +86,8 @@ def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(
     shape = (n, robot.n_cables)
     out = {k: np.empty(shape) for k in ("tx_N", "tz_N", "length_m", "chord_m", "tension_platform_N",
                                         "tension_anchor_N")}
+    if robot.has_pulleys:                 # each pulley's wrap and exit point
+        out.update(wrap_rad=np.empty(shape), exit_m=np.empty(shape + (3,)))
     objective = options.tension_objective()
     cont = None
     for start in range(0, n, CHUNK_SAMPLES):
@@ -135,5 +137,6 @@ def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(
                 length_m=out["length_m"], chord_m=out["chord_m"], tx_N=out["tx_N"], tz_N=out["tz_N"],
                 tension_platform_N=out["tension_platform_N"], tension_anchor_N=out["tension_anchor_N"],
                 winch_rad=rad, winch_counts=counts, err_mm=err_mm, sim_pose=sim_pose,
+                wrap_rad=out.get("wrap_rad"), exit_m=out.get("exit_m"),
                 waypoint_times_s=np.asarray(samples.waypoint_times_s), inputs=inputs, versions=_versions(),
                 wall_s=time.perf_counter() - t0)

@@ -78,6 +78,8 @@ class Plan:
     versions: dict = field(default_factory=dict)
     wall_s: float = 0.0
     sim_pose: np.ndarray | None = None   # (N, 6) simulated equilibrium pose, NaN where not verified
+    wrap_rad: np.ndarray | None = None   # (N, n) wrap angle on each anchor's pulley (robots with pulleys)
+    exit_m: np.ndarray | None = None     # (N, n, 3) exit point E of each pulley, world frame (robots with pulleys)
 
     def __post_init__(self) -> None:
         for name in (*(f.name for f in plan_fields()), "waypoint_times_s"):

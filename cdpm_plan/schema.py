@@ -118,7 +118,8 @@ FIELDS: tuple[Field, ...] = (
           optional=True, nullable=True),
     Field("length_m", "cable", ("L_m",), "m", "unstrained length to pay out (the sag-aware inverse kinematics)",
           decimals=8),
-    Field("chord_m", "cable", ("D_m",), "m", "chord |AB| from the anchor to the attachment", decimals=8),
+    Field("chord_m", "cable", ("D_m",), "m", "chord |AB| from the anchor to the attachment (with a pulley: |EB| from "
+          "its exit point E)", decimals=8),
     Field(None, "cable", ("d_m",), "m", "adjusting length L - D (the paper's d; negative when stretch exceeds sag)",
           decimals=8, in_mcap=False, derive=_adjusting),
     Field("tx_N", "cable", ("Tx_N",), "N", "the cable's horizontal pull on the platform, toward the anchor (>= 0)",
@@ -126,7 +127,12 @@ FIELDS: tuple[Field, ...] = (
     Field("tz_N", "cable", ("Tz_N",), "N", "the cable's vertical pull on the platform (up +)", decimals=5),
     Field("tension_platform_N", "cable", ("Tplat_N",), "N", "tension magnitude at the platform", decimals=5),
     Field("tension_anchor_N", "cable", ("Tanchor_N",), "N",
-          "tension magnitude at the anchor (what a load cell at the winch reads)", decimals=5),
+          "tension magnitude at the anchor (what a load cell at the winch reads; with a pulley: at its exit point, "
+          "= along the wrap)", decimals=5),
+    Field("wrap_rad", "cable", ("wrap_rad",), "rad", "wrap angle on the anchor's swivel pulley (robots with pulleys; "
+          "0 for a cable without one)", decimals=9, optional=True),
+    Field("exit_m", "cable", ("ex_m", "ey_m", "ez_m"), "m", "exit point E where the cable leaves its pulley, world "
+          "frame (robots with pulleys; the anchor for a cable without one)", decimals=9, optional=True),
     Field("winch_rad", "cable", ("winch_rad",), "rad", "drum angle L / r (cables with a winch)", decimals=8,
           winch_only=True, in_mcap=False, derive=_winch_rad),
     Field("winch_counts", "cable", ("winch_counts",), "counts",

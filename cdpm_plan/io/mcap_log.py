@@ -167,8 +167,8 @@ def _columns(plan: Plan, table: str, rows: slice) -> tuple[dict, dict]:
             continue
         v = getattr(plan, f.name)
         n = rows.stop - rows.start
-        if v is None:
-            cols[f.key] = np.zeros((n, f.width))
+        if v is None:            # an absent optional field: zeros of its message width, marked absent
+            cols[f.key] = np.zeros((n, f.width * (plan.robot.n_cables if table == "cable" else 1)))
             present[f.key] = np.zeros(n, dtype=bool)
             continue
         v = np.asarray(v[rows])
