@@ -196,10 +196,19 @@ def _angles_residual(u, lam, tx, span, dz, p, ie, r, sg):
 
     u = asinh(Tz_E / Tx) is the upper end's angle, lam = w s / (2 Tx), s = span_free - Tx L / EA."""
     mu = u - lam
-    sl, cl, sm, cm = np.sinh(lam), np.cosh(lam), np.sinh(mu), np.cosh(mu)
-    cu = np.cosh(u)
-    tu = np.tanh(u)
-    icu = 1.0 / cu
+    # three exponentials instead of six hyperbolic functions: sinh(lam) must keep its relative precision (expm1);
+    # sinh(mu) and tanh(u) enter only with absolute weight (F2 and the exit point), where exp's is enough
+    em = np.expm1(lam)
+    iel = 1.0 / (1.0 + em)
+    sl = 0.5 * em * (1.0 + iel)
+    cl = 1.0 + 0.5 * em * em * iel
+    e_mu = np.exp(mu)
+    ie_mu = 1.0 / e_mu
+    sm, cm = 0.5 * (e_mu - ie_mu), 0.5 * (e_mu + ie_mu)
+    e_u = np.exp(u)
+    ie_u = 1.0 / e_u
+    icu = 2.0 / (e_u + ie_u)
+    tu = 0.5 * (e_u - ie_u) * icu
     length = p * sl * cm
     l_u = p * sl * sm
     l_l = p * (cl * cm - sl * sm)

@@ -35,10 +35,11 @@ class PulleyOutputs:
     closure_m: np.ndarray
 
 
-def _where(robot: Robot, t_s: np.ndarray | None, k: int, i: int) -> tuple[str, dict]:
+def _where(robot: Robot, t_s: np.ndarray | None, k: int, i: int, sample_offset: int = 0) -> tuple[str, dict]:
     name = robot.cable_names[i]
-    when = f"t = {t_s[k]:.6g} s (sample {k})" if t_s is not None else f"sample {k}"
-    return f"{when}, cable {name}", {"sample": k, "cable": name,
+    g = k + sample_offset
+    when = f"t = {t_s[k]:.6g} s (sample {g})" if t_s is not None else f"sample {g}"
+    return f"{when}, cable {name}", {"sample": g, "cable": name,
                                      **({"t_s": float(t_s[k])} if t_s is not None else {})}
 
 
@@ -69,7 +70,8 @@ def pulley_tangent(model, geometry: CableGeometry, robot: Robot, tx_N: np.ndarra
                    intercept_N=st.tz_N - st.dtz_dtx * tx_N, dlength_dtx=st.dlength_dtx, pulley=ps)
 
 
-def check_reach(geometry: CableGeometry, robot: Robot, t_s: np.ndarray | None = None) -> None:
+def check_reach(geometry: CableGeometry, robot: Robot, t_s: np.ndarray | None = None,
+                sample_offset: int = 0) -> None:
     """Raise InfeasiblePlanError naming the first sample, time and cable whose attachment is inside its wheel or
     before the straight cable's exit point (a sagging cable leaves further on: ``pulley_tangent`` checks it)."""
     from ..cable.pulley import straight_exit
@@ -79,7 +81,7 @@ def check_reach(geometry: CableGeometry, robot: Robot, t_s: np.ndarray | None = 
     bad = (robot.pulley_radius_m[None, :] > 0) & ~(geometry.span_m - eh > 0)
     if bad.any():
         k, i = (int(v[0]) for v in np.nonzero(bad))
-        text, where = _where(robot, t_s, k, i)
+        text, where = _where(robot, t_s, k, i, sample_offset)
         raise InfeasiblePlanError(f"{text}: the pulley's exit point would lie beyond the attachment (span "
                                   f"{geometry.span_m[k, i]:.6g} m from the anchor's vertical line, wheel radius "
                                   f"{robot.pulley_radius_m[i]:.6g} m)", **where)

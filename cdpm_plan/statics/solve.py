@@ -174,7 +174,7 @@ class _Work:
         self.geo = cable_geometry(robot, poses)
         if robot.has_pulleys:
             from .pulleys import check_reach
-            check_reach(self.geo, robot, t_s)
+            check_reach(self.geo, robot, t_s, sample_offset)
         self.fixed: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     # ------------------------------------------------------------------ messages
