@@ -379,7 +379,7 @@ class EmulatedRig:
     def _state_machine(self, prog: _PlcProgram, ctl: p.Control, now: float) -> None:
         S, C, F = p.PlcState, p.Command, p.Fault
         axes = prog.axes
-        if prog.state in (S.ARMED, S.RUNNING) and now - prog.last_hb_t > max(ctl.watchdog_ms, 1) * 1e-3:
+        if prog.state in (S.ARMED, S.RUNNING) and now - prog.last_hb_t > max(prog.config.watchdog_ms, 1) * 1e-3:
             self._hold(prog, S.FAULT, F.PC_WATCHDOG)
         if ctl.command == C.STOP and prog.state in (S.ARMED, S.RUNNING):
             self._hold(prog, S.HOLD, F.NONE)
@@ -398,9 +398,12 @@ class EmulatedRig:
         elif ctl.command == C.START and prog.state == S.ARMED:
             ring = p.decode_ring(prog.db, prog.layout)
             present, counts, ff = p.ring_lookup(ring, prog.layout, np.array([prog.config.start_sample]))
+            used = axes.cable_index >= 0
             if not present[0]:
                 prog.underruns += 1
                 self._hold(prog, S.FAULT, F.UNDERRUN)
+            elif np.any(np.abs(counts[0] - axes.position)[used] > self._max_step(prog)[used]):
+                self._hold(prog, S.FAULT, F.SETPOINT_STEP)     # v2: the start sample against the actual position
             else:
                 prog.state, prog.t0, prog.current_sample = S.RUNNING, now, prog.config.start_sample
                 prog.tension_ff, prog.slack_since = ff[0], np.full(ff.shape[1], -1)
@@ -422,14 +425,18 @@ class EmulatedRig:
                 return
             used = axes.cable_index >= 0
             prev = np.vstack([axes.target[None, :], counts.astype(float)])
-            max_step = 2.0 * axes.vmax_counts * cfg.period_us * 1e-6 + 2.0
-            if np.any(np.abs(np.diff(prev, axis=0))[:, used] > max_step[used]):
+            if np.any(np.abs(np.diff(prev, axis=0))[:, used] > self._max_step(prog)[used]):
                 self._hold(prog, p.PlcState.FAULT, p.Fault.SETPOINT_STEP)
                 return
             axes.target = np.where(used, counts[-1], axes.target).astype(float)
             prog.current_sample, prog.tension_ff = last, ff[-1]
         if due >= cfg.end_sample - 1 and prog.current_sample == cfg.end_sample - 1:
             prog.state = p.PlcState.DONE
+
+    @staticmethod
+    def _max_step(prog: _PlcProgram) -> np.ndarray:
+        """SETPOINT_STEP limit per axis, counts: 2 v_max period + 2 (v_max: the PLC's own axis configuration)."""
+        return 2.0 * prog.axes.vmax_counts * prog.config.period_us * 1e-6 + 2.0
 
     def _check_slack(self, prog: _PlcProgram, load_N: np.ndarray) -> None:
         """The PLC's own SLACK check (PlcProgramOptions), counted in executed samples."""
@@ -452,7 +459,8 @@ class EmulatedRig:
         axes = prog.axes
         used = axes.cable_index >= 0
         moving = np.abs(axes.target - axes.position) > 0.5
-        status = np.where(used, p.AxisStatus.ENABLED, 0) | np.where(moving, p.AxisStatus.MOVING, 0)
+        enabled = used & (prog.state != p.PlcState.IDLE)        # v2: drives enabled from ARM until RESET
+        status = np.where(enabled, p.AxisStatus.ENABLED, 0) | np.where(used & moving, p.AxisStatus.MOVING, 0)
         p.encode_status(prog.db, prog.layout, heartbeat_echo=prog.echo, state=prog.state, fault=prog.fault,
                         current_sample=prog.current_sample, underruns=prog.underruns,
                         plc_time_ms=int((self._clock.now() - self._t_origin) * 1e3), run_id_echo=prog.run_id_echo,

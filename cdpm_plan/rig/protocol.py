@@ -41,7 +41,7 @@ from enum import IntEnum, IntFlag
 import numpy as np
 
 MAGIC = 0xCD9A
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2         # 2: SLACK fault bit, the PLC behaviour pinned down (docs/plc-protocol.md)
 HEADER_SIZE = 64
 FEEDBACK_SIZE = 16          # bytes per axis
 IDENTITY = struct.Struct(">HHHH")               # offset 0: magic, version, n_axes, ring_slots

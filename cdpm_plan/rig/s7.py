@@ -149,7 +149,8 @@ class S7Link:
                                f"expected 0x{p.MAGIC:04X})")
             if ident.version != p.PROTOCOL_VERSION:
                 raise RigError(f"{self.where}: protocol version {ident.version}, this cdpm speaks version "
-                               f"{p.PROTOCOL_VERSION}")
+                               f"{p.PROTOCOL_VERSION}: update the PLC program to version {p.PROTOCOL_VERSION} of "
+                               f"docs/plc-protocol.md")
             if ident.n_axes < 1 or ident.ring_slots < 2:
                 raise RigError(f"{self.where}: header declares {ident.n_axes} axes and {ident.ring_slots} ring slots")
             layout = p.Layout(ident.n_axes, ident.ring_slots)

@@ -413,6 +413,9 @@ class Streamer:
                 self.join_workers()
         if self.fault is not None:
             raise self.fault
+        self.command = p.Command.NONE           # v2: what the PC leaves in the DB after a run that ended in DONE
+        for feed in self.feeds:
+            self.control(feed, p.Command.NONE)
         self.event("all PLCs DONE")
 
     def monitor(self) -> None:

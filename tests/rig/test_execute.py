@@ -160,7 +160,8 @@ def test_connection_timeout_is_bounded(robot, plan_1s, tmp_path, fast):
     (PlcFaults(db_number=11), r"^plc2 .*DB10\): identity read \(is the DB there\?\) of bytes 0\.\.7 failed"),
     (PlcFaults(db_size_bytes=4000), r"^plc2 .*DB size check \(the header needs 12384 bytes for 2 axes and 512 "
                                     r"slots\) of bytes 12383\.\.12383 failed"),
-    (PlcFaults(protocol_version=2), r"^plc2 .*: protocol version 2, this cdpm speaks version 1$"),
+    (PlcFaults(protocol_version=1), r"^plc2 .*: protocol version 1, this cdpm speaks version 2: update the PLC "
+                                    r"program to version 2 of docs/plc-protocol\.md$"),
     (PlcFaults(magic=0x1234), r"^plc2 .*: not a cdpm rig DB \(magic 0x1234, expected 0xCD9A\)$"),
 ])
 def test_db_problems_are_found_before_anything_moves(robot, plan_1s, tmp_path, fast, fault, match):
@@ -424,3 +425,18 @@ def test_the_stepped_clock():
     np.testing.assert_allclose(seen["a"], 0.002 * np.arange(1, 51), atol=1e-12)
     np.testing.assert_allclose(seen["b"], 0.01 * np.arange(1, 11), atol=1e-12)
     assert clock.now() == pytest.approx(0.1)
+
+
+def test_the_pc_leaves_command_none_after_a_run(robot, static_1s, tmp_path, fast):
+    from cdpm_plan.rig import emulator as em
+    from cdpm_plan.rig import protocol as p
+
+    clock = SteppedClock()
+    rig = em.EmulatedRig(robot, PlannedLoadCell(static_1s.length_m, static_1s.tension_N), static_1s.length_m[0],
+                         clock=clock)
+    with rig:
+        execute(dataclasses.replace(robot, plcs=rig.plcs), static_1s, "plc", tmp_path / "x.mcap", options=fast,
+                clock=clock)
+        assert set(rig.states().values()) == {p.PlcState.DONE}
+        for q in rig.plcs:
+            assert p.decode_control(rig.db_image(q.name)).command == p.Command.NONE

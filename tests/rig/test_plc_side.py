@@ -147,3 +147,36 @@ def test_stop_holds_at_the_actual_position(link, static_1s, rig):
     st2 = wait_for(link, lambda s: True, hb=p.Command.STOP)
     assert abs(st2.actual_counts[0] - held) <= 1 and st2.setpoint_counts[0] == st2.actual_counts[0]
     assert ramp[10, 0] < held < ramp[49, 0]          # stopped part-way, behind the setpoint by the lag
+
+
+def test_v2_the_configuration_is_latched_at_arm(link):
+    """A watchdog_ms written after ARM does not change the armed watchdog (100 ms)."""
+    control(link, 1, p.Command.ARM, watchdog_ms=100)
+    wait_for(link, lambda s: s.state == p.PlcState.ARMED)
+    t0 = link.clock.now()
+    control(link, 1, p.Command.ARM, watchdog_ms=5000)            # same heartbeat: the PC went silent
+    st = wait_for(link, lambda s: s.state == p.PlcState.FAULT)
+    assert st.fault == p.Fault.PC_WATCHDOG and link.clock.now() - t0 <= 0.11
+
+
+def test_v2_the_start_sample_is_checked_against_the_actual_position(link, static_1s):
+    control(link, 1, p.Command.ARM)
+    wait_for(link, lambda s: s.state == p.PlcState.ARMED, hb=p.Command.ARM)
+    fill(link, static_1s, 0, 20, bump=int(0.03 * 4.172e6))        # 30 mm away from where the winch stands
+    st = wait_for(link, lambda s: s.state == p.PlcState.FAULT, hb=p.Command.START)
+    assert st.fault == p.Fault.SETPOINT_STEP and st.current_sample == -1
+
+
+def test_v2_states_commands_and_flags(link, static_1s):
+    st = link.read_status()
+    assert st.state == p.PlcState.IDLE and not (st.axis_status & p.AxisStatus.ENABLED).any()
+    wait_for(link, lambda s: s.state == p.PlcState.IDLE, hb=p.Command.STOP)    # STOP in IDLE: nothing happens
+    control(link, 1, p.Command.ARM)
+    st = wait_for(link, lambda s: s.state == p.PlcState.ARMED, hb=p.Command.ARM)
+    assert (st.axis_status & p.AxisStatus.ENABLED).all() and st.underruns == 0
+    fill(link, static_1s, 0, 100)
+    st = wait_for(link, lambda s: s.state == p.PlcState.DONE, hb=p.Command.START)
+    assert st.current_sample == 99 and st.underruns == 0
+    wait_for(link, lambda s: s.state == p.PlcState.DONE, hb=p.Command.ARM)     # ARM in DONE: ignored
+    st = wait_for(link, lambda s: s.state == p.PlcState.IDLE, hb=p.Command.RESET)
+    assert st.current_sample == -1 and st.fault == p.Fault.NONE
