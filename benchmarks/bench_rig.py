@@ -20,7 +20,8 @@ import numpy as np
 
 from cdpm_plan.description import load_robot
 from cdpm_plan.errors import RigError
-from cdpm_plan.rig import StreamOptions, execute, read_execution_log, synthetic_setpoints
+from cdpm_plan.rig import SimOptions, StreamOptions, execute, read_execution_log, synthetic_setpoints
+from cdpm_plan.rig.fromplan import ring_slots_for
 from machine import cpu_model  # noqa: E402  (benchmarks/machine.py)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,7 +62,8 @@ def main() -> None:
         log_path = args.log or Path(tmp) / "execute.mcap"
         t0, cpu0 = time.perf_counter(), time.process_time()
         try:
-            execute(robot, sp, "sim", log_path, options=options)
+            execute(robot, sp, "sim", log_path, options=options,     # rings that hold the lookahead
+                    sim=SimOptions(ring_slots=ring_slots_for(args.lookahead, args.rate)))
             outcome = "done"
         except RigError as err:
             outcome = f"FAULT: {err}"

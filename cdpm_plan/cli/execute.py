@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import sys
 from pathlib import Path
 
 import click
@@ -87,7 +88,13 @@ def execute(plan_file: str, robot_file: str | None, target: str, log_file: str |
             clock = SteppedClock() if virtual_time else None
             if virtual_time:
                 sim = dataclasses.replace(sim, processes=False)   # virtual time needs the PLCs in this process
-            res = run_execute(robot, sp, target, log_path, options=options, sim=sim, clock=clock)
+            line = StatusLine() if sys.stderr.isatty() else None          # a live line on a terminal only
+            try:
+                res = run_execute(robot, sp, target, log_path, options=options, sim=sim, clock=clock,
+                                  status=line)
+            finally:
+                if line is not None:
+                    line.end()
         except RigError as err:
             text = str(err)
             raise RigError(text if str(log_path) in text else f"{text}; log {log_path}") from None
@@ -97,6 +104,32 @@ def execute(plan_file: str, robot_file: str | None, target: str, log_file: str |
 
     stats = fromplan.tracking_stats(read_execution_log(log_path))
     click.echo(format_summary(plan_file, target, res, lookahead, sp.rate_hz, robot.cable_names, stats))
+
+
+def format_status(f: dict) -> str:
+    """One status line from Streamer.live's figures."""
+    t = "-" if f["t_s"] is None else f"{f['t_s']:.2f}"
+    return (f"sample {max(f['sample'], 0)}/{f['samples']}  t {t}/{f['duration_s']:.2f} s  buffer "
+            f"{f['buffer_s'] * 1e3:.0f} ms  worst dev {f['length_dev_mm']:.2f} mm {f['tension_dev_N']:.1f} N  "
+            f"latency {f['latency_s'] * 1e3:.1f} ms")
+
+
+class StatusLine:
+    """Rewrites one line of stderr (a terminal) with the run's live figures; ``end()`` clears it."""
+
+    def __init__(self) -> None:
+        self._width = 0
+
+    def __call__(self, figures: dict) -> None:
+        text = format_status(figures)
+        sys.stderr.write("\r" + text.ljust(self._width))
+        sys.stderr.flush()
+        self._width = len(text)
+
+    def end(self) -> None:
+        if self._width:
+            sys.stderr.write("\r" + " " * self._width + "\r")
+            sys.stderr.flush()
 
 
 def format_summary(plan_file: str, target: str, res, buffer_s: float, rate_hz: float, cables: tuple[str, ...],

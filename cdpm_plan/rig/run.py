@@ -4,6 +4,7 @@ from __future__ import annotations
 import platform
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Callable
 
 from ..description.robot import Robot
 from ..errors import RigError
@@ -38,14 +39,15 @@ class SimOptions:
 
 def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: str | Path = "execute.mcap", *,
             options: StreamOptions = StreamOptions(), sim: SimOptions = SimOptions(),
-            clock: Clock | None = None) -> ExecutionResult:
+            clock: Clock | None = None, status: Callable[[dict], None] | None = None) -> ExecutionResult:
     """Stream ``setpoints`` to a target of ``rig.targets.TARGETS``: the robot's PLCs (``"plc"``) or an emulated rig
     on 127.0.0.1 (``"sim"``).
 
     Raises InputError (exit 2) before anything moves if the plan is not this robot's or breaks a limit
     (checks.check_setpoints); RigError (exit 4) on a fault, a lost PLC or Ctrl-C, after every PLC was told to
     hold and the log ``log_path`` was written and closed. ``clock`` (rig.clock; default the real clock) times the
-    streamer and the emulated rig: a ``SteppedClock`` runs them on virtual time.
+    streamer and the emulated rig: a ``SteppedClock`` runs them on virtual time. ``status(figures: dict)`` is called
+    every ``options.status_every_s`` while streaming (Streamer.live: sample, plan time, buffer, deviations, latency).
     """
     chosen = TARGETS.get(target)
     clock = clock or RealClock()
@@ -69,7 +71,7 @@ def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: s
         except KeyboardInterrupt:
             outcome, message = "aborted", "execution aborted by Ctrl-C before streaming; nothing moved"
             raise RigError(f"{message}; log {log_path}") from None
-        streamer = Streamer(robot, setpoints, session.links, log, options, target, session.health, clock)
+        streamer = Streamer(robot, setpoints, session.links, log, options, target, session.health, clock, status)
         try:
             streamer.run()
             outcome = "done"

@@ -49,6 +49,7 @@ class StreamOptions:
     state_timeout_s: float = 2.0      # waiting for a PLC to reach IDLE / ARMED
     finish_timeout_s: float = 10.0    # after the plan's duration, waiting for every PLC to report DONE
     flush_every_s: float = 0.5
+    status_every_s: float = 0.2       # how often the operator's status line (if any) is refreshed
 
 
 @dataclass(frozen=True)
@@ -117,10 +118,12 @@ class Streamer:
 
     def __init__(self, robot: Robot, sp: Setpoints, links: list[RigLink], log: ExecutionLogWriter,
                  options: StreamOptions, target: str, health: Callable[[], None] | None = None,
-                 clock: Clock | None = None) -> None:
+                 clock: Clock | None = None, status: Callable[[dict], None] | None = None) -> None:
         self.robot, self.sp, self.opt, self.target = robot, sp, options, target
         self.log = _LockedLog(log)
         self.health = health or (lambda: None)
+        self.status = status                  # called by the monitor every status_every_s with live figures
+        self._status_t = -math.inf
         self.clock = clock or RealClock()
         self.cpm = counts_per_metre(robot)
         self.period_us = int(round(1e6 / sp.rate_hz))
@@ -375,9 +378,32 @@ class Streamer:
                 raise RigError(f"{feed.link.where}: PLC does not answer: no status for {silent:.2f} s (limit "
                                f"{self.opt.plc_timeout_s:g} s)", plc=feed.name)
         self.cycles += 1
-        self.log_cycle(self.take_latency(), 0.0, now, [f.buffer for f in self.feeds])
+        latency = self.take_latency()
+        self.log_cycle(latency, 0.0, now, [f.buffer for f in self.feeds])
+        if self.status is not None and now - self._status_t >= self.opt.status_every_s:
+            self._status_t = now
+            self.status(self.live(latency))
         self.log.maybe_flush(self.clock.now())
         return all(f.status.state == p.PlcState.DONE for f in self.feeds)
+
+    def live(self, latency_s: float) -> dict:
+        """What the operator's status line shows: the executing sample (the slowest PLC's) and its plan time (s),
+        the least buffer (s), the worst |measured - planned| length (mm) and tension (N) now, the cycle latency
+        (s)."""
+        k = min(f.status.current_sample for f in self.feeds)
+        row = min(max(k, 0), self.end - 1)
+        dl, dT = 0.0, 0.0
+        for f in self.feeds:
+            st, used = f.status, f.used
+            if st.current_sample < 0:
+                continue
+            cab = f.cables[used]
+            j = min(st.current_sample, self.end - 1)
+            dl = max(dl, float(np.abs(st.actual_counts[used] / self.cpm[cab] - self.sp.length_m[j, cab]).max()))
+            dT = max(dT, float(np.abs(st.load_N[used] - self.sp.tension_N[j, cab]).max()))
+        return {"sample": k, "samples": self.end, "t_s": float(self.sp.t_s[row]) if k >= 0 else None,
+                "duration_s": self.sp.duration_s, "buffer_s": min(f.buffer for f in self.feeds) / self.sp.rate_hz,
+                "length_dev_mm": dl * 1e3, "tension_dev_N": dT, "latency_s": latency_s}
 
     def take_latency(self) -> float:
         """The longest PC cycle of any PLC since the last call (s)."""

@@ -161,3 +161,37 @@ def test_bad_options_are_exit_2(planned, tmp_path):
     res = invoke("execute", planned, "--target", "plc", "--sim-fault", "plc1:slow_spike_s=0.05", "-o", tmp_path / "x.mcap")
     assert res.exit_code == 2 and "need --target sim" in res.stderr
     assert not (tmp_path / "x.mcap").exists()
+
+
+@pytest.mark.slow
+def test_a_live_status_line_on_a_terminal_only(planned, tmp_path):
+    """stderr a terminal (a pty): the line `sample k/N  t ... buffer ... worst dev ... latency ...` is rewritten in
+    place; stderr not a terminal (the other tests, CliRunner): nothing of it."""
+    import os
+    import pty
+    import subprocess
+    import sys
+
+    master, slave = pty.openpty()
+    cdpm = str(Path(sys.executable).parent / "cdpm")
+    proc = subprocess.Popen([cdpm, "execute", str(planned), "-o", str(tmp_path / "t.mcap"), "--virtual-time",
+                             "--planned-loadcell", *TIMEOUTS], stdout=subprocess.PIPE, stderr=slave, text=True)
+    os.close(slave)
+    seen = b""
+    while True:
+        try:
+            chunk = os.read(master, 4096)
+        except OSError:
+            break
+        if not chunk:
+            break
+        seen += chunk
+    out, _ = proc.communicate(timeout=60)
+    os.close(master)
+    assert proc.returncode == 0 and "underruns 0;" in out and "\rsample" not in out
+    text = seen.decode()
+    assert "\rsample " in text and " ms  worst dev " in text and " latency " in text
+    assert text.count("\rsample ") >= 5                       # refreshed every 0.2 s during a 2.4 s plan
+    assert text.endswith("\r")                                # and cleared at the end
+    res = invoke("execute", planned, "-o", tmp_path / "u.mcap", "--virtual-time", *TIMEOUTS)
+    assert res.exit_code == 0 and "sample " not in res.stderr
