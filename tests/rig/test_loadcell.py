@@ -10,6 +10,7 @@ from click.testing import CliRunner
 
 from cdpm_plan.cli.main import cli
 from cdpm_plan.io.mcap_log import read_plan_mcap
+from cdpm_plan.rig.clock import SteppedClock
 from cdpm_plan.rig import SimOptions, execute, read_execution_log
 from cdpm_plan.rig.loadcell import TruthLoadCell, equilibrium_sensitivity
 from cdpm_plan.rig.setpoints import setpoints_from_lengths
@@ -114,7 +115,8 @@ def test_emulated_rig_reports_the_truth_tensions(plan, offset_cable, tmp_path, f
         offset[offset_cable] = 0.01
     sp = hold(plan, offset)
     lc = TruthLoadCell(robot, plan.pose, plan.length_m, noise_N=0.5, seed=1)
-    execute(robot, sp, "sim", tmp_path / "execute.mcap", options=fast, sim=SimOptions(loadcell=lc))
+    execute(robot, sp, "sim", tmp_path / "execute.mcap", options=fast, clock=SteppedClock(),   # virtual time: every
+            sim=SimOptions(loadcell=lc, processes=False))                          # reading a fresh load-cell call
     log = read_execution_log(tmp_path / "execute.mcap")
     assert log.complete and log.summary["outcome"] == "done"
     expected, _ = direct_anchor_tension(robot, plan.length_m[0] + offset, plan.pose[0])
