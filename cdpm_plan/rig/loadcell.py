@@ -41,7 +41,11 @@ def equilibrium_sensitivity(robot: Robot, poses: np.ndarray, tx_N: np.ndarray, t
     dof, n = robot.dof, robot.n_cables
     w = robot.weight_per_length_Npm[None, :]
     _, _, jac, g_mat, b_mat, wp = residual_and_jacobian(robot, poses, tx, tz, length)
-    _, e_l = catenary.end_position_jacobian(tx, tz, length, w, robot.stiffness_N[None, :])   # (N, n, 2)
+    if robot.has_pulleys:     # closures in (Tx, Tz, Lf): L enters only the length row, c3 = wrap + Lf - L
+        e_l = np.zeros(tx.shape + (3,))
+        e_l[..., 2] = -1.0
+    else:
+        _, e_l = catenary.end_position_jacobian(tx, tz, length, w, robot.stiffness_N[None, :])   # (N, n, 2)
     kinv = np.linalg.inv(jac)                                                  # (N, n, 2, 2)
     g = g_mat[..., :dof]                                                       # (N, n, 2, dof)
     b = b_mat[:, :dof]                                                         # (N, dof, n, 2)
@@ -53,6 +57,16 @@ def equilibrium_sensitivity(robot: Robot, poses: np.ndarray, tx_N: np.ndarray, t
     eye = np.eye(n)[None]
     dtx = df[:, :, 0, :] - ke[:, :, 0][:, :, None] * eye
     dtz = df[:, :, 1, :] - ke[:, :, 1][:, :, None] * eye
+    if robot.has_pulleys:     # the tension at the exit point: Tz_E = Tz + w Lf
+        from ..cable.pulley import hanging_length
+
+        lf = hanging_length(tx, tz, length, w, robot.stiffness_N[None, :], robot.pulley_radius_m[None, :],
+                            robot.pulley_sign[None, :])
+        dlf = df[:, :, 2, :] - ke[:, :, 2][:, :, None] * eye
+        tza = tz + w * lf
+        ta = np.hypot(tx, tza)
+        dta = (tx[..., None] * dtx + tza[..., None] * (dtz + w[..., None] * dlf)) / ta[..., None]
+        return dp, dtx, dtz, dta
     tza = tz + w * length
     ta = np.hypot(tx, tza)
     dta = (tx[..., None] * dtx + tza[..., None] * (dtz + w[..., None] * eye)) / ta[..., None]
@@ -122,6 +136,11 @@ class TruthLoadCell:
     def _anchor(self, tx: np.ndarray, tz: np.ndarray, length: np.ndarray) -> np.ndarray:
         from ..cable import catenary
 
+        if self._robot.has_pulleys:    # at the pulley's exit point (the same along the wrap, at the winch)
+            from ..cable.pulley import hanging_length
+
+            r = self._robot
+            length = hanging_length(tx, tz, length, self._w, r.stiffness_N, r.pulley_radius_m, r.pulley_sign)
         return catenary.anchor_tension(tx, tz, length, self._w)
 
     def exact(self, length_m: np.ndarray) -> np.ndarray:
