@@ -185,3 +185,28 @@ def test_tx_from_length_inverts_every_model_over_its_pulley(model):
     assert np.all(status == 0)
     np.testing.assert_allclose(back, tx, rtol=1e-8)
     np.testing.assert_allclose(tz, got.state.tz_N, rtol=1e-8, atol=1e-8)
+
+
+@pytest.mark.parametrize("model", [straight, parabolic, paper])
+def test_affine_models_leave_the_wheel_along_their_own_shape(model):
+    """The exit tangent is the model's own upper-end tangent on the free chord E -> B: along the chord for the
+    straight cable (the tangent line through B), slope a - b/Tx for the parabola (its end tangent)."""
+    got = pulley.tz_and_length(model, TX, SPAN, DZ, W, EA, R, SIGN)
+    e = np.stack([got.exit_h_m, got.exit_z_m], axis=-1)
+    centre = np.array([R, 0.0])
+    np.testing.assert_allclose(np.linalg.norm(e - centre, axis=-1), R, rtol=1e-13)
+    ce = (e - centre) / R
+    wheel = np.where(SIGN[:, None] > 0, np.stack([ce[:, 1], -ce[:, 0]], -1), np.stack([-ce[:, 1], ce[:, 0]], -1))
+    span_f, dz_f = SPAN - e[:, 0], DZ - e[:, 1]
+    if model is straight:
+        chord = np.stack([span_f, dz_f], axis=-1) / np.hypot(span_f, dz_f)[:, None]
+        np.testing.assert_allclose(wheel, chord, atol=1e-12)
+    else:
+        a, b = model.tz_coefficients(span_f, dz_f, W)
+        slope_down = a - b / TX                       # Tz at the upper end over Tx: the cable goes down by this
+        np.testing.assert_allclose(-wheel[:, 1] / wheel[:, 0], slope_down, rtol=1e-11, atol=1e-12)
+    free = model.tz_and_length(TX, span_f, dz_f, W, EA)
+    np.testing.assert_allclose(got.state.tz_N, free.tz_N, rtol=1e-12)
+    np.testing.assert_allclose(got.hanging_m, free.length_m, rtol=1e-13)
+    t_e = TX * np.hypot(1.0, -wheel[:, 1] / wheel[:, 0])          # the model's own tension at E stretches the wrap
+    np.testing.assert_allclose(got.state.length_m, R * got.wrap_rad / (1 + t_e / EA) + free.length_m, rtol=1e-13)
