@@ -11,7 +11,8 @@ from .description.robot import Robot
 from .description.trajectory import TrajectorySpec
 from .errors import InfeasiblePlanError, InputError
 from .registry import CABLE_MODELS
-from .result import InputFile, Plan, PlanOptions, winch_setpoints
+from .actuators import check_actuators
+from .result import InputFile, Plan, PlanOptions, commanded_length, winch_setpoints
 
 ProgressFn = Callable[[str, float], None]
 
@@ -131,6 +132,8 @@ def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(
             report("verification", done / idx.size)
 
     rad, counts = winch_setpoints(robot, out["length_m"])
+    check_actuators(robot, samples.t_s, commanded_length(robot, out["length_m"]), counts,
+                    np.maximum(out["tension_anchor_N"], out["tension_platform_N"]))   # InfeasiblePlanError
     inputs = (InputFile(robot.source, robot.sha256), InputFile(spec.source, spec.sha256))
     return Plan(robot=robot, trajectory=spec, options=options, t_s=np.asarray(samples.t_s),
                 pose=np.asarray(samples.pose), vel=np.asarray(samples.vel), acc=np.asarray(samples.acc),

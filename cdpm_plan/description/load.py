@@ -223,9 +223,11 @@ def _ok(*values: object) -> bool:
 # ---------------------------------------------------------------- robot
 
 _CABLE_PROPS = ("linear_density", "youngs_modulus", "area", "tension_min", "tension_max")
+_CABLE_OPTIONAL = ("max_strain",)        # may be given in `cable:` or per cable; absent: the default limit
 _ROBOT_KEYS = {"name", "description", "gravity", "frame", "platform", "cable", "cables", "plcs"}
 _PLATFORM_KEYS = {"type", "mass", "size", "inertia", "com"}
-_WINCH_KEYS = {"drum_radius", "counts_per_rev", "gear_ratio", "plc", "axis", "max_speed", "max_acceleration"}
+_WINCH_KEYS = {"drum_radius", "counts_per_rev", "gear_ratio", "plc", "axis", "max_speed", "max_acceleration",
+               "max_turns"}
 _PLC_KEYS = {"name", "transport"}
 _LEGACY_S7_KEYS = {"host", "port", "rack", "slot", "db"}    # plcs[i] before `transport:`: an s7 transport
 
@@ -328,14 +330,15 @@ def _cable_props(c: _Checker, node: dict, key: str, base: dict) -> dict:
                            ("youngs_modulus", {"positive": True}, " Pa"),
                            ("area", {"positive": True}, " m^2"),
                            ("tension_min", {"nonneg": True}, " N"),
-                           ("tension_max", {"positive": True}, " N")):
+                           ("tension_max", {"positive": True}, " N"),
+                           ("max_strain", {"positive": True}, "")):
         if prop in node:
             out[prop] = c.number(node, key, prop, unit=unit, **kw)
     return out
 
 
 def _cable_defaults(c: _Checker, node: Any) -> dict:
-    if c.mapping(node, "cable", set(_CABLE_PROPS)) is _MISSING:
+    if c.mapping(node, "cable", {*_CABLE_PROPS, *_CABLE_OPTIONAL}) is _MISSING:
         return {}
     return _cable_props(c, node, "cable", {})
 
@@ -412,7 +415,7 @@ def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc]) -> list[Cab
     for i, node in enumerate(items):
         key = f"cables[{i}]"
         if c.mapping(node, key, {"name", "anchor", "attachment", "winch", "pulley", "length_offset",
-                                 *_CABLE_PROPS}, {"name", "anchor", "attachment"}) is _MISSING:
+                                 *_CABLE_PROPS, *_CABLE_OPTIONAL}, {"name", "anchor", "attachment"}) is _MISSING:
             ok_all = False
             continue
         name = c.string(node, key, "name")
@@ -434,7 +437,8 @@ def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc]) -> list[Cab
         if "winch" in node:
             winch = _winch(c, node["winch"], f"{key}.winch", plc_names, axes)
         pulley = _pulley(c, node["pulley"], f"{key}.pulley") if "pulley" in node else None
-        values = [name, anchor, attach, winch, pulley, offset, *(props.get(p, _MISSING) for p in _CABLE_PROPS)]
+        values = [name, anchor, attach, winch, pulley, offset, *(props.get(p, _MISSING) for p in _CABLE_PROPS),
+                  props.get("max_strain")]
         if not _ok(*values):
             ok_all = False
             continue
@@ -442,7 +446,7 @@ def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc]) -> list[Cab
                          linear_density_kgpm=props["linear_density"], youngs_modulus_Pa=props["youngs_modulus"],
                          area_m2=props["area"], tension_min_N=props["tension_min"],
                          tension_max_N=props["tension_max"], winch=winch, pulley=pulley,
-                         length_offset_m=offset))
+                         length_offset_m=offset, max_strain=props.get("max_strain")))
     if not items:
         c.bad("cables", "is empty")
     return out if ok_all else _MISSING
@@ -468,6 +472,7 @@ def _winch(c: _Checker, node: Any, key: str, plc_names: set[str], axes: set) -> 
     axis = c.integer(node, key, "axis", low=0, high=63)
     vmax = c.number(node, key, "max_speed", positive=True, default=1.0, unit=" m/s")
     amax = c.number(node, key, "max_acceleration", positive=True, default=5.0, unit=" m/s^2")
+    turns = c.number(node, key, "max_turns", positive=True, default=None)
     if plc is not _MISSING and plc not in plc_names:
         c.bad(f"{key}.plc", f"= '{plc}' names no PLC in `plcs:`")
         plc = _MISSING
@@ -475,10 +480,10 @@ def _winch(c: _Checker, node: Any, key: str, plc_names: set[str], axes: set) -> 
         if (plc, axis) in axes:
             c.bad(f"{key}.axis", f"= {axis} on PLC '{plc}' is used by another cable")
         axes.add((plc, axis))
-    if not _ok(r, cpr, gear, plc, axis, vmax, amax):
+    if not _ok(r, cpr, gear, plc, axis, vmax, amax, turns):
         return _MISSING
     return Winch(drum_radius_m=r, counts_per_rev=cpr, gear_ratio=gear, plc=plc, axis=axis,
-                 max_speed_mps=vmax, max_acceleration_mps2=amax)
+                 max_speed_mps=vmax, max_acceleration_mps2=amax, max_turns=turns)
 
 
 # ---------------------------------------------------------------- trajectory

@@ -29,6 +29,7 @@ class Winch:
     axis: int                    # axis index on that PLC
     max_speed_mps: float = 1.0   # largest cable pay-out speed, m/s
     max_acceleration_mps2: float = 5.0  # largest cable pay-out acceleration, m/s^2
+    max_turns: float | None = None       # largest |drum turns| of the commanded length (drum capacity); None: no limit
 
     def counts_per_metre(self) -> float:
         """Encoder counts per metre of unstrained cable paid out."""
@@ -77,6 +78,7 @@ class Cable:
     winch: Winch | None = None
     length_offset_m: float = 0.0  # true unstrained length = commanded length + offset (encoder zero, m)
     pulley: Pulley | None = None
+    max_strain: float | None = None   # largest strain T/EA; None: actuators.ELASTIC_STRAIN_LIMIT
 
     @property
     def stiffness_N(self) -> float:
