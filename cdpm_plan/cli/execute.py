@@ -38,7 +38,8 @@ def _parse_faults(specs: tuple[str, ...]) -> dict:
 @click.option("--target", type=click.Choice(TARGETS.names()), default="sim", show_default=True,
               help="; ".join(f"{name}: {t.help}" for name, t in TARGETS.items()) + ".")
 @click.option("-o", "--log", "log_file", type=click.Path(dir_okay=False), default=None,
-              help="Execution log [default: execute.mcap beside the plan, replaced].")
+              help="Execution log [default: execute-<UTC time>.mcap beside the plan, a new one per run]. A run that "
+                   "moved nothing is written as <name>-nothing-moved.mcap instead and replaces no log.")
 @click.option("--buffer-s", type=float, default=None,
               help="Setpoints kept ahead in every PLC's ring, s [default: 0.25, at least 4 samples].")
 @click.option("--watchdog-ms", type=click.IntRange(30, 65535), default=250, show_default=True,
@@ -64,7 +65,9 @@ def execute(plan_file: str, robot_file: str | None, target: str, log_file: str |
     from ..rig.run import SimOptions, execute as run_execute
     from ..rig.stream import StreamOptions
 
-    log_path = Path(log_file) if log_file else Path(plan_file).parent / "execute.mcap"
+    from ..rig.logname import default_log_path
+
+    log_path = Path(log_file) if log_file else default_log_path(Path(plan_file).parent)
     try:
         plan = read_plan_mcap(plan_file)
         robot = fromplan.robot_for_plan(plan, robot_file)
@@ -96,13 +99,13 @@ def execute(plan_file: str, robot_file: str | None, target: str, log_file: str |
                 if line is not None:
                     line.end()
         except RigError as err:
-            text = str(err)
-            raise RigError(text if str(log_path) in text else f"{text}; log {log_path}") from None
+            written = getattr(err, "log_path", str(log_path))
+            raise RigError(f"{err}; log {written}", **err.where) from None
     except KeyboardInterrupt:
         raise RigError("execution aborted by Ctrl-C before streaming; nothing moved") from None
     from ..rig.log import read_execution_log
 
-    stats = fromplan.tracking_stats(read_execution_log(log_path))
+    stats = fromplan.tracking_stats(read_execution_log(res.log_path))
     click.echo(format_summary(plan_file, target, res, lookahead, sp.rate_hz, robot.cable_names, stats))
 
 

@@ -245,15 +245,17 @@ def _compare_section(a: PlanRun, b: PlanRun, info_a: dict, info_b: dict, figs: _
 def build_report(outdir: str | Path, compare: str | Path | None = None, output: str | Path | None = None) -> Path:
     """Write OUTDIR/figures/*.png and the self-contained HTML report (OUTDIR/report.html, or `output`).
 
-    compare: another plan folder shown side by side. When OUTDIR holds execute.mcap, the execution is reported
-    too. Returns the path of the HTML file. InputError when a folder holds no readable plan.
+    compare: another plan folder shown side by side. When OUTDIR holds an execution log (the newest execute*.mcap of a run that
+    moved), the execution is reported too. Returns the path of the HTML file. InputError when a folder holds no readable plan.
     """
     outdir = Path(outdir)
     # read and check everything first, then draw (in memory), then write: a failure leaves nothing behind
     run = read_plan_folder(outdir)
     other = read_plan_folder(compare) if compare is not None else None
-    log_path = outdir / "execute.mcap"
-    trace = load_execution(log_path, run.plan) if log_path.is_file() else None
+    from ..rig.logname import latest_log
+
+    log_path = latest_log(outdir)              # the newest execute*.mcap of a run that moved the rig
+    trace = load_execution(log_path, run.plan) if log_path is not None else None
     figs = _Figures(outdir / "figures")
     info = _plan_numbers(run)
     sections = _plan_sections(run, info, figs)

@@ -60,7 +60,9 @@ SCHEMAS: dict[str, tuple[str, dict]] = {
     }),
     "/rig/summary": ("cdpm.rig.Summary", {
         "type": "object",
-        "properties": {"outcome": {"enum": ["done", "fault", "aborted"]}, "message": _STR, "cycles": _INT,
+        "properties": {"outcome": {"enum": ["done", "fault", "aborted"]}, "message": _STR,
+                       "moved": {"type": "boolean", "description": "START reached a PLC: the rig may have moved"},
+                       "cycles": _INT,
                        "samples": _INT, "duration_s": _NUM, "underruns": _INT, "latency_p50_s": _NUM,
                        "latency_p99_s": _NUM, "latency_max_s": _NUM, "min_buffer_s": {"type": ["number", "null"]},
                        "skew_p50_s": {"type": ["number", "null"]}},

@@ -2,7 +2,8 @@
 from __future__ import annotations
 
 import platform
-from dataclasses import asdict, dataclass, field
+import os
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
@@ -10,6 +11,7 @@ from ..description.robot import Robot
 from ..errors import RigError
 from .checks import check_setpoints
 from .clock import Clock, RealClock
+from .logname import nothing_moved_path
 from .setpoints import Setpoints
 from .stream import ExecutionResult, StreamOptions, Streamer
 from .targets import TARGETS, wired_plcs
@@ -56,21 +58,23 @@ def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: s
     from .log import ExecutionLogWriter
 
     log_path = Path(log_path)
+    part = log_path.with_name(log_path.name + ".part")   # renamed when closed: a failed start replaces nothing
     meta = {"robot_name": robot.name, "robot_source": robot.source, "robot_sha256": robot.sha256,
             "target": target, "rate_hz": setpoints.rate_hz, "samples": setpoints.n_samples,
             "cable_names": list(robot.cable_names), "plc_names": [p.name for p in wired_plcs(robot)],
             "options": asdict(options), "python": platform.python_version()}
-    log = ExecutionLogWriter(log_path, meta, flush_every_s=options.flush_every_s)
+    log = ExecutionLogWriter(part, meta, flush_every_s=options.flush_every_s)
     session = None
     streamer = None
     res: ExecutionResult | None = None
+    failure: RigError | None = None
     outcome, message = "fault", ""
     try:
         try:
             session = chosen.open(robot, setpoints, options, sim, clock)
         except KeyboardInterrupt:
             outcome, message = "aborted", "execution aborted by Ctrl-C before streaming; nothing moved"
-            raise RigError(f"{message}; log {log_path}") from None
+            raise RigError(message) from None
         streamer = Streamer(robot, setpoints, session.links, log, options, target, session.health, clock, status)
         try:
             streamer.run()
@@ -78,13 +82,14 @@ def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: s
         except KeyboardInterrupt:
             outcome, message = "aborted", "execution aborted by Ctrl-C"
             streamer.stop_all(message)
-            raise RigError(message + f" after {streamer.now():.2f} s; all PLCs told to hold; log {log_path}") from None
+            raise RigError(message + f" after {streamer.now():.2f} s; all PLCs told to hold") from None
         except RigError as err:
             message = str(err)
             streamer.stop_all(message)
             raise
     except RigError as err:
         message = message or str(err)
+        failure = err
         raise
     finally:
         try:
@@ -96,9 +101,16 @@ def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: s
                 summary = {"cycles": 0, "samples": setpoints.n_samples, "duration_s": 0.0, "underruns": 0,
                            "latency_p50_s": 0.0, "latency_p99_s": 0.0, "latency_max_s": 0.0, "min_buffer_s": None,
                            "skew_p50_s": None}
-            log.write("/rig/summary", {"outcome": outcome, "message": message, **summary})
+            moved = streamer is not None and streamer.started
+            log.write("/rig/summary", {"outcome": outcome, "message": message, "moved": moved, **summary})
         finally:
             log.close()
+            final = log_path if moved else nothing_moved_path(log_path)
+            os.replace(part, final)
+            if failure is not None:
+                failure.log_path = str(final)
+            if res is not None:
+                res = replace(res, log_path=str(final))
             if session is not None:
                 session.close()
     return res

@@ -149,6 +149,7 @@ class Streamer:
         self.skew_since: float | None = None
         self.command = p.Command.NONE
         self.writable = False                 # set by check_ownership: until then nothing is written to any PLC
+        self.started = False                  # START was (being) written: the rig may have moved
         self.fault: BaseException | None = None   # the first fault while streaming (RigError or KeyboardInterrupt)
         self.fault_t: float | None = None         # when it was detected (clock)
         self.halt = threading.Event()             # set on the first fault or at the end: the workers stop
@@ -318,6 +319,7 @@ class Streamer:
     def start(self) -> None:
         """START on every PLC back to back: they begin at the common sample 0 within a few requests' time."""
         self.command = p.Command.START
+        self.started = True                  # from here a PLC may move: the log is a run's log
         t0 = time.perf_counter()
         for feed in self.feeds:
             self.control(feed, p.Command.START)

@@ -53,7 +53,9 @@ def test_execute_streams_the_plan_to_the_emulated_rig(planned):
     res = invoke("execute", planned, "--virtual-time", *TIMEOUTS)       # timing independent of the machine's load
     assert res.exit_code == 0, res.output
     assert time.monotonic() - t0 < 15
-    log_path = planned.parent / "execute.mcap"          # beside the plan, where `cdpm report OUTDIR` looks
+    logs = sorted(planned.parent.glob("execute-*.mcap"))   # a new name per run, beside the plan
+    assert len(logs) == 1 and "nothing-moved" not in logs[0].name
+    log_path = logs[0]
     check_normal_log(log_path, planned)
     out = res.output
     assert "underruns 0;" in out and "p50" in out and "p99" in out and f"wrote {log_path}" in out

@@ -33,7 +33,10 @@ def run_fault(robot, plan, tmp_path, fast, *, target="sim", sim=SimOptions(), bo
     message = str(info.value)
     assert "\n" not in message and "Traceback" not in message
     assert info.value.exit_code == 4
-    log = read_execution_log(log_path)
+    log = read_execution_log(info.value.log_path)
+    moved = log.summary["moved"]                 # a run that moved nothing has its own name and replaces nothing
+    assert info.value.log_path == str(log_path if moved else tmp_path / "execute-nothing-moved.mcap")
+    assert moved or not log_path.exists()
     assert log.complete and log.summary["outcome"] in ("fault", "aborted")
     assert log.summary["message"] and message.startswith(log.summary["message"][:40])
     assert any(e["level"] == "fault" and "stopping all PLCs" in e["text"] for e in log.events)
@@ -266,7 +269,8 @@ def test_a_plc_running_another_run_is_not_written_at_all(robot, static_1s, tmp_p
                 assert after[part] == before[q.name][part], q.name
         assert rig.states()["plc2"] == p.PlcState[state] and rig._programs[1].run_id_echo == 77
         assert {s for n, s in rig.states().items() if n != "plc2"} == {p.PlcState.IDLE}
-    log = read_execution_log(tmp_path / "execute.mcap")
+    log = read_execution_log(tmp_path / "execute-nothing-moved.mcap")
+    assert log.summary["moved"] is False
     assert log.complete and log.summary["outcome"] == "fault" and log.wall_s.size == 0
     assert any("nothing was written to any PLC" in e["text"] for e in log.events)
 
@@ -440,3 +444,23 @@ def test_the_pc_leaves_command_none_after_a_run(robot, static_1s, tmp_path, fast
         assert set(rig.states().values()) == {p.PlcState.DONE}
         for q in rig.plcs:
             assert p.decode_control(rig.db_image(q.name)).command == p.Command.NONE
+
+
+def test_a_run_that_moved_nothing_replaces_no_log(robot, plan_1s, tmp_path, fast, free_port):
+    from cdpm_plan.rig.logname import default_log_path, latest_log
+
+    good = tmp_path / "execute-a.mcap"
+    execute(robot, plan_1s, "sim", good, options=fast, clock=SteppedClock(), sim=INPROC)
+    before = good.read_bytes()
+    with pytest.raises(RigError, match="cannot connect") as info:          # fails before anything moved
+        execute(plc_robot(robot, free_port), plan_1s, "plc", good, options=fast)
+    assert good.read_bytes() == before
+    assert info.value.log_path == str(tmp_path / "execute-a-nothing-moved.mcap")
+    log = read_execution_log(info.value.log_path)
+    assert log.complete and log.summary["moved"] is False and log.summary["outcome"] == "fault"
+    assert read_execution_log(good).summary["moved"] is True
+    assert latest_log(tmp_path) == good                                    # what `cdpm report` shows
+    first = default_log_path(tmp_path, now_s=0.0)
+    assert first.name == "execute-19700101T000000Z.mcap"
+    first.write_bytes(b"")
+    assert default_log_path(tmp_path, now_s=0.0).name == "execute-19700101T000000Z-2.mcap"

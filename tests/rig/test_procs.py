@@ -188,10 +188,11 @@ def test_ctrl_c_while_the_plc_processes_start(robot, tmp_path, monkeypatch):
     timer = threading.Timer(0.3, _thread.interrupt_main)
     timer.start()
     try:
-        with pytest.raises(RigError, match=r"^execution aborted by Ctrl-C before streaming; nothing moved; log "):
+        with pytest.raises(RigError, match=r"^execution aborted by Ctrl-C before streaming; nothing moved$") as info:
             execute(robot, plan, "sim", tmp_path / "x.mcap")
     finally:
         timer.cancel()
-    log = read_execution_log(tmp_path / "x.mcap")
+    assert info.value.log_path == str(tmp_path / "x-nothing-moved.mcap") and not (tmp_path / "x.mcap").exists()
+    log = read_execution_log(info.value.log_path)
     assert log.complete and log.summary["outcome"] == "aborted" and log.wall_s.size == 0
     wait_until(lambda: not tagged(tag), 10, "every emulator process to end")
