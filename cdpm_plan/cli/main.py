@@ -15,6 +15,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "plan": ("cdpm_plan.cli.plan", "plan", "Plan a trajectory: tensions, cable lengths, winch setpoints."),
     "report": ("cdpm_plan.cli.report", "report", "Write an HTML report with figures of a plan folder."),
     "execute": ("cdpm_plan.cli.execute", "execute", "Stream a plan to the winch PLCs or to an emulated rig."),
+    "workspace": ("cdpm_plan.cli.workspace", "workspace", "Map where the robot can hold its platform: margins, stiffness."),
 }
 
 

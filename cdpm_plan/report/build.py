@@ -243,6 +243,9 @@ def build_report(outdir: str | Path, compare: str | Path | None = None, output: 
     too. Returns the path of the HTML file. InputError when a folder holds no readable plan.
     """
     outdir = Path(outdir)
+    if (outdir / "workspace.json").is_file() and not (outdir / "plan.mcap").is_file():
+        from ..workspace.report import build_workspace_report
+        return build_workspace_report(outdir, output)
     run = read_plan_folder(outdir)
     other = read_plan_folder(compare) if compare is not None else None
     figs = _Figures(outdir / "figures")

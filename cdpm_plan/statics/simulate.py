@@ -206,3 +206,24 @@ def simulate_equilibrium(robot: Robot, length_m: np.ndarray, start_poses: np.nda
     err = np.linalg.norm(p[:, :3] - desired[:, :3], axis=1) * 1e3
     return SimulationResult(poses=p, tx_N=tx, tz_N=tz, converged=converged, iterations=it, balance_N=b_err,
                             closure_m=c_err, stiffness_min=eig[:, 0], stable=eig[:, 0] > 0, error_mm=err)
+
+
+def energy_hessian(robot: Robot, poses: np.ndarray, tx_N: np.ndarray, tz_N: np.ndarray, length_m: np.ndarray,
+                   extra_wrench: np.ndarray | None = None) -> np.ndarray:
+    """K (N, dof, dof): the Hessian of the potential energy (cables and gravity) with respect to the pose
+    [x, y, z, alpha, beta, gamma] at equilibria (poses (N, 6), cable forces tx_N, tz_N and unstrained lengths
+    length_m (N, n) that balance there), the unstrained lengths held fixed: the matrix of the stability check in
+    ``simulate_equilibrium``. Units N/m, N (= N m/m, N/rad) and N m/rad; symmetrized (it is symmetric at an
+    equilibrium)."""
+    poses = np.atleast_2d(np.asarray(poses, float))
+    dof = robot.dof
+    _, _, jac, g_mat, b_mat, wp = residual_and_jacobian(robot, poses, np.asarray(tx_N, float),
+                                                        np.asarray(tz_N, float), np.asarray(length_m, float),
+                                                        extra_wrench)
+    _, red = _reduced(jac, g_mat, b_mat, wp, dof)
+    t = np.zeros((poses.shape[0], dof, dof))
+    t[:, :3, :3] = np.eye(3)
+    if dof == 6:
+        t[:, 3:, 3:] = np.swapaxes(euler_rate_matrix(poses[:, 3:6]), 1, 2)
+    hess = -t @ red
+    return 0.5 * (hess + np.swapaxes(hess, 1, 2))

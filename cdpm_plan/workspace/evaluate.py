@@ -1,0 +1,292 @@
+"""Per grid point: the most robust balanced tension distribution, its tension margin, stability and stiffness.
+
+For a platform at pose p under its weight, with the cables' exact sag-aware relations Tz_i(Tx_i) (the model), the
+tension margin is
+
+    margin_N(p) = max over t_x balanced at p of  min over cables i and ends e in {platform, anchor} of
+                  min(T_e,i(t_x,i) - tension_min_i, tension_max_i - T_e,i(t_x,i))
+
+(docs/workspace.md). It is solved by sequential linear programming: at the current t_x* every cable's Tz is
+replaced by its tangent line (the structure H t_x + offset = w, exact at t_x*) and each end's tension by its tangent
+T_e + g_e (Tx - Tx*), g_e = dT_e/dTx; the LP  max m  s.t.  H t_x = w - offset,  g_e (Tx - Tx*) + T_e - tmin >= m,
+tmax - T_e - g_e (Tx - Tx*) >= m  is solved in the null-space coordinates (``lp.max_last``) and its solution
+becomes the next t_x*. At a fixed point the tangents are exact, so the balance and the margin are exact there
+(Newton's method on the LP's active set). The reported margin is the exact one of the final, exactly balanced
+t_x. The first tangent is the elastic first-order relation (no model call).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..description.robot import Robot
+from ..statics.geometry import CableGeometry, cable_geometry
+from ..statics.structure import TX_FLOOR_N, first_order_tangent, structure_matrix
+from ..statics.wrench import required_wrench
+from .lp import max_last, max_last_scipy
+
+WRENCH_TOL = 1e-7        # N and N m: the planner's exact-equilibrium tolerance
+MARGIN_TOL_N = 1e-6      # at convergence the LP on the final tangents cannot raise the margin by more (N)
+FEASIBLE_TOL_N = 1e-6    # a point is feasible when margin_N >= -FEASIBLE_TOL_N (the planner's limit tolerance)
+MERIT_N_PER_N = 10.0     # weight of the wrench residual (N, N m) against the margin (N) in the merit
+RADIUS_MIN_N = 1e-9      # a trust region this small cannot move t_x any more
+MAX_ITERATIONS = 60      # the last accepts any exact balance and records its gap
+_TRACE = None
+STRIDE = 16             # cold LP solves on every STRIDE-th point of a block; the others start from them
+
+
+@dataclass(frozen=True)
+class PointResult:
+    """Arrays over N grid points (one orientation, or the worst over several).
+
+    margin_N   tension margin (N), exact where ``resolved``; -max(tension_max) where no taut balanced
+               distribution was found (see docs/workspace.md)
+    feasible   margin_N >= -1e-6 N at every orientation
+    stable     the equilibrium of the most robust tensions is a strict energy minimum (every orientation)
+    kmin_Npm   smallest eigenvalue of the translational block of K (N/m), 0 where not resolved
+    f1_hz      lowest natural frequency (Hz), 0 where not resolved or unstable
+    resolved   a taut, exactly balanced distribution was found (the margin is exact)
+    gap_N      the linearized LP's claim above the margin at the final tangents (N; <= 1e-6 N, up to 1e-4 N on
+               flat optima; see most_robust)
+    tx_N, tz_N, length_m  (N, n) the most robust distribution of the last orientation (NaN where not resolved)
+    """
+
+    margin_N: np.ndarray
+    feasible: np.ndarray
+    stable: np.ndarray
+    kmin_Npm: np.ndarray
+    f1_hz: np.ndarray
+    resolved: np.ndarray
+    gap_N: np.ndarray
+    tx_N: np.ndarray
+    tz_N: np.ndarray
+    length_m: np.ndarray
+
+
+def _subset(geo: CableGeometry, idx: np.ndarray) -> CableGeometry:
+    return CableGeometry(**{f: getattr(geo, f)[idx] for f in geo.__dataclass_fields__})
+
+
+def _end_tensions(tx, tz, slope, length, dlength, w):
+    """Tensions and their Tx-derivatives at both ends along each cable's relation: (T (2, N, n), g (2, N, n))."""
+    tb = np.hypot(tx, tz)
+    tza = tz + w * length
+    ta = np.hypot(tx, tza)
+    gb = (tx + tz * slope) / np.where(tb > 0, tb, 1.0)
+    ga = (tx + tza * (slope + w * dlength)) / np.where(ta > 0, ta, 1.0)
+    return np.stack([tb, ta]), np.stack([gb, ga])
+
+
+def _margin_rows(t0, basis, tx_c, tens, grad, tmin, tmax):
+    """A (N, 4n, r + 1), b (N, 4n) of the linearized margin LP in x = (lam, m); rows: lower and upper limit at the
+    platform end of every cable, then at the anchor end."""
+    n_s, n, r = basis.shape
+    a = np.empty((n_s, 4, n, r + 1))
+    b = np.empty((n_s, 4, n))
+    dt0 = t0 - tx_c
+    for e in range(2):
+        g = grad[e]
+        gn = g[..., None] * basis
+        a[:, 2 * e, :, :r] = -gn
+        a[:, 2 * e + 1, :, :r] = gn
+        b[:, 2 * e] = tens[e] - tmin + g * dt0
+        b[:, 2 * e + 1] = tmax - tens[e] - g * dt0
+    a[..., r] = 1.0
+    return a.reshape(n_s, 4 * n, r + 1), b.reshape(n_s, 4 * n)
+
+
+def _exact_margin(tens, tmin, tmax):
+    return np.minimum(tens - tmin, tmax - tens).min(axis=(0, 2))
+
+
+def _solve_lp(a, b, lam0, ok, guess):
+    if guess is None and a.shape[0] > 4 * STRIDE:
+        # neighbouring grid points (consecutive indices) share their active sets: solve every STRIDE-th from
+        # scratch and start the others from its vertex
+        pick = np.arange(0, a.shape[0], STRIDE)
+        _, act, _ = max_last(a[pick], b[pick], lam0[pick])
+        guess = act[np.arange(a.shape[0]) // STRIDE]
+    x, active, lp_ok = max_last(a, b, lam0, guess=guess)
+    for i in np.flatnonzero(~lp_ok & ok):
+        xi, oki = max_last_scipy(a[i], b[i])
+        if oki:
+            x[i] = xi
+    return x, active
+
+
+def balance_basis(h: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Minimum-norm solution t0 (N, n) of H t = rhs and an orthonormal basis (N, n, r) of H's null space, from a
+    batched QR factorization of H^T (N, n, dof); ok (N,) False where H is rank-deficient (to 1e-10)."""
+    q, rr = np.linalg.qr(np.swapaxes(h, 1, 2), mode="complete")             # H^T = Q [R; 0]
+    dof = h.shape[1]
+    r_top = rr[:, :dof, :]
+    diag = np.abs(np.diagonal(r_top, axis1=1, axis2=2))
+    ok = np.all(np.isfinite(diag), axis=1) & (diag.min(axis=1) > 1e-10 * np.maximum(diag.max(axis=1), 1e-300))
+    safe = np.where(ok[:, None, None], np.swapaxes(r_top, 1, 2), np.eye(dof)[None])
+    z = np.linalg.solve(safe, rhs[..., None])                              # R^T z = rhs
+    t0 = (q[:, :, :dof] @ z)[..., 0]
+    return t0, q[:, :, dof:], ok
+
+
+def _tangent_data(geo, tx, tz, slope, length, dlength, w_req, w, tmin, tmax, dof) -> dict:
+    """Everything about the tangent at t_x: the margin LP's rows, the balanced set's basis, and the exact
+    residual and margin at t_x (exact when (tz, slope, length, dlength) come from the model at t_x)."""
+    h, offset = structure_matrix(geo, slope, tz - slope * tx, dof)
+    rhs = w_req - offset
+    tens, grad = _end_tensions(tx, tz, slope, length, dlength, w)
+    t0, basis, ok = balance_basis(h, rhs)
+    a, b = _margin_rows(t0, basis, tx, tens, grad, tmin, tmax)
+    lam0 = (np.swapaxes(basis, 1, 2) @ (tx - t0)[..., None])[..., 0]
+    res = np.abs((h @ tx[..., None])[..., 0] - rhs).max(axis=1)
+    return {"tx": tx, "tz": tz, "length": length, "t0": t0, "basis": basis, "a": a, "b": b, "lam0": lam0,
+            "res": res, "m": _exact_margin(tens, tmin, tmax), "ok": ok}
+
+
+def _take(d: dict, idx: np.ndarray) -> dict:
+    return {k: v[idx] for k, v in d.items()}
+
+
+def _put(d: dict, mask: np.ndarray, new: dict) -> None:
+    for k, v in new.items():
+        d[k][mask] = v[mask]
+
+
+def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict, np.ndarray]:
+    """The max-margin balanced distribution at poses (N, 6) under the platform's weight.
+
+    Sequential linear programming with a trust region: each iterate t_x* gives the LP on its tangents; the LP's
+    solution is the next candidate; a candidate is accepted when it does not lower the merit
+    phi = margin - MERIT_N_PER_N * |wrench residual| (exact model values), else the trust region (a box around the
+    accepted point in null-space coordinates) shrinks and the LP is solved again inside it. Most points never
+    reject a step (Newton's quadratic convergence); flat optima, where the LP alternates between distant vertices
+    of nearly equal margin, are settled by the trust region.
+
+    Returns margin (N,) (NaN where unresolved), resolved (N,), the state {tx_N, tz_N, length_m} (N, n) and the
+    optimality gap (N,): the LP's value on the final tangents minus the margin (<= MARGIN_TOL_N, except where
+    the trust region shrank to nothing first: then the gap is recorded as it is).
+    """
+    poses = np.atleast_2d(np.asarray(poses, float))
+    n_s, n, dof = poses.shape[0], robot.n_cables, robot.dof
+    geo_all = cable_geometry(robot, poses)
+    w_all = required_wrench(robot, poses)[:, :dof]
+    w = robot.weight_per_length_Npm[None, :]
+    ea = robot.stiffness_N[None, :]
+    tmin, tmax = robot.tension_min_N[None, :], robot.tension_max_N[None, :]
+    floor = -float(np.max(robot.tension_max_N))
+    margin = np.full(n_s, np.nan)
+    gap = np.zeros(n_s)
+    state = {k: np.full((n_s, n), np.nan) for k in ("tx_N", "tz_N", "length_m")}
+    resolved = np.zeros(n_s, dtype=bool)
+    # a cable at (or nearly at) its anchor's vertical has no Tz(Tx) relation: such points are not resolved
+    run = np.flatnonzero(np.all(geo_all.span_m > 1e-9, axis=1) & np.all(geo_all.chord_m > 1e-9, axis=1))
+    if run.size == 0:
+        return margin, resolved, state, gap
+    geo = _subset(geo_all, run)
+    first = first_order_tangent(geo, robot, elastic=True)
+    tx_c = np.sqrt(robot.tension_min_N * robot.tension_max_N)[None, :] * np.cos(geo.elevation_rad)
+    acc = _tangent_data(geo, tx_c, first.slope * tx_c + first.intercept_N, first.slope,
+                        first.length_m + first.dlength_dtx * tx_c, first.dlength_dtx, w_all[run], w, tmin, tmax,
+                        dof)
+    phi = np.full(run.size, -np.inf)
+    radius = np.full(run.size, np.inf)
+    step = np.zeros(run.size)
+    active = None
+    for it in range(MAX_ITERATIONS):
+        keep = np.ones(run.size, dtype=bool)
+        if it:
+            st, status = model.tz_and_length_status(tx_c, geo.span_m, geo.dz_m, w, ea)
+            cand = _tangent_data(geo, tx_c, np.asarray(st.tz_N, float), np.asarray(st.dtz_dtx, float),
+                                 np.asarray(st.length_m, float), np.asarray(st.dlength_dtx, float), w_all[run], w,
+                                 tmin, tmax, dof)
+            good = np.all(status == 0, axis=1) & cand["ok"]
+            phi_c = cand["m"] - MERIT_N_PER_N * cand["res"]
+            accept = good & (phi_c >= phi - 1e-12 * (1.0 + np.abs(phi)))
+            _put(acc, accept, cand)
+            phi = np.where(accept, phi_c, phi)
+            radius = np.where(accept, 2.0 * radius, 0.25 * step)    # grow after a success, shrink after a failure
+            keep = np.isfinite(phi)                  # the first exact point of a cable the model cannot take
+        x, active = _solve_lp(acc["a"], acc["b"], acc["lam0"], acc["ok"], active)   # LP on the accepted tangents
+        if it:
+            g = x[:, -1] - acc["m"]
+            balanced = acc["res"] <= WRENCH_TOL
+            done = keep & balanced & ((g <= MARGIN_TOL_N) | (radius <= RADIUS_MIN_N) | (it == MAX_ITERATIONS - 1))
+            if _TRACE is not None:
+                _TRACE.append((it, run.copy(), acc["res"].copy(), g.copy(), acc["m"].copy(), radius.copy()))
+            if done.any():
+                k = run[done]
+                margin[k] = acc["m"][done]
+                resolved[k] = True
+                gap[k] = np.maximum(g[done], 0.0)
+                state["tx_N"][k], state["tz_N"][k], state["length_m"][k] = (acc[v][done] for v in
+                                                                            ("tx", "tz", "length"))
+            keep &= ~done & (radius > RADIUS_MIN_N)
+        boxed = np.flatnonzero(np.isfinite(radius) & keep)
+        if boxed.size:
+            ab, bb = _box_rows(acc["lam0"][boxed], radius[boxed])
+            x[boxed], _ = _solve_lp(np.concatenate([acc["a"][boxed], ab], axis=1),
+                                    np.concatenate([acc["b"][boxed], bb], axis=1), acc["lam0"][boxed],
+                                    acc["ok"][boxed], None)
+        lam = x[:, :-1]
+        step = np.abs(lam - acc["lam0"]).max(axis=1)
+        tx_new = acc["t0"] + (acc["basis"] @ lam[..., None])[..., 0]
+        # the catenary needs Tx > 0: a point whose optimum slackens a cable is not resolved (far infeasible), nor
+        # one whose margin is below -max(tension_max) (reported as that floor)
+        keep &= (acc["ok"] & np.all(np.isfinite(tx_new), axis=1) & np.all(tx_new > TX_FLOOR_N, axis=1)
+                 & (x[:, -1] > floor))
+        if not keep.any():
+            break
+        idx = np.flatnonzero(keep)
+        run, geo, acc = run[idx], _subset(geo, idx), _take(acc, idx)
+        tx_c, active, phi, radius, step = tx_new[idx], active[idx], phi[idx], radius[idx], step[idx]
+    return margin, resolved, state, gap
+
+
+def _box_rows(lam_c: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows of |lam - lam_c|_inf <= radius (the trust region; no m): a (N, 2r, r + 1), b (N, 2r)."""
+    n_s, r = lam_c.shape
+    a = np.zeros((n_s, 2 * r, r + 1))
+    a[:, :r, :r] = np.eye(r)
+    a[:, r:, :r] = -np.eye(r)
+    return a, np.concatenate([lam_c + radius[:, None], radius[:, None] - lam_c], axis=1)
+
+
+def evaluate_points(robot: Robot, model, positions_m: np.ndarray, orientations_rad: np.ndarray) -> PointResult:
+    """Evaluate grid points (N, 3) at every orientation (n_o, 3): a point counts only if every orientation
+    holds. Stiffness and frequencies at the most robust tensions (``statics.stiffness``)."""
+    from ..statics.simulate import energy_hessian
+    from ..statics.stiffness import modal
+
+    pos = np.atleast_2d(np.asarray(positions_m, float))
+    n_s = pos.shape[0]
+    floor = -float(np.max(robot.tension_max_N))
+    margin = np.full(n_s, np.inf)
+    stable = np.ones(n_s, dtype=bool)
+    resolved = np.ones(n_s, dtype=bool)
+    kmin = np.full(n_s, np.inf)
+    f1 = np.full(n_s, np.inf)
+    gap = np.zeros(n_s)
+    state = None
+    for ang in np.atleast_2d(np.asarray(orientations_rad, float)):
+        poses = np.zeros((n_s, 6))
+        poses[:, :3] = pos
+        poses[:, 3:] = ang if robot.dof == 6 else 0.0
+        m, res, state, g = most_robust(robot, model, poses)
+        gap = np.maximum(gap, np.where(res, g, 0.0))
+        margin = np.minimum(margin, np.where(res, m, floor))
+        resolved &= res
+        st = np.zeros(n_s, dtype=bool)
+        km = np.zeros(n_s)
+        fr = np.zeros(n_s)
+        k = np.flatnonzero(res)
+        if k.size:
+            hess = energy_hessian(robot, poses[k], state["tx_N"][k], state["tz_N"][k], state["length_m"][k])
+            mod = modal(robot, poses[k], hess)
+            st[k], km[k], fr[k] = mod.stable, mod.kmin_Npm, np.where(mod.stable, mod.f1_hz, 0.0)
+        stable &= st
+        kmin = np.minimum(kmin, km)
+        f1 = np.minimum(f1, fr)
+    margin = np.maximum(margin, floor)
+    return PointResult(margin_N=margin, feasible=margin >= -FEASIBLE_TOL_N, stable=stable & resolved,
+                       kmin_Npm=kmin, f1_hz=f1, resolved=resolved, gap_N=gap, tx_N=state["tx_N"], tz_N=state["tz_N"],
+                       length_m=state["length_m"])

@@ -1,0 +1,151 @@
+"""A batched active-set solver for the small LPs of the tension margin: maximize x[-1] subject to A x <= b.
+
+Per grid point x = (lam, m) has k = r + 1 entries (r the redundancy, typically 1-2) and there are M = 4 n rows
+(both limits at both ends of every cable), plus optionally 2 r rows of a box around the start. A limit row's last
+coefficient is 1 (a margin m lowers every slack by m), so any lam inside the box with m = min_j (b_j - A_j lam) is
+a feasible start, and the LP is bounded (a cable's lower and upper rows add up to 2 m <= const).
+
+The method is the primal active-set method (gradient projection, as in the simplex method on the dual): with W the
+active rows, move along u = e - A_W^T y, the projection of the objective e onto the null space of A_W, to the first
+blocking row (ratio test), which joins W; when u = 0, the multipliers y (A_W^T y = e) are optimal if y >= 0, else
+the most negative leaves W. m never decreases; each step is a few operations on (points, M) arrays, vectorized
+over all points still running. Points that cycle (degenerate vertices) or exceed the step budget are flagged for a
+fallback (scipy's HiGHS, one point at a time).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+_EPS = 1e-12
+
+
+def _solve_small(g: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solve g y = rhs for g (N, k, k), rhs (N, k), k <= 3 in closed form (LAPACK's per-matrix overhead dominates
+    at this size)."""
+    k = g.shape[1]
+    if k == 1:
+        return rhs / g[:, 0, :]
+    if k == 2:
+        a, b, c, d = g[:, 0, 0], g[:, 0, 1], g[:, 1, 0], g[:, 1, 1]
+        det = a * d - b * c
+        det = np.where(np.abs(det) > 1e-300, det, 1e-300)
+        return np.stack([(d * rhs[:, 0] - b * rhs[:, 1]) / det, (a * rhs[:, 1] - c * rhs[:, 0]) / det], axis=1)
+    if k == 3:
+        c0, c1, c2 = g[:, :, 0], g[:, :, 1], g[:, :, 2]
+        x12 = np.cross(c1, c2)
+        det = (c0 * x12).sum(1)
+        det = np.where(np.abs(det) > 1e-300, det, 1e-300)
+        return np.stack([(rhs * x12).sum(1), (c0 * np.cross(rhs, c2)).sum(1), (c0 * np.cross(c1, rhs)).sum(1)],
+                        axis=1) / det[:, None]
+    return np.linalg.solve(g, rhs[..., None])[..., 0]
+
+
+def _vertex_check(a: np.ndarray, b: np.ndarray, guess: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """x at the vertex of the rows guess (N, k) and whether it is optimal (primal and dual feasible)."""
+    n_s, n_rows, k = a.shape
+    ag = np.take_along_axis(a, guess[..., None], axis=1)                    # (N, k, k)
+    bg = np.take_along_axis(b, guess, axis=1)
+    x = _solve_small(ag, bg)
+    y = _solve_small(np.swapaxes(ag, 1, 2), np.broadcast_to(np.eye(k)[-1], (n_s, k)).copy())
+    viol = ((a @ x[..., None])[..., 0] - b).max(axis=1)
+    scale = 1.0 + np.abs(b).max(axis=1)
+    good = np.all(np.isfinite(x), axis=1) & (viol <= 1e-11 * scale) & np.all(y >= -1e-12, axis=1)
+    return x, good
+
+
+def max_last(a: np.ndarray, b: np.ndarray, lam0: np.ndarray, max_steps: int | None = None,
+             guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Maximize x[-1] s.t. a x <= b for a (N, M, k), b (N, M), from x = (lam0, min slack). Rows have
+    a[..., -1] == 1 (limits) or 0 (a trust region around lam0, which lam0 must satisfy).
+
+    guess (N, k): rows of a likely optimal vertex (the previous active set of a nearby problem); points where it
+    is primal and dual feasible are done in one solve.
+    Returns x (N, k), active (N, k) row ids (-1: empty slot) and ok (N,) (False: step budget exceeded or a
+    degenerate active set; the caller solves those points another way).
+    """
+    n_s, n_rows, k = a.shape
+    if guess is not None and n_s:
+        full = np.all(guess >= 0, axis=1)
+        xg = np.zeros((n_s, k))
+        hit = np.zeros(n_s, dtype=bool)
+        f = np.flatnonzero(full)
+        if f.size:
+            xg[f], hit[f] = _vertex_check(a[f], b[f], guess[f])
+        miss = np.flatnonzero(~hit)
+        x = xg
+        active = np.where(hit[:, None], guess, -1)
+        ok = np.ones(n_s, dtype=bool)
+        if miss.size:
+            x[miss], active[miss], ok[miss] = max_last(a[miss], b[miss], lam0[miss], max_steps)
+        return x, active, ok
+    steps = max_steps if max_steps is not None else 4 * n_rows + 10
+    x = np.zeros((n_s, k))
+    x[:, :-1] = lam0
+    slack = b - (a[..., :-1] @ lam0[..., None])[..., 0]
+    slack = np.where(a[..., -1] > 0, slack, np.inf)          # rows without m (a trust region) hold at lam0
+    first = np.argmin(slack, axis=1)
+    x[:, -1] = slack[np.arange(n_s), first]
+    active = np.full((n_s, k), -1, dtype=np.int64)
+    active[:, 0] = first
+    ok = np.ones(n_s, dtype=bool)
+    run = np.arange(n_s)                     # points still iterating
+    eye = np.eye(k)
+    for _ in range(steps):
+        if run.size == 0:
+            break
+        ar, br, xr, wr = a[run], b[run], x[run], active[run]
+        n_r = run.size
+        empty = wr < 0
+        aw = np.take_along_axis(ar, np.where(empty, 0, wr)[..., None], axis=1)
+        aw[empty] = 0.0
+        gram = aw @ np.swapaxes(aw, 1, 2) + eye[None] * empty[:, None, :]
+        y = _solve_small(gram, aw[..., -1])
+        u = -(y[..., None] * aw).sum(axis=1)
+        u[:, -1] += 1.0
+        moving = (u * u).sum(axis=1) > _EPS
+        # optimal or drop (not moving)
+        y_occ = np.where(empty, np.inf, y)
+        worst = np.argmin(y_occ, axis=1)
+        y_min = y_occ[np.arange(n_r), worst]
+        optimal = ~moving & (y_min >= -1e-10)
+        drop = ~moving & ~optimal
+        wr[drop, worst[drop]] = -1
+        # ratio test (moving)
+        mv = np.flatnonzero(moving)
+        if mv.size:
+            rate = (ar[mv] @ u[mv, :, None])[..., 0]
+            sl = br[mv] - (ar[mv] @ xr[mv, :, None])[..., 0]
+            inw = np.zeros_like(rate, dtype=bool)
+            wm = wr[mv]
+            rows = np.arange(mv.size)[:, None]
+            inw[rows, np.where(wm < 0, 0, wm)] = wm >= 0
+            t = np.where((rate > 1e-12) & ~inw, np.maximum(sl, 0.0) / np.where(rate > 1e-12, rate, 1.0), np.inf)
+            j = np.argmin(t, axis=1)
+            tj = t[np.arange(mv.size), j]
+            slot = np.argmax(wm < 0, axis=1)
+            has_slot = (wm < 0).any(axis=1)
+            good = np.isfinite(tj) & has_slot
+            xr[mv[good]] += tj[good, None] * u[mv[good]]
+            wm[good, slot[good]] = j[good]
+            wr[mv] = wm
+            bad_mv = mv[~good]
+            ok[run[bad_mv]] = False
+            optimal[bad_mv] = True            # stop them: the caller falls back
+        x[run] = xr
+        active[run] = wr
+        run = run[~optimal]
+    ok[run] = False
+    return x, active, ok
+
+
+def max_last_scipy(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, bool]:
+    """The same LP for one point with scipy's HiGHS (the fallback and the tests' reference)."""
+    from scipy.optimize import linprog
+
+    k = a.shape[1]
+    c = np.zeros(k)
+    c[-1] = -1.0
+    res = linprog(c, A_ub=a, b_ub=b, bounds=[(None, None)] * k, method="highs")
+    if res.status != 0:
+        return np.full(k, np.nan), False
+    return np.asarray(res.x, float), True

@@ -1,0 +1,81 @@
+"""Where the blocks run: in this process, on a local Dask cluster (processes, every core) or on an existing Dask
+distributed cluster (``scheduler`` address). Results come back in block order whatever the scheduler, with a
+bounded number of blocks in flight, so memory stays bounded and the outputs are identical."""
+from __future__ import annotations
+
+import os
+from typing import Any, Callable, Iterator, Sequence
+
+from ..errors import InputError
+
+IN_FLIGHT_PER_WORKER = 3     # blocks submitted ahead per worker thread
+
+
+def local_workers() -> int:
+    """Worker processes of the default local cluster: the cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:                       # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def run_blocks(fn: Callable[..., Any], tasks: Sequence[tuple], scheduler: str | None = None,
+               workers: int | None = None) -> Iterator[tuple[int, Any]]:
+    """Yield (i, fn(*tasks[i])) in order of i. scheduler: a Dask scheduler address (tcp://host:port); else a local
+    cluster of `workers` processes (default: every core), or this process alone when workers == 1."""
+    if scheduler is None and (workers or local_workers()) == 1:
+        for i, task in enumerate(tasks):
+            yield i, fn(*task)
+        return
+    yield from _run_dask(fn, tasks, scheduler, workers)
+
+
+def _connect(scheduler: str | None, workers: int | None):
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    logging.getLogger("distributed").setLevel(logging.ERROR)
+    if scheduler is not None:
+        try:
+            return Client(scheduler, timeout="5s"), None
+        except (OSError, TimeoutError, ValueError) as err:
+            raise InputError(f"cannot reach the Dask scheduler at {scheduler} ({err})", key="scheduler") from None
+    cluster = LocalCluster(n_workers=workers or local_workers(), threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def _run_dask(fn, tasks, scheduler, workers) -> Iterator[tuple[int, Any]]:
+    from distributed import as_completed
+
+    client, cluster = _connect(scheduler, workers)
+    try:
+        n_threads = max(1, sum(client.nthreads().values()))
+        window = IN_FLIGHT_PER_WORKER * n_threads
+        # the first argument (the robot) is the same for every block: send it once
+        shared = client.scatter(tasks[0][0], broadcast=True) if tasks else None
+        pending: dict[int, Any] = {}
+        ready: dict[int, Any] = {}
+        futures = as_completed()
+        key_of = {}
+        nxt_submit, nxt_yield = 0, 0
+        while nxt_yield < len(tasks):
+            while nxt_submit < len(tasks) and len(pending) + len(ready) < window:
+                fut = client.submit(fn, shared, *tasks[nxt_submit][1:], pure=False)
+                key_of[fut.key] = nxt_submit
+                pending[nxt_submit] = fut
+                futures.add(fut)
+                nxt_submit += 1
+            if nxt_yield not in ready:
+                fut = next(futures)
+                i = key_of.pop(fut.key)
+                ready[i] = fut.result()
+                del pending[i]
+                continue
+            yield nxt_yield, ready.pop(nxt_yield)
+            nxt_yield += 1
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
