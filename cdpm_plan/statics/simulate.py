@@ -108,7 +108,7 @@ def residual_and_jacobian(robot: Robot, poses: np.ndarray, tx: np.ndarray, tz: n
     db_dp[..., 3:] = dr_dth
     h = geo.horizontal
     g_mat = np.zeros((n_s, n, k_f, 6))
-    g_mat[:, :, 0] = -np.einsum("kni,knij->knj", h, db_dp)
+    g_mat[:, :, 0] = -(h[..., None, :] @ db_dp)[..., 0, :]       # matmul: einsum is ~10x slower on tiny stacks
     g_mat[:, :, 1] = db_dp[:, :, 2]
     # forces and their pose derivatives at fixed (tx, tz)
     f = h * tx[..., None]
@@ -117,14 +117,13 @@ def residual_and_jacobian(robot: Robot, poses: np.ndarray, tx: np.ndarray, tz: n
     proj[..., 2, :] = 0.0
     proj[..., :, 2] = 0.0
     span_safe = np.where(geo.span_m > 0, geo.span_m, np.inf)
-    dh_dp = np.einsum("knij,knjp->knip", proj, db_dp) / span_safe[..., None, None]
+    dh_dp = (proj @ db_dp) / span_safe[..., None, None]
     df_dp = dh_dp * tx[..., None, None]
     dr_dp = np.zeros((n_s, n, 3, 6))
     dr_dp[..., 3:] = dr_dth
     wp = np.zeros((n_s, 6, 6))
     wp[:, :3] = df_dp.sum(axis=1)
-    wp[:, 3:] = (np.einsum("knij,knjp->knip", _skew(r), df_dp)
-                 - np.einsum("knij,knjp->knip", _skew(f), dr_dp)).sum(axis=1)
+    wp[:, 3:] = (_skew(r) @ df_dp - _skew(f) @ dr_dp).sum(axis=1)
     # the required wrench's moment r_c x m g z turns with the platform
     if robot.platform.type == "rigid":
         from ..conventions import rotation_matrix
@@ -132,7 +131,7 @@ def residual_and_jacobian(robot: Robot, poses: np.ndarray, tx: np.ndarray, tz: n
         weight = np.zeros((n_s, 3))
         weight[:, 2] = robot.platform.mass_kg * robot.gravity_mps2
         drc = np.swapaxes(np.cross(np.swapaxes(e_mat, 1, 2), r_c[:, None, :]), 1, 2)   # (N, 3, j)
-        wp[:, 3:, 3:] += np.einsum("kij,kjp->kip", _skew(weight), drc)
+        wp[:, 3:, 3:] += _skew(weight) @ drc
     b_mat = np.zeros((n_s, 6, n, k_f))
     b_mat[:, :3, :, 0] = np.swapaxes(h, 1, 2)
     b_mat[:, 3:, :, 0] = np.swapaxes(np.cross(r, h), 1, 2)
@@ -159,8 +158,9 @@ def _pulley_start(robot: Robot, geo, length: np.ndarray) -> tuple[np.ndarray, np
 
 def _reduced(jac, g_mat, b_mat, wp, dof):
     kinv = np.linalg.inv(jac)                                                # (N, n, 2, 2) cable stiffness
-    kg = np.einsum("knab,knbp->knap", kinv, g_mat[..., :dof])                # (N, n, 2, dof)
-    red = np.einsum("kdna,knap->kdp", b_mat[:, :dof], kg) + wp[:, :dof, :dof]
+    kg = kinv @ g_mat[..., :dof]                                             # (N, n, 2, dof)
+    n_s, n, k_f = kg.shape[:3]
+    red = b_mat[:, :dof].reshape(n_s, dof, n * k_f) @ kg.reshape(n_s, n * k_f, dof) + wp[:, :dof, :dof]
     return kinv, red
 
 

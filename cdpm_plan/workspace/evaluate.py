@@ -157,8 +157,10 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
 
     Sequential linear programming with a trust region: each iterate t_x* gives the LP on its tangents; the LP's
     solution is the next candidate; a candidate is accepted when it does not lower the merit
-    phi = margin - MERIT_N_PER_N * |wrench residual| (exact model values), else the trust region (a box around the
-    accepted point in null-space coordinates) shrinks and the LP is solved again inside it. Most points never
+    phi = margin - MERIT_N_PER_N * |wrench residual| (exact model values) or halves the residual; else the trust
+    region (a box around the accepted point in null-space coordinates) shrinks, the next candidate restores the
+    accepted point's balance (t_x projected on its tangent's balanced set) and the LP is then solved inside the
+    box. Most points never
     reject a step (Newton's quadratic convergence); flat optima, where the LP alternates between distant vertices
     of nearly equal margin, are settled by the trust region.
 
@@ -201,11 +203,15 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
                                  tmin, tmax, dof)
             good = np.all(status == 0, axis=1) & cand["ok"]
             phi_c = cand["m"] - MERIT_N_PER_N * cand["res"]
-            accept = good & (phi_c >= phi - 1e-12 * (1.0 + np.abs(phi)))
+            # accepted: no loss of merit, or half the residual (a restoring step, below)
+            accept = good & ((phi_c >= phi - 1e-12 * (1.0 + np.abs(phi))) | (cand["res"] <= 0.5 * acc["res"]))
             _put(acc, accept, cand)
             phi = np.where(accept, phi_c, phi)
             radius = np.where(accept, 2.0 * radius, 0.25 * step)    # grow after a success, shrink after a failure
+            restore = ~accept
             keep = np.isfinite(phi)                  # the first exact point of a cable the model cannot take
+        else:
+            restore = np.zeros(run.size, dtype=bool)
         x, active = _solve_lp(acc["a"], acc["b"], acc["lam0"], acc["ok"], active)   # LP on the accepted tangents
         if it:
             g = x[:, -1] - acc["m"]
@@ -229,6 +235,9 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
                                     acc["ok"][boxed], None)
         lam = x[:, :-1]
         step = np.abs(lam - acc["lam0"]).max(axis=1)
+        # after a rejected step, first restore the balance at the accepted point (a Newton step on the wrench alone)
+        lam = np.where(restore[:, None], acc["lam0"], lam)
+        step = np.where(restore, radius / 0.25, step)
         tx_new = acc["t0"] + (acc["basis"] @ lam[..., None])[..., 0]
         # the catenary needs Tx > 0: a point whose optimum slackens a cable is not resolved (far infeasible), nor
         # one whose margin is below -max(tension_max) (reported as that floor)

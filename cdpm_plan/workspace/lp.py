@@ -115,10 +115,8 @@ def max_last(a: np.ndarray, b: np.ndarray, lam0: np.ndarray, max_steps: int | No
         if mv.size:
             rate = (ar[mv] @ u[mv, :, None])[..., 0]
             sl = br[mv] - (ar[mv] @ xr[mv, :, None])[..., 0]
-            inw = np.zeros_like(rate, dtype=bool)
             wm = wr[mv]
-            rows = np.arange(mv.size)[:, None]
-            inw[rows, np.where(wm < 0, 0, wm)] = wm >= 0
+            inw = (np.arange(n_rows)[None, :, None] == wm[:, None, :]).any(axis=2)   # rows already active
             t = np.where((rate > 1e-12) & ~inw, np.maximum(sl, 0.0) / np.where(rate > 1e-12, rate, 1.0), np.inf)
             j = np.argmin(t, axis=1)
             tj = t[np.arange(mv.size), j]
