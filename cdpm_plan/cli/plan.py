@@ -28,10 +28,13 @@ from ..statics.solve import SMOOTH_TAU_S
 @click.option("--smooth-tau", "smooth_tau_s", type=float, default=SMOOTH_TAU_S, show_default=True,
               help="Time constant (s) of the smooth objective's pull toward the min-norm tensions; "
                    "inf: the paper's Eq. 55 (nearest to the previous sample only).")
+@click.option("--workspace", "workspace_dir", type=click.Path(file_okay=False), default=None, metavar="WS_OUT",
+              help="A `cdpm workspace` folder of the same robot: warn when the path passes within one grid step "
+                   "of its boundary.")
 @click.option("--force", is_flag=True, help="Replace an existing output folder.")
 def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, objective: str,
          quasi_static: bool, rate_hz: float | None, verify_every: int | None, smooth_tau_s: float,
-         force: bool) -> None:
+         workspace_dir: str | None, force: bool) -> None:
     """Plan PATH.yaml on ROBOT.yaml: tensions, unstrained lengths and winch setpoints, verified.
 
     Writes platform.csv, cable_<name>.csv, plan.mcap and plan.json into the output folder, atomically.
@@ -50,14 +53,42 @@ def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, 
     check_target(target, force)
     options = PlanOptions(cable_model=cable_model, objective=objective, dynamic=not quasi_static,
                           rate_hz=rate_hz, verify_every=verify_every, smooth_tau_s=smooth_tau_s)
+    if workspace_dir is not None:
+        from ..workspace.pathcheck import load_workspace_mask
+        load_workspace_mask(workspace_dir, robot)           # a bad folder fails before planning
     bar = Progress()
     try:
         result = run_plan(robot, spec, options, progress=bar)
+        check = None
+        if workspace_dir is not None:
+            from ..workspace.pathcheck import check_path
+            check = check_path(robot, result.t_s, result.pose[:, :3], workspace_dir)
         bar("writing outputs", 0.5)
         summary = write_plan_outputs(result, target, force=force)
+        if check is not None:
+            summary = _add_to_summary(target, "workspace_check", check)
     finally:
         bar.close()
     click.echo(format_summary(summary, target))
+    if check is not None:
+        from ..workspace.pathcheck import warning_line
+        line = warning_line(check)
+        if line:
+            click.echo(line, err=True)
+
+
+def _add_to_summary(target: Path, key: str, value: dict) -> dict:
+    """plan.json with one more entry, replaced atomically."""
+    import json
+    import os
+
+    path = target / "plan.json"
+    summary = json.loads(path.read_text())
+    summary[key] = value
+    tmp = path.with_name(f".plan.json.tmp-{os.getpid()}")
+    tmp.write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    os.replace(tmp, path)
+    return summary
 
 
 def format_summary(s: dict, target: Path) -> str:

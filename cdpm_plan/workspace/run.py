@@ -98,7 +98,7 @@ class _Tally:
 
     def __init__(self, grid: Grid) -> None:
         self.grid = grid
-        self.n = {"points": 0, "feasible": 0, "feasible_stable": 0, "unresolved": 0}
+        self.n = {"points": 0, "feasible": 0, "feasible_stable": 0, "unresolved": 0, "gap_over_1e-3_N": 0}
         self.per_z = np.zeros(grid.shape[2], dtype=np.int64)
         self.per_y = np.zeros(grid.shape[1], dtype=np.int64)
         self.best = (-np.inf, None)
@@ -126,6 +126,7 @@ class _Tally:
                 self.f1_min = (float(f["f1_hz"][k]), pts[k].tolist())
         if f["gap_N"].size:
             self.gap_max = max(self.gap_max, float(f["gap_N"].max()))
+            self.n["gap_over_1e-3_N"] += int((f["gap_N"] > 1e-3).sum())
 
 
 def _busiest(counts: np.ndarray) -> int:
