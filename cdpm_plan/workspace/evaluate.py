@@ -33,6 +33,7 @@ MERIT_N_PER_N = 10.0     # weight of the wrench residual (N, N m) against the ma
 RADIUS_MIN_N = 1e-9      # a trust region this small cannot move t_x any more
 MAX_ITERATIONS = 60      # the last accepts any exact balance and records its gap
 _TRACE = None
+SANE_FACTOR = 100.0      # LP data beyond this many times the largest tension_max: the point is given up
 STRIDE = 16             # cold LP solves on every STRIDE-th point of a block; the others start from them
 
 
@@ -100,7 +101,7 @@ def _exact_margin(tens, tmin, tmax):
     return np.minimum(tens - tmin, tmax - tens).min(axis=(0, 2))
 
 
-def _solve_lp(a, b, lam0, ok, guess):
+def _solve_lp(a, b, lam0, ok, guess, scale_N):
     if guess is None and a.shape[0] > 4 * STRIDE:
         # neighbouring grid points (consecutive indices) share their active sets: solve every STRIDE-th from
         # scratch and start the others from its vertex
@@ -108,11 +109,14 @@ def _solve_lp(a, b, lam0, ok, guess):
         _, act, _ = max_last(a[pick], b[pick], lam0[pick])
         guess = act[np.arange(a.shape[0]) // STRIDE]
     x, active, lp_ok = max_last(a, b, lam0, guess=guess)
-    for i in np.flatnonzero(~lp_ok & ok):
-        xi, oki = max_last_scipy(a[i], b[i])
-        if oki:
+    # the rare degenerate LPs go to HiGHS, unless their data are far outside any limit (a cable in deep sag with
+    # tensions of 1e5 N and more: such a point is given up, it is far outside the workspace)
+    sane = np.abs(b).max(axis=1) <= SANE_FACTOR * scale_N
+    for i in np.flatnonzero(~lp_ok & ok & sane):
+        xi, lp_ok[i] = max_last_scipy(a[i], b[i])
+        if lp_ok[i]:
             x[i] = xi
-    return x, active
+    return x, active, lp_ok
 
 
 def balance_basis(h: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -176,6 +180,7 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
     ea = robot.stiffness_N[None, :]
     tmin, tmax = robot.tension_min_N[None, :], robot.tension_max_N[None, :]
     floor = -float(np.max(robot.tension_max_N))
+    scale = float(np.max(robot.tension_max_N))
     margin = np.full(n_s, np.nan)
     gap = np.zeros(n_s)
     state = {k: np.full((n_s, n), np.nan) for k in ("tx_N", "tz_N", "length_m")}
@@ -212,7 +217,8 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
             keep = np.isfinite(phi)                  # the first exact point of a cable the model cannot take
         else:
             restore = np.zeros(run.size, dtype=bool)
-        x, active = _solve_lp(acc["a"], acc["b"], acc["lam0"], acc["ok"], active)   # LP on the accepted tangents
+        x, active, solved = _solve_lp(acc["a"], acc["b"], acc["lam0"], acc["ok"], active, scale)
+        keep &= solved                                                # LP on the accepted tangents
         if it:
             g = x[:, -1] - acc["m"]
             balanced = acc["res"] <= WRENCH_TOL
@@ -230,9 +236,10 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
         boxed = np.flatnonzero(np.isfinite(radius) & keep)
         if boxed.size:
             ab, bb = _box_rows(acc["lam0"][boxed], radius[boxed])
-            x[boxed], _ = _solve_lp(np.concatenate([acc["a"][boxed], ab], axis=1),
-                                    np.concatenate([acc["b"][boxed], bb], axis=1), acc["lam0"][boxed],
-                                    acc["ok"][boxed], None)
+            x[boxed], _, solved_b = _solve_lp(np.concatenate([acc["a"][boxed], ab], axis=1),
+                                              np.concatenate([acc["b"][boxed], bb], axis=1), acc["lam0"][boxed],
+                                              acc["ok"][boxed], None, scale)
+            keep[boxed] &= solved_b
         lam = x[:, :-1]
         step = np.abs(lam - acc["lam0"]).max(axis=1)
         # after a rejected step, first restore the balance at the accepted point (a Newton step on the wrench alone)

@@ -40,8 +40,10 @@ def _solve_small(g: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     return np.linalg.solve(g, rhs[..., None])[..., 0]
 
 
-def _vertex_check(a: np.ndarray, b: np.ndarray, guess: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """x at the vertex of the rows guess (N, k) and whether it is optimal (primal and dual feasible)."""
+def _vertex_check(a: np.ndarray, b: np.ndarray, guess: np.ndarray, viol_tol: float = 1e-11
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """x at the vertex of the rows guess (N, k) and whether it is optimal (primal and dual feasible; violations
+    up to viol_tol relative to the data)."""
     n_s, n_rows, k = a.shape
     ag = np.take_along_axis(a, guess[..., None], axis=1)                    # (N, k, k)
     bg = np.take_along_axis(b, guess, axis=1)
@@ -49,7 +51,7 @@ def _vertex_check(a: np.ndarray, b: np.ndarray, guess: np.ndarray) -> tuple[np.n
     y = _solve_small(np.swapaxes(ag, 1, 2), np.broadcast_to(np.eye(k)[-1], (n_s, k)).copy())
     viol = ((a @ x[..., None])[..., 0] - b).max(axis=1)
     scale = 1.0 + np.abs(b).max(axis=1)
-    good = np.all(np.isfinite(x), axis=1) & (viol <= 1e-11 * scale) & np.all(y >= -1e-12, axis=1)
+    good = np.all(np.isfinite(x), axis=1) & (viol <= viol_tol * scale) & np.all(y >= -1e-12, axis=1)
     return x, good
 
 
@@ -102,7 +104,8 @@ def max_last(a: np.ndarray, b: np.ndarray, lam0: np.ndarray, max_steps: int | No
         y = _solve_small(gram, aw[..., -1])
         u = -(y[..., None] * aw).sum(axis=1)
         u[:, -1] += 1.0
-        moving = (u * u).sum(axis=1) > _EPS
+        # k independent active rows leave no direction: a nonzero u there is round-off of an ill-conditioned set
+        moving = ((u * u).sum(axis=1) > _EPS) & empty.any(axis=1)
         # optimal or drop (not moving)
         y_occ = np.where(empty, np.inf, y)
         worst = np.argmin(y_occ, axis=1)
@@ -133,6 +136,13 @@ def max_last(a: np.ndarray, b: np.ndarray, lam0: np.ndarray, max_steps: int | No
         active[run] = wr
         run = run[~optimal]
     ok[run] = False
+    # at a full active set the answer is its vertex, solved directly (the steps' round-off can drift from it on
+    # ill-conditioned rows), then checked against every row
+    full = np.flatnonzero(ok & np.all(active >= 0, axis=1))
+    if full.size:
+        xv, good = _vertex_check(a[full], b[full], active[full], viol_tol=1e-9)
+        x[full] = np.where(good[:, None], xv, x[full])
+        ok[full] = good
     return x, active, ok
 
 
@@ -147,3 +157,43 @@ def max_last_scipy(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, bool]:
     if res.status != 0:
         return np.full(k, np.nan), False
     return np.asarray(res.x, float), True
+
+
+def _combinations(m: int, k: int) -> np.ndarray:
+    from itertools import combinations
+
+    return np.array(list(combinations(range(m), k)), dtype=np.int64).reshape(-1, k)
+
+
+def max_last_enumerate(a: np.ndarray, b: np.ndarray, chunk_points: int = 32) -> tuple[np.ndarray, np.ndarray]:
+    """The same LP by enumerating every vertex (k rows out of M), for k <= 3: the fallback of the active-set
+    method where it meets a degenerate vertex (exact up to the conditioning of the rows; no pivoting rule to fail).
+    Returns x (N, k) and ok (N,) (False: no feasible vertex)."""
+    n_s, n_rows, k = a.shape
+    combos = _combinations(n_rows, k)
+    x_out = np.full((n_s, k), np.nan)
+    ok = np.zeros(n_s, dtype=bool)
+    for s in range(0, n_s, chunk_points):
+        ac, bc = a[s:s + chunk_points], b[s:s + chunk_points]
+        p = ac.shape[0]
+        sub_a = ac[:, combos]                                   # (p, C, k, k)
+        sub_b = bc[:, combos]                                   # (p, C, k)
+        flat_a = sub_a.reshape(-1, k, k)
+        flat_b = sub_b.reshape(-1, k)
+        if k <= 3:
+            det = np.linalg.det(flat_a)
+            good = np.abs(det) > 1e-12 * np.prod(np.linalg.norm(flat_a, axis=2), axis=1)
+            x = _solve_small(np.where(good[:, None, None], flat_a, np.eye(k)[None]), flat_b)
+        else:
+            x = np.linalg.lstsq(flat_a, flat_b)[0]
+            good = np.ones(flat_a.shape[0], dtype=bool)
+        x = x.reshape(p, -1, k)
+        good = good.reshape(p, -1)
+        viol = (ac[:, None, :, :] @ x[..., None])[..., 0] - bc[:, None, :]        # (p, C, M)
+        scale = 1e-9 * (1.0 + np.abs(bc).max(axis=1) + np.abs(ac).max(axis=(1, 2)) * np.abs(x).max(axis=2).T).T
+        feas = good & np.all(viol <= scale[..., None], axis=2)
+        val = np.where(feas, x[..., -1], -np.inf)
+        best = np.argmax(val, axis=1)
+        x_out[s:s + p] = x[np.arange(p), best]
+        ok[s:s + p] = np.isfinite(val[np.arange(p), best])
+    return x_out, ok
