@@ -5,8 +5,8 @@ from pathlib import Path
 
 import click
 
-from ..registry import CABLE_MODELS
-from ..result import OBJECTIVES
+from ..io.writers import table_formats
+from ..registry import CABLE_MODELS, OBJECTIVES
 from ..statics.solve import SMOOTH_TAU_S
 
 
@@ -18,7 +18,7 @@ from ..statics.solve import SMOOTH_TAU_S
 @click.option("--model", "cable_model", type=click.Choice(CABLE_MODELS.names()), default="exact",
               show_default=True,
               help="Cable model for the tensions and lengths.")
-@click.option("--objective", type=click.Choice(OBJECTIVES), default="smooth", show_default=True,
+@click.option("--objective", type=click.Choice(OBJECTIVES.names()), default="smooth", show_default=True,
               help="Which feasible tension distribution to choose.")
 @click.option("--quasi-static/--dynamic", "quasi_static", default=True, show_default=True,
               help="Drop (quasi-static, the paper's choice) or keep the platform's inertial terms.")
@@ -28,16 +28,19 @@ from ..statics.solve import SMOOTH_TAU_S
 @click.option("--smooth-tau", "smooth_tau_s", type=float, default=SMOOTH_TAU_S, show_default=True,
               help="Time constant (s) of the smooth objective's pull toward the min-norm tensions; "
                    "inf: the paper's Eq. 55 (nearest to the previous sample only).")
+@click.option("--format", "table_format", type=click.Choice(table_formats()), default="csv", show_default=True,
+              help="Format of the per-sample tables (plan.mcap and plan.json are always written).")
 @click.option("--workspace", "workspace_dir", type=click.Path(file_okay=False), default=None, metavar="WS_OUT",
               help="A `cdpm workspace` folder of the same robot: warn when the path passes within one grid step "
                    "of its boundary.")
 @click.option("--force", is_flag=True, help="Replace an existing output folder.")
 def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, objective: str,
          quasi_static: bool, rate_hz: float | None, verify_every: int | None, smooth_tau_s: float,
-         workspace_dir: str | None, force: bool) -> None:
+         table_format: str, workspace_dir: str | None, force: bool) -> None:
     """Plan PATH.yaml on ROBOT.yaml: tensions, unstrained lengths and winch setpoints, verified.
 
-    Writes platform.csv, cable_<name>.csv, plan.mcap and plan.json into the output folder, atomically.
+    Writes platform.csv, cable_<name>.csv (or .parquet), plan.mcap and plan.json into the output folder,
+    atomically.
     Exit status 2 for invalid input, 3 for an infeasible plan (no result is written).
     """
     from ..description import load_robot, load_trajectory
@@ -63,8 +66,8 @@ def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, 
         if workspace_dir is not None:
             from ..workspace.pathcheck import check_path
             check = check_path(robot, result.t_s, result.pose[:, :3], workspace_dir)
-        bar("writing outputs", 0.5)
-        summary = write_plan_outputs(result, target, force=force)
+        bar("writing outputs", 0.0)
+        summary = write_plan_outputs(result, target, force=force, table_format=table_format, progress=bar)
         if check is not None:
             summary = _add_to_summary(target, "workspace_check", check)
     finally:
