@@ -65,7 +65,8 @@ def _versions() -> dict:
 def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(),
          progress: ProgressFn | None = None) -> Plan:
     """Plan spec on robot. Raises InputError (exit 2) or InfeasiblePlanError (exit 3)."""
-    from .statics.simulate import simulate_equilibrium
+    from .statics.simulate import energy_hessian, simulate_equilibrium
+    from .statics.stiffness import modal
     from .statics.solve import solve_statics
     from .statics.structure import linear_structure
     from .statics.wrench import required_wrench
@@ -102,6 +103,7 @@ def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(
     idx = verification_indices(n, options.verify_every, samples.waypoint_index)
     err_mm = np.full(n, np.nan)
     sim_pose = np.full((n, 6), np.nan)
+    kmin, f1 = np.full(n, np.nan), np.full(n, np.nan)
     if idx.size:
         extra = None
         if options.dynamic:
@@ -125,6 +127,11 @@ def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(
                     f"{why}", sample=k, t_s=float(samples.t_s[k]))
             err_mm[part] = sim.error_mm
             sim_pose[part] = sim.poses
+            # stiffness and frequencies at the verified equilibrium (the stability check's Hessian)
+            hess = energy_hessian(robot, sim.poses, sim.tx_N, sim.tz_N, out["length_m"][part],
+                                  None if extra is None else extra[sel])
+            mod = modal(robot, sim.poses, hess)
+            kmin[part], f1[part] = mod.kmin_Npm, mod.f1_hz
             done += part.size
             report("verification", done / idx.size)
 
@@ -134,6 +141,6 @@ def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(
                 pose=np.asarray(samples.pose), vel=np.asarray(samples.vel), acc=np.asarray(samples.acc),
                 length_m=out["length_m"], chord_m=out["chord_m"], tx_N=out["tx_N"], tz_N=out["tz_N"],
                 tension_platform_N=out["tension_platform_N"], tension_anchor_N=out["tension_anchor_N"],
-                winch_rad=rad, winch_counts=counts, err_mm=err_mm, sim_pose=sim_pose,
+                winch_rad=rad, winch_counts=counts, err_mm=err_mm, sim_pose=sim_pose, kmin_Npm=kmin, f1_hz=f1,
                 waypoint_times_s=np.asarray(samples.waypoint_times_s), inputs=inputs, versions=_versions(),
                 wall_s=time.perf_counter() - t0)

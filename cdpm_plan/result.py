@@ -54,6 +54,8 @@ class Plan:
     (units, resolutions and file columns of every array: cdpm_plan/schema.py)
     err_mm (N,) verified positioning error |simulated - desired position| (NaN where a sample was not verified);
     sim_pose (N, 6) the simulated equilibrium pose of the verified samples (NaN elsewhere);
+    kmin_Npm, f1_hz (N,) at the verified samples (NaN elsewhere): the smallest eigenvalue of the stiffness's
+    translational block and the lowest natural frequency of the platform (statics/stiffness.py);
     waypoint_times_s (n_waypoints,) arrival time at each waypoint.
     """
 
@@ -78,6 +80,8 @@ class Plan:
     versions: dict = field(default_factory=dict)
     wall_s: float = 0.0
     sim_pose: np.ndarray | None = None   # (N, 6) simulated equilibrium pose, NaN where not verified
+    kmin_Npm: np.ndarray | None = None   # (N,) smallest translational stiffness eigenvalue, NaN where not verified
+    f1_hz: np.ndarray | None = None      # (N,) lowest natural frequency (cables' own mass not modelled), NaN elsewhere
 
     def __post_init__(self) -> None:
         for name in (*(f.name for f in plan_fields()), "waypoint_times_s"):
@@ -103,6 +107,17 @@ class Plan:
     @property
     def has_winches(self) -> bool:
         return any(c.winch is not None for c in self.robot.cables)
+
+    def stiffness_stats(self) -> dict | None:
+        """The smallest kmin_Npm and f1_hz over the verified samples with their times; None when not computed."""
+        if self.f1_hz is None or self.kmin_Npm is None or not np.isfinite(self.f1_hz).any():
+            return None
+        out = {}
+        for name, v in (("kmin_Npm", self.kmin_Npm), ("f1_hz", self.f1_hz)):
+            k = int(np.nanargmin(v))
+            out[name] = {"min": float(v[k]), "t_s": float(self.t_s[k])}
+        out["note"] = "cables' own mass and vibration not modelled"
+        return out
 
     def error_stats_mm(self) -> dict:
         """max, mean and 95th percentile of the verified positioning error (mm); None when nothing was verified."""

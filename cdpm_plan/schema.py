@@ -116,6 +116,12 @@ FIELDS: tuple[Field, ...] = (
     Field("sim_pose", "platform", ("xs_m", "ys_m", "zs_m", "alphas_rad", "betas_rad", "gammas_rad"), "m, rad",
           "the truth simulator's equilibrium pose for the planned lengths; empty where not verified",
           optional=True, nullable=True),
+    Field("kmin_Npm", "platform", ("kmin_Npm",), "N/m", "smallest eigenvalue of the translational block of the "
+          "platform's stiffness K (the energy Hessian at the verified equilibrium, lengths fixed); empty where not "
+          "verified", decimals=None, digits=9, optional=True, nullable=True),
+    Field("f1_hz", "platform", ("f1_hz",), "Hz", "lowest natural frequency of the platform on the cables' "
+          "quasi-static stiffness (the cables' own mass and vibration are not modelled); empty where not verified",
+          decimals=None, digits=9, optional=True, nullable=True),
     Field("length_m", "cable", ("L_m",), "m", "unstrained length to pay out (the sag-aware inverse kinematics)",
           decimals=8),
     Field("chord_m", "cable", ("D_m",), "m", "chord |AB| from the anchor to the attachment", decimals=8),

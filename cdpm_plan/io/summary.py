@@ -34,6 +34,7 @@ def plan_summary(plan: Plan) -> dict:
         "cables": list(plan.robot.cable_names),
         "inputs": [{"path": f.path, "sha256": f.sha256} for f in plan.inputs],
         "positioning_error_mm": plan.error_stats_mm(),
+        "stiffness": plan.stiffness_stats(),
         "tension_N": tension,
         "tension_margin_N": {"to_min": float(margin_low.min()) if margin_low.size else None,
                              "to_max": float(margin_high.min()) if margin_high.size else None},

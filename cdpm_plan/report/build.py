@@ -185,6 +185,30 @@ def _plan_sections(run: PlanRun, info: dict, figs: _Figures) -> list:
     return sections
 
 
+def _stiffness_section(run: PlanRun, figs: _Figures, min_frequency_hz: float | None) -> str | None:
+    """Stiffness and lowest natural frequency along the path; None when the plan has none."""
+    plan = run.plan
+    st = plan.stiffness_stats()
+    if st is None:
+        return None
+    f1, km = st["f1_hz"], st["kmin_Npm"]
+    body = ""
+    if min_frequency_hz is not None:
+        low = np.isfinite(plan.f1_hz) & (plan.f1_hz < min_frequency_hz)
+        if low.any():
+            body += (f'<p><span class="bad">f1 below {min_frequency_hz:g} Hz</span> at {int(low.sum())} verified '
+                     f'samples, lowest {f1["min"]:.4g} Hz at t = {f1["t_s"]:.4g} s</p>')
+        else:
+            body += f'<p><span class="ok">f1 above {min_frequency_hz:g} Hz</span> at every verified sample</p>'
+    body += figs.add("stiffness", figures.stiffness(plan, min_frequency_hz),
+                     "Lowest natural frequency f1 of the platform and smallest eigenvalue kmin of the translational "
+                     "stiffness, at the verified equilibria (energy Hessian with the lengths fixed, with the "
+                     "platform's mass and inertia). The cables' own mass and vibration are not modelled.")
+    body += H.key_values([("lowest f1", f"{f1['min']:.4g} Hz at t = {f1['t_s']:.4g} s"),
+                          ("smallest kmin", f"{km['min']:.4g} N/m at t = {km['t_s']:.4g} s")])
+    return body
+
+
 def _execution_section(trace: ExecutionTrace, figs: _Figures) -> str:
     st = tracking_stats(trace)
     body = figs.add("execution_tensions", figures.execution_tensions(trace),
@@ -242,11 +266,13 @@ def _compare_section(a: PlanRun, b: PlanRun, info_a: dict, info_b: dict, figs: _
     return body
 
 
-def build_report(outdir: str | Path, compare: str | Path | None = None, output: str | Path | None = None) -> Path:
+def build_report(outdir: str | Path, compare: str | Path | None = None, output: str | Path | None = None,
+                 min_frequency_hz: float | None = None) -> Path:
     """Write OUTDIR/figures/*.png and the self-contained HTML report (OUTDIR/report.html, or `output`).
 
     compare: another plan folder shown side by side. When OUTDIR holds execute.mcap, the execution is reported
-    too. Returns the path of the HTML file. InputError when a folder holds no readable plan.
+    too. min_frequency_hz: flag the plan when its lowest natural frequency falls below it. Returns the path of
+    the HTML file. InputError when a folder holds no readable plan.
     """
     outdir = Path(outdir)
     if (outdir / "workspace.json").is_file() and not (outdir / "plan.mcap").is_file():
@@ -260,6 +286,9 @@ def build_report(outdir: str | Path, compare: str | Path | None = None, output: 
     figs = _Figures(outdir / "figures")
     info = _plan_numbers(run)
     sections = _plan_sections(run, info, figs)
+    stiff = _stiffness_section(run, figs, min_frequency_hz)
+    if stiff is not None:
+        sections.append(("stiffness", "Stiffness and natural frequency", stiff))
     if trace is not None:
         sections.append(("execution", "Execution", _execution_section(trace, figs)))
     if other is not None:

@@ -302,6 +302,32 @@ def positioning_error(plan: Plan, stats: dict):
     return fig
 
 
+def stiffness(plan: Plan, min_frequency_hz: float | None = None):
+    """Lowest natural frequency and smallest translational stiffness at the verified samples, against time."""
+    ok = np.isfinite(plan.f1_hz) & np.isfinite(plan.kmin_Npm)
+    with _style():
+        fig = _figure(5.0)
+        ax1, ax2 = fig.subplots(2, 1, sharex=True)
+        marker = "." if ok.sum() <= 400 else None
+        ax1.plot(plan.t_s[ok], plan.f1_hz[ok], color="#1f3b73", marker=marker, ms=3,
+                 label=f"f1, verified samples ({int(ok.sum())})")
+        if min_frequency_hz is not None:
+            ax1.axhline(min_frequency_hz, color="#c0392b", ls="--", lw=1.0,
+                        label=f"--min-frequency {min_frequency_hz:g} Hz")
+        _legend_right(ax1)
+        ax1.set_ylabel("f1 (Hz)")
+        ax1.set_ylim(bottom=0)
+        ax1.set_title("Lowest natural frequency of the platform (the cables' own mass and vibration not modelled)")
+        ax2.plot(plan.t_s[ok], plan.kmin_Npm[ok], color="#27ae60", marker=marker, ms=3)
+        ax2.set_ylabel("kmin (N/m)")
+        ax2.set_xlabel("time (s)")
+        ax2.set_ylim(bottom=0)
+        for ax in (ax1, ax2):
+            _waypoint_lines(ax, plan)
+            ax.set_xlim(plan.t_s[0] if plan.n_samples else 0, plan.t_s[-1] if plan.n_samples else 1)
+    return fig
+
+
 def tension_margins(plan: Plan, margins: Margins):
     """Distance of every cable's tension to its lower and upper limits over the path."""
     with _style():

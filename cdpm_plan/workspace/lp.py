@@ -30,13 +30,18 @@ def _solve_small(g: np.ndarray, rhs: np.ndarray) -> np.ndarray:
         det = a * d - b * c
         det = np.where(np.abs(det) > 1e-300, det, 1e-300)
         return np.stack([(d * rhs[:, 0] - b * rhs[:, 1]) / det, (a * rhs[:, 1] - c * rhs[:, 0]) / det], axis=1)
-    if k == 3:
-        c0, c1, c2 = g[:, :, 0], g[:, :, 1], g[:, :, 2]
-        x12 = np.cross(c1, c2)
-        det = (c0 * x12).sum(1)
+    if k == 3:                                   # Cramer's rule, written out (np.cross is slow on small stacks)
+        a00, a01, a02 = g[:, 0, 0], g[:, 0, 1], g[:, 0, 2]
+        a10, a11, a12 = g[:, 1, 0], g[:, 1, 1], g[:, 1, 2]
+        a20, a21, a22 = g[:, 2, 0], g[:, 2, 1], g[:, 2, 2]
+        c00, c01, c02 = a11 * a22 - a12 * a21, a12 * a20 - a10 * a22, a10 * a21 - a11 * a20
+        det = a00 * c00 + a01 * c01 + a02 * c02
         det = np.where(np.abs(det) > 1e-300, det, 1e-300)
-        return np.stack([(rhs * x12).sum(1), (c0 * np.cross(rhs, c2)).sum(1), (c0 * np.cross(c1, rhs)).sum(1)],
-                        axis=1) / det[:, None]
+        r0, r1, r2 = rhs[:, 0], rhs[:, 1], rhs[:, 2]
+        x0 = r0 * c00 + r1 * (a02 * a21 - a01 * a22) + r2 * (a01 * a12 - a02 * a11)
+        x1 = r0 * c01 + r1 * (a00 * a22 - a02 * a20) + r2 * (a02 * a10 - a00 * a12)
+        x2 = r0 * c02 + r1 * (a01 * a20 - a00 * a21) + r2 * (a00 * a11 - a01 * a10)
+        return np.stack([x0, x1, x2], axis=1) / det[:, None]
     return np.linalg.solve(g, rhs[..., None])[..., 0]
 
 

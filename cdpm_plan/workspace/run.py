@@ -50,10 +50,13 @@ def evaluate_block(robot: Robot, model_name: str, grid: Grid, orientations: np.n
                    ) -> dict[str, np.ndarray]:
     """The fields of grid points start .. stop - 1 (a pure function of its arguments: any worker gives the same
     arrays)."""
+    from threadpoolctl import threadpool_limits
+
     from .evaluate import evaluate_points
 
     pts = grid.points(start, stop)
-    r = evaluate_points(robot, resolve_model(robot, model_name), pts, orientations)
+    with threadpool_limits(1):                # small matrices: BLAS threads only contend (and change round-off)
+        r = evaluate_points(robot, resolve_model(robot, model_name), pts, orientations)
     return {"feasible": r.feasible.astype(np.uint8), "stable": (r.stable & r.feasible).astype(np.uint8),
             "margin_N": r.margin_N, "kmin_Npm": r.kmin_Npm, "f1_hz": r.f1_hz,
             "resolved": r.resolved.astype(np.uint8), "gap_N": r.gap_N}
