@@ -82,6 +82,8 @@ class Plan:
     sim_pose: np.ndarray | None = None   # (N, 6) simulated equilibrium pose, NaN where not verified
     kmin_Npm: np.ndarray | None = None   # (N,) smallest translational stiffness eigenvalue, NaN where not verified
     f1_hz: np.ndarray | None = None      # (N,) lowest natural frequency (cables' own mass not modelled), NaN elsewhere
+    wrap_rad: np.ndarray | None = None   # (N, n) wrap angle on each anchor's pulley (robots with pulleys)
+    exit_m: np.ndarray | None = None     # (N, n, 3) exit point E of each pulley, world frame (robots with pulleys)
 
     def __post_init__(self) -> None:
         for name in (*(f.name for f in plan_fields()), "waypoint_times_s"):
