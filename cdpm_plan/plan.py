@@ -12,6 +12,7 @@ from .description.trajectory import TrajectorySpec
 from .errors import InfeasiblePlanError, InputError
 from .registry import CABLE_MODELS
 from .actuators import check_actuators
+from .verdict import check_min_margin
 from .result import InputFile, Plan, PlanOptions, commanded_length, winch_setpoints
 
 ProgressFn = Callable[[str, float], None]
@@ -30,6 +31,7 @@ def _check_options(robot: Robot, spec: TrajectorySpec, o: PlanOptions) -> None:
     if o.verify_every is not None and o.verify_every < 1:
         raise InputError(f"--verify-every {o.verify_every} must be at least 1")
     o.tension_objective()                  # the objective's name and smooth_tau_s, checked where they are defined
+    check_min_margin(o.min_margin_N)
     if robot.platform.type == "point":
         poses = spec.poses()
         bad = np.flatnonzero(np.any(poses[:, 3:] != 0.0, axis=1))

@@ -26,6 +26,7 @@ class PlanOptions:
     rate_hz: float | None = None        # None: the trajectory file's rate
     verify_every: int | None = None     # None: enough to cover the path (at least 200 samples, or all)
     smooth_tau_s: float = SMOOTH_TAU_S  # time constant of the smooth objective's pull toward min-norm; inf: Eq. 55
+    min_margin_N: float | None = None   # MARGINAL below this tension margin, N; None: verdict.default_min_margin_N
 
     def tension_objective(self):
         """The objective from ``registry.OBJECTIVES`` with smooth_tau_s bound (InputError for an unknown name or a

@@ -9,6 +9,7 @@ import click
 from ..io.writers import table_formats
 from ..registry import CABLE_MODELS, OBJECTIVES
 from ..statics.solve import SMOOTH_TAU_S
+from ..verdict import fixed, summary_lines
 
 
 @click.command()
@@ -34,10 +35,12 @@ from ..statics.solve import SMOOTH_TAU_S
 @click.option("--workspace", "workspace_dir", type=click.Path(file_okay=False), default=None, metavar="WS_OUT",
               help="A `cdpm workspace` folder of the same robot: warn when the path passes within one grid step "
                    "of its boundary.")
+@click.option("--min-margin", "min_margin_N", type=float, default=None,
+              help="Tension margin (N) below which the plan is MARGINAL [default: 1 % of each cable's range].")
 @click.option("--force", is_flag=True, help="Replace an existing output folder.")
 def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, objective: str,
          quasi_static: bool, rate_hz: float | None, verify_every: int | None, smooth_tau_s: float,
-         table_format: str, workspace_dir: str | None, force: bool) -> None:
+         table_format: str, workspace_dir: str | None, min_margin_N: float | None, force: bool) -> None:
     """Plan PATH.yaml on ROBOT.yaml: tensions, unstrained lengths and winch setpoints, verified.
 
     Writes platform.csv, cable_<name>.csv (or .parquet), plan.mcap and plan.json into the output folder,
@@ -56,7 +59,8 @@ def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, 
     target = Path(outdir) if outdir else Path("outputs") / spec.name
     check_target(target, force)
     options = PlanOptions(cable_model=cable_model, objective=objective, dynamic=not quasi_static,
-                          rate_hz=rate_hz, verify_every=verify_every, smooth_tau_s=smooth_tau_s)
+                          rate_hz=rate_hz, verify_every=verify_every, smooth_tau_s=smooth_tau_s,
+                          min_margin_N=min_margin_N)
     if workspace_dir is not None:
         from ..workspace.pathcheck import load_workspace_mask
         load_workspace_mask(workspace_dir, robot)           # a bad folder fails before planning
@@ -108,7 +112,8 @@ def format_summary(s: dict, target: Path, write_s: float | None = None) -> str:
              f"{'cable':<8}{'Tanchor min N':>14}{'Tanchor max N':>14}"]
     for name, t in s["tension_N"].items():
         lines.append(f"{name:<8}{t['min']:>14.2f}{t['max']:>14.2f}")
-    lines.append(f"tension margin: {s['tension_margin_N']['to_min']:.2f} N to min, "
-                 f"{s['tension_margin_N']['to_max']:.2f} N to max; planned in {s['wall_s']:.2f} s")
+    lines.append(f"tension margin: {fixed(s['tension_margin_N']['to_min'])} N to min, "
+                 f"{fixed(s['tension_margin_N']['to_max'])} N to max; planned in {s['wall_s']:.2f} s")
+    lines += summary_lines(s)              # verdict, smallest margin (cable, time), reasons
     lines.append(f"wrote {target}" + ("" if write_s is None else f" in {write_s:.2f} s"))
     return "\n".join(lines)

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..result import Plan
 from ..schema import columns_summary
+from ..verdict import assess
 
 
 def plan_summary(plan: Plan) -> dict:
@@ -38,6 +39,7 @@ def plan_summary(plan: Plan) -> dict:
         "tension_N": tension,
         "tension_margin_N": {"to_min": float(margin_low.min()) if margin_low.size else None,
                              "to_max": float(margin_high.min()) if margin_high.size else None},
+        **assess(plan),                    # verdict, reasons, verdict_details (cdpm_plan/verdict.py)
         "waypoint_times_s": [float(t) for t in plan.waypoint_times_s],
         "infeasible_samples": [],
         "versions": dict(plan.versions),
