@@ -211,6 +211,18 @@ def _execution_section(trace: ExecutionTrace, figs: _Figures) -> str:
     return body
 
 
+def _failed_execution(trace) -> str:
+    """The top of the report of an execution that faulted, was aborted or was cut short: how it ended (the
+    one-line fault names the PLC, the cause and the sample), and the last plan time every PLC reported."""
+    last = (f"{np.nanmax(trace.t_s[-1]):.3f} s" if trace.t_s.size and np.isfinite(trace.t_s[-1]).any()
+            else "none (no cycle with every PLC executing)")
+    rows = [("outcome", f'<span class="bad">{H.esc((trace.outcome or "unknown: log cut short").upper())}</span>'),
+            ("fault", H.esc(trace.message or "-")),
+            ("last plan time recorded with every PLC executing", H.esc(last))]
+    return H.key_values(rows, raw_values=True) + H.note("The plots and tables below hold what was recorded up "
+                                                        "to the end of the run.")
+
+
 def _compare_section(a: PlanRun, b: PlanRun, info_a: dict, info_b: dict, figs: _Figures) -> str:
     la, lb = _label(a), _label(b)
 
@@ -261,6 +273,8 @@ def build_report(outdir: str | Path, compare: str | Path | None = None, output: 
     sections = _plan_sections(run, info, figs)
     if trace is not None:
         sections.append(("execution", "Execution", _execution_section(trace, figs)))
+        if trace.outcome != "done":             # a failed or aborted execution says so first
+            sections.insert(0, ("execution-outcome", "Execution did not complete", _failed_execution(trace)))
     if other is not None:
         sections.append(("compare", "Comparison", _compare_section(run, other, info, _plan_numbers(other), figs)))
 
@@ -268,6 +282,8 @@ def build_report(outdir: str | Path, compare: str | Path | None = None, output: 
     title = f"cdpm plan: {plan.trajectory.name} on {plan.robot.name}"
     subtitle = (f"model {plan.options.cable_model}, objective {plan.options.objective}; "
                 f"{'feasible' if info['verdict'].feasible else 'NOT feasible'}")
+    if trace is not None and trace.outcome != "done":
+        subtitle += f"; EXECUTION {(trace.outcome or 'cut short').upper()}"
     text = H.page(title, subtitle, sections)
     target = Path(output) if output is not None else outdir / "report.html"
     tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")

@@ -308,3 +308,28 @@ def test_help_does_not_import_matplotlib():
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "False"
+
+
+def test_a_failed_execution_says_so_at_the_top(tmp_path):
+    """plc3 is lost 0.3 s into the run: the report's first section and subtitle say the execution faulted, with
+    the one-line fault (PLC, cause) and the last plan time recorded."""
+    from cdpm_plan.errors import RigError
+    from cdpm_plan.rig import PlcFaults, SimOptions, execute
+    from cdpm_plan.rig.clock import SteppedClock
+    from cdpm_plan.rig.setpoints import setpoints_from_lengths
+    from cdpm_plan.rig.stream import StreamOptions
+
+    plan = make_plan(n_samples=101, rate_hz=100.0, radius_m=0.02, verify_every=5)
+    out = tmp_path / "run"
+    write_plan_outputs(plan, out)
+    sp = setpoints_from_lengths(plan.robot, plan.t_s, plan.length_m, plan.tension_anchor_N, 100.0)
+    sim = SimOptions(processes=False, faults={"plc3": PlcFaults(disconnect_after_s=0.3)})
+    with pytest.raises(RigError) as info:
+        execute(plan.robot, sp, "sim", out / "execute.mcap", options=StreamOptions(**FAST), sim=sim,
+                clock=SteppedClock())
+    text = build_report(out).read_text()
+    assert_self_contained(text)
+    assert text.index("<section") == text.index('<section id="execution-outcome"')     # the first section
+    assert "EXECUTION FAULT" in text and '<span class="bad">FAULT</span>' in text
+    assert str(info.value).split(";")[0][:60] in text.replace("&#x27;", "'").replace("&quot;", '"')
+    assert "last plan time recorded with every PLC executing" in text
