@@ -91,6 +91,20 @@ class AffineModel(CableModel):
         return sag_m(tx_N, span_m, dz_m, w_Npm, 1.0)
 
 
+MODEL_FUNCTIONS = ("tz_coefficients", "tz_and_length", "tz_and_length_status", "tx_from_length", "sag_m")
+
+
+def module_functions(model: AffineModel):
+    """A module ``__getattr__`` (PEP 562) giving ``model``'s methods as the module's functions, so that
+    ``straight.tz_and_length(...)`` keeps working without a block of aliases in every model module."""
+    def __getattr__(name: str):
+        if name in MODEL_FUNCTIONS:
+            return getattr(model, name)
+        raise AttributeError(f"module has no attribute {name!r}")
+
+    return __getattr__
+
+
 def coefficients(span_m, dz_m, w_Npm, kw: float) -> tuple[np.ndarray, np.ndarray]:
     """(a, b) of Tz = a*Tx + b: a = -dz/span (1), b = -kw*w*D/2 (N); arrays of the broadcast shape."""
     span, dz, w = (np.asarray(v, dtype=float) for v in (span_m, dz_m, w_Npm))

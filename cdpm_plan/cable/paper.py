@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from ..conventions import STANDARD_GRAVITY
 from ..registry import CABLE_MODELS
-from ._affine import AffineModel
+from ._affine import AffineModel, module_functions
 
 K_P = 4.385  # the paper's fitted constant, m^2/s^4 (Eq. 45)
 NAME = "paper"
@@ -30,8 +30,4 @@ def k_sag(gravity_mps2: float = STANDARD_GRAVITY) -> float:
 
 
 # the model at the paper's g = 9.81 m/s^2 as functions (MODEL.with_gravity(g) for another g)
-tz_coefficients = MODEL.tz_coefficients
-tz_and_length = MODEL.tz_and_length
-tz_and_length_status = MODEL.tz_and_length_status
-tx_from_length = MODEL.tx_from_length
-sag_m = MODEL.sag_m
+__getattr__ = module_functions(MODEL)

@@ -12,7 +12,7 @@ Valid while the sag is small against the span (docs/cable-models.md gives the er
 from __future__ import annotations
 
 from ..registry import CABLE_MODELS
-from ._affine import AffineModel
+from ._affine import AffineModel, module_functions
 
 K_SAG = 1.0 / 24.0  # d = K w^2 cos^4(beta) D^3 / Tx^2
 NAME = "parabolic"
@@ -20,8 +20,4 @@ NAME = "parabolic"
 MODEL: AffineModel = CABLE_MODELS.register(AffineModel(NAME, k_sag=K_SAG, weight=True, mean_tension=True))
 FORM = MODEL.form
 
-tz_coefficients = MODEL.tz_coefficients
-tz_and_length = MODEL.tz_and_length
-tz_and_length_status = MODEL.tz_and_length_status
-tx_from_length = MODEL.tx_from_length
-sag_m = MODEL.sag_m
+__getattr__ = module_functions(MODEL)

@@ -6,15 +6,11 @@ has the same signature).
 from __future__ import annotations
 
 from ..registry import CABLE_MODELS
-from ._affine import AffineModel
+from ._affine import AffineModel, module_functions
 
 NAME = "straight"
 
 MODEL: AffineModel = CABLE_MODELS.register(AffineModel(NAME, k_sag=0.0, weight=False, mean_tension=True))
 FORM = MODEL.form
 
-tz_coefficients = MODEL.tz_coefficients
-tz_and_length = MODEL.tz_and_length
-tz_and_length_status = MODEL.tz_and_length_status
-tx_from_length = MODEL.tx_from_length
-sag_m = MODEL.sag_m
+__getattr__ = module_functions(MODEL)
