@@ -75,14 +75,59 @@ class McapReader:
             return {a.name: a.data for a in self._reader.iter_attachments()}
 
     def messages(self, topics: list[str]) -> dict[str, tuple[list[bytes], list[int]]]:
-        """topic -> (message data, log times ns) in file order (writers write in time order)."""
+        """topic -> (message data, log times ns) in file order (writers write in time order).
+
+        Chunks are read through the summary's chunk index, decompressed, CRC-checked and split into records
+        here (about ten times faster than the mcap package's reader, which builds an object per message); a file
+        without a summary, or with another compression, goes through the mcap package's reader."""
         out: dict[str, tuple[list[bytes], list[int]]] = {t: ([], []) for t in topics}
         with self._guard():
+            summary = self._reader.get_summary()
+            fast = summary is not None and summary.chunk_indexes and \
+                all(c.compression in ("", "zstd") for c in summary.chunk_indexes)
+            if fast:
+                wanted = {cid: out[ch.topic] for cid, ch in summary.channels.items() if ch.topic in out}
+                for index in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+                    self._chunk_messages(index, wanted)
+                return out
             for _, channel, message in self._reader.iter_messages(topics=topics, log_time_order=False):
                 data, times = out[channel.topic]
                 data.append(message.data)
                 times.append(message.log_time)
         return out
+
+    def _chunk_messages(self, index, wanted: dict) -> None:
+        """Append the messages of one chunk to wanted[channel id] = (data, times)."""
+        import zlib
+
+        self._fp.seek(index.chunk_start_offset)
+        rec = self._fp.read(index.chunk_length)
+        if len(rec) != index.chunk_length or rec[0] != 0x06:
+            raise ValueError(f"chunk at byte {index.chunk_start_offset} is truncated or not a chunk")
+        _, uncompressed_size, crc = struct.unpack_from("<QQI", rec, 17)
+        name_len = struct.unpack_from("<I", rec, 37)[0]
+        compression = rec[41:41 + name_len].decode()
+        pos = 41 + name_len
+        size = struct.unpack_from("<Q", rec, pos)[0]
+        data = rec[pos + 8:pos + 8 + size]
+        if compression == "zstd":
+            import zstandard
+
+            data = zstandard.ZstdDecompressor().decompress(data, max_output_size=uncompressed_size)
+        if len(data) != uncompressed_size or (crc and zlib.crc32(data) != crc):
+            raise ValueError(f"chunk at byte {index.chunk_start_offset}: CRC mismatch (corrupt data)")
+        unpack = struct.Struct("<BQH").unpack_from
+        time_of = struct.Struct("<Q").unpack_from
+        pos, end = 0, len(data)
+        while pos < end:
+            op, length, cid = unpack(data, pos)
+            if op == 0x05 and cid in wanted:
+                target = wanted[cid]
+                target[0].append(data[pos + 31:pos + 9 + length])
+                target[1].append(time_of(data, pos + 15)[0])
+            pos += 9 + length
+        if pos != end:
+            raise ValueError(f"chunk at byte {index.chunk_start_offset}: a record runs past its end")
 
     def close(self) -> None:
         self._fp.close()
