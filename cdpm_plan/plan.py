@@ -7,14 +7,16 @@ from typing import Callable
 
 import numpy as np
 
+from .description.load import MIN_RATE_HZ
 from .description.robot import Robot
 from .description.trajectory import TrajectorySpec
-from .errors import InfeasiblePlanError, InputError
+from .errors import InfeasiblePlanError, InputError, located
 from .result import CABLE_MODELS, OBJECTIVES, InputFile, Plan, PlanOptions, winch_setpoints
 
 ProgressFn = Callable[[str, float], None]
 
 CHUNK_SAMPLES = 20_000       # statics are solved in chunks: bounded memory, progress, smooth continuation
+MAX_DURATION_S = 1e9         # a plan's times are int64 nanoseconds in plan.mcap (at most 9.2e9 s)
 MIN_VERIFIED = 200           # default verification covers the path with at least this many samples
 # The truth simulator starts away from the desired pose and from no planned force, so that a verified error is a
 # real forward solve, not the plan read back: 5 mm and 2 mrad off on every axis.
@@ -27,11 +29,15 @@ def _check_options(robot: Robot, spec: TrajectorySpec, o: PlanOptions) -> None:
     if o.objective not in OBJECTIVES:
         raise InputError(f"--objective {o.objective!r} is not one of {', '.join(OBJECTIVES)}")
     if o.rate_hz is not None and not (np.isfinite(o.rate_hz) and o.rate_hz > 0):
-        raise InputError(f"--rate {o.rate_hz:g} Hz must be positive and finite")
+        raise InputError(f"rate_hz {o.rate_hz:g} Hz must be positive and finite", key="rate_hz")
+    if o.rate_hz is not None and o.rate_hz < MIN_RATE_HZ:
+        raise InputError(f"rate_hz {o.rate_hz:g} Hz is below the {MIN_RATE_HZ:g} Hz a plan may have", key="rate_hz")
     if o.verify_every is not None and o.verify_every < 1:
-        raise InputError(f"--verify-every {o.verify_every} must be at least 1")
+        raise InputError(f"verify_every {o.verify_every} must be at least 1", key="verify_every")
     if not o.smooth_tau_s > 0:
-        raise InputError(f"--smooth-tau {o.smooth_tau_s:g} s must be positive (inf for the paper's Eq. 55)")
+        raise InputError(f"smooth_tau_s {o.smooth_tau_s:g} s must be positive (inf for the paper's Eq. 55)",
+                         key="smooth_tau_s")
+    check_poses_in_frame(robot, spec)
     if robot.platform.type == "point":
         poses = spec.poses()
         bad = np.flatnonzero(np.any(poses[:, 3:] != 0.0, axis=1))
@@ -41,12 +47,29 @@ def _check_options(robot: Robot, spec: TrajectorySpec, o: PlanOptions) -> None:
                              f"point-mass platform (3 DOF)")
 
 
+def check_poses_in_frame(robot: Robot, spec: TrajectorySpec) -> None:
+    """InputError naming the first start or waypoint pose whose position is outside the robot's frame box (the
+    workspace), unless the robot file says the frame is for drawing only (``frame.workspace: false``)."""
+    if not robot.frame_is_workspace:
+        return
+    pos = spec.poses()[:, :3]
+    lo, hi = np.asarray(robot.frame_min_m), np.asarray(robot.frame_max_m)
+    out = np.flatnonzero(((pos < lo) | (pos > hi)).any(axis=1))
+    if out.size:
+        k = int(out[0])
+        key = "start" if k == 0 else f"waypoints[{k - 1}].pose"
+        p = ", ".join(f"{v:g}" for v in pos[k])
+        raise InputError(f"{spec.source}: {key} position ({p}) m is outside the frame of robot '{robot.name}' "
+                         f"(min {list(robot.frame_min_m)}, max {list(robot.frame_max_m)} m; set frame.workspace: "
+                         f"false in the robot file if the frame is for drawing only)", file=spec.source, key=key)
+
+
 def verification_indices(n_samples: int, every: int | None, must: np.ndarray) -> np.ndarray:
     """Samples to verify: every `every`-th (default: enough for >= MIN_VERIFIED samples, or all), the last one
     and the `must` ones (waypoint arrivals)."""
     if n_samples == 0:
         return np.zeros(0, dtype=np.int64)
-    step = every if every is not None else max(1, n_samples // MIN_VERIFIED)
+    step = min(every, n_samples) if every is not None else max(1, n_samples // MIN_VERIFIED)
     idx = np.arange(0, n_samples, step)
     extra = np.asarray(must, dtype=np.int64)
     extra = extra[(extra >= 0) & (extra < n_samples)]
@@ -82,8 +105,12 @@ def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(
         return linear_structure(robot, poses, options.cable_model)
 
     report("trajectory", 0.0)
-    samples = generate(spec, robot, structure_fn=structure, rate_hz=options.rate_hz)
+    with located(file=spec.source):
+        samples = generate(spec, robot, structure_fn=structure, rate_hz=options.rate_hz)
     n = samples.n_samples
+    if n and not samples.t_s[-1] <= MAX_DURATION_S:
+        raise InputError(f"{spec.source}: the path lasts {samples.t_s[-1]:.3g} s, more than the {MAX_DURATION_S:g} s "
+                         f"a plan may last", file=spec.source, key="waypoints")
     report("trajectory", 1.0)
 
     shape = (n, robot.n_cables)

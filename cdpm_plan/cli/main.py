@@ -3,6 +3,7 @@ so that `cdpm --help` stays fast. This is the one place where a CdpmError become
 from __future__ import annotations
 
 import importlib
+import re
 import sys
 from typing import NoReturn
 
@@ -36,11 +37,61 @@ class LazyGroup(click.Group):
             formatter.write_dl(rows)
 
 
-def fail(err: Exception) -> NoReturn:
+def _fmt_value(v: object) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, (list, tuple)):
+        return ", ".join(_fmt_value(x) for x in v)
+    return str(v)
+
+
+def format_problem(message: str, where: dict, option_of: dict[str, str] | None = None) -> str:
+    """One problem as the line the user sees: the message, prefixed with the file (and line, column) and followed
+    by the sample, time, pose and cables, each only if the message does not already say it. The parameter named by
+    ``where["key"]`` is shown as its CLI flag when the command has one (``option_of``: parameter -> flag)."""
+    key = where.get("key")
+    flag = (option_of or {}).get(key) if isinstance(key, str) else None
+    if flag:
+        message = re.sub(rf"(?<![\w.\[-]){re.escape(key)}(?![\w\[])", flag, message)
+    file = where.get("file")
+    if file is not None and str(file) not in message:
+        loc = ":".join([str(file)] + [str(where[k]) for k in ("line", "column") if where.get(k) is not None])
+        tail = f" {key}" if isinstance(key, str) and key and key not in message and not flag else ""
+        message = f"{loc}:{tail} {message}"
+    extra = []
+    if where.get("sample") is not None and "sample" not in message:
+        extra.append(f"sample {where['sample']}")
+    if where.get("t_s") is not None and "t = " not in message:
+        extra.append(f"t = {_fmt_value(where['t_s'])} s")
+    if where.get("pose") is not None and "pose" not in message:
+        extra.append(f"pose [{_fmt_value(where['pose'])}]")
+    for k, label in (("cables", "cables"), ("cable", "cable"), ("plc", "PLC")):
+        v = where.get(k)
+        if v is not None and v != [] and _fmt_value(v) not in message:
+            extra.append(f"{label} {_fmt_value(v)}")
+    return f"{message} ({'; '.join(extra)})" if extra else message
+
+
+def format_error(err: Exception, option_of: dict[str, str] | None = None) -> list[str]:
+    """The lines printed for an error: one per problem, each formatted by ``format_problem``."""
+    details = getattr(err, "details", None)
+    if not details:
+        return [str(err).splitlines()[0] if str(err) else type(err).__name__]
+    return [format_problem(p.message, p.where, option_of) for p in details]
+
+
+def fail(err: Exception, option_of: dict[str, str] | None = None) -> NoReturn:
     """Print a CdpmError's lines to stderr and exit with its status."""
-    for line in str(err).splitlines() or [type(err).__name__]:
+    for line in format_error(err, option_of):
         click.echo(f"error: {line}", err=True)
     sys.exit(getattr(err, "exit_code", 1))
+
+
+def _option_flags(ctx: click.Context) -> dict[str, str]:
+    """Parameter name -> its long flag, for the subcommand being run (``rate_hz`` -> ``--rate``)."""
+    name = ctx.invoked_subcommand
+    sub = ctx.command.get_command(ctx, name) if name else None
+    return {p.name: max(p.opts, key=len) for p in getattr(sub, "params", ()) if isinstance(p, click.Option)}
 
 
 class CdpmGroup(LazyGroup):
@@ -50,7 +101,14 @@ class CdpmGroup(LazyGroup):
         try:
             return super().invoke(ctx)
         except CdpmError as err:
-            fail(err)
+            fail(err, _option_flags(ctx))
+        except RecursionError:
+            # pathological nesting that a parser did not bound: one line rather than a traceback
+            click.echo("error: input nested too deeply", err=True)
+            sys.exit(2)
+        except MemoryError:
+            click.echo("error: out of memory (input too large)", err=True)
+            sys.exit(2)
 
 
 @click.group(cls=CdpmGroup, context_settings={"help_option_names": ["-h", "--help"]})

@@ -15,26 +15,48 @@ import numpy as np
 import yaml
 
 from ..conventions import STANDARD_GRAVITY
-from ..errors import InputError, RobotFileError, TrajectoryFileError, ValidationError
+from ..errors import InputError, Problem, RobotFileError, TrajectoryFileError, ValidationError
 from .robot import Cable, Platform, Plc, Robot, Winch
 from .trajectory import GENERATORS, Limits, TrajectorySpec, Waypoint
 
 _MISSING = object()
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """SafeLoader that refuses a key given twice in one mapping (PyYAML keeps the last silently)."""
+# libyaml's parser when it is there: about 10 times faster, and it bounds nesting (1000 levels) by itself.
+_BaseLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+# Stated limits of an input file (docs/robots.md): bigger files are refused before they are parsed.
+MAX_FILE_BYTES = 16 * 2**20
+MAX_PROBLEMS = 50            # problems listed per file; the rest are counted
+MAX_CABLES = 64              # cables of one robot
+MAX_WAYPOINTS = 200_000      # waypoints of one trajectory
+MAX_COORDINATE_M = 1e4       # |coordinate| of an anchor, attachment, frame corner or pose position (m)
+MAX_MAGNITUDE = 1e15         # |value| of any other number
+MIN_RATE_HZ = 1e-3           # sample rate of a trajectory (a plan's times are int64 nanoseconds in plan.mcap)
+INT32_MAX = 2**31 - 1        # the PLCs' DINT encoder counts
+# Names that become file names (cable_<name>.csv, outputs/<trajectory name>/): a letter or digit, then letters,
+# digits, '_', '-' or '.', at most 64 characters.
+NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+
+
+class _UniqueKeyLoader(_BaseLoader):  # type: ignore[misc, valid-type]
+    """Safe loader that refuses a key given twice in one mapping (PyYAML keeps the last silently) and keys that
+    are not scalars (``? [1, 2]``); merge keys (``<<: *base``) work, their keys may be overridden."""
 
 
 def _construct_mapping(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool = False) -> dict:
-    seen: dict[Any, Any] = {}
+    seen: set[Any] = set()
     for key_node, _ in node.value:
+        if key_node.tag == "tag:yaml.org,2002:merge":
+            continue
+        if not isinstance(key_node, yaml.ScalarNode):
+            raise yaml.constructor.ConstructorError(
+                None, None, "a mapping key must be a plain value, not a list or a mapping", key_node.start_mark)
         key = loader.construct_object(key_node, deep=deep)
         if key in seen:
-            mark = key_node.start_mark
-            raise yaml.constructor.ConstructorError(
-                None, None, f"duplicate key {key!r}", mark)
-        seen[key] = True
+            raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", key_node.start_mark)
+        seen.add(key)
+    loader.flatten_mapping(node)         # merge keys: own keys after the merged ones, so own keys win
     return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
 
 
@@ -46,28 +68,70 @@ _UniqueKeyLoader.add_implicit_resolver(
     list("-+0123456789."))
 
 
-def read_yaml(path: str | Path) -> tuple[Any, str]:
-    """Parse a YAML file safely; returns (document, sha256 of the bytes). Raises InputError with line:column."""
+def read_bytes_checked(path: str | Path, what: str = "input file", limit: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes; a FIFO, a device, a folder or a bigger file is an
+    InputError naming the file (so that neither a FIFO nor /dev/zero can hang or exhaust a run)."""
+    import os
+    import stat
+
     p = Path(path)
     try:
-        raw = p.read_bytes()
+        st = os.stat(p)
+        if not stat.S_ISREG(st.st_mode):
+            kind = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file (a FIFO, socket or device)"
+            raise ValidationError([Problem(f"{p}: cannot read: {kind}", {"file": str(p)})])
+        if st.st_size > limit:
+            raise ValidationError([Problem(f"{p}: {what} of {st.st_size} bytes, more than the {limit} bytes "
+                                           f"cdpm reads", {"file": str(p)})])
+        with open(p, "rb") as fh:
+            raw = fh.read(limit + 1)
     except OSError as err:
-        raise ValidationError([f"{p}: cannot read: {err.strerror or err}"]) from err
-    digest = hashlib.sha256(raw).hexdigest()
+        raise ValidationError([Problem(f"{p}: cannot read: {err.strerror or err}", {"file": str(p)})]) from err
+    if len(raw) > limit:
+        raise ValidationError([Problem(f"{p}: {what} of more than {limit} bytes", {"file": str(p)})])
+    return raw
+
+
+def _mark_of(text: str, position: int) -> tuple[int, int]:
+    line = text.count("\n", 0, position)
+    return line + 1, position - (text.rfind("\n", 0, position) + 1) + 1
+
+
+def read_yaml(path: str | Path) -> tuple[Any, str]:
+    """Parse a YAML file safely; returns (document, sha256 of the bytes). Raises InputError with line:column."""
+    raw = read_bytes_checked(path, "YAML file")
+    return parse_yaml(raw, str(path)), hashlib.sha256(raw).hexdigest()
+
+
+def parse_yaml(raw: bytes, source: str) -> Any:
+    """Parse YAML bytes safely (unique keys, scalar keys, merges); a problem is a ValidationError of one line
+    naming ``source`` and the line and column."""
+    p = source
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as err:
-        raise ValidationError([f"{p}: not UTF-8 text (byte {err.start})"]) from err
+        raise ValidationError([Problem(f"{p}: not UTF-8 text (byte {err.start})", {"file": p})]) from err
     try:
-        doc = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+        return yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown place"
-        what = err.problem or err.context or "syntax error"
-        raise ValidationError([f"{p}: YAML error at {where}: {what}"]) from err
+        what = (err.problem or err.context or "syntax error").replace("\n", " ")
+        loc = {"line": mark.line + 1, "column": mark.column + 1} if mark else {}
+        raise ValidationError([Problem(f"{p}: YAML error at {where}: {what}", {"file": p, **loc})]) from err
+    except yaml.reader.ReaderError as err:
+        line, col = _mark_of(text, err.position)
+        what = f"character #x{err.character:04x} is not allowed" if isinstance(err.character, int) \
+            else (err.reason or "unreadable character")
+        raise ValidationError([Problem(f"{p}: YAML error at line {line}, column {col}: {what}",
+                                       {"file": p, "line": line, "column": col})]) from err
     except yaml.YAMLError as err:
-        raise ValidationError([f"{p}: YAML error: {err}"]) from err
-    return doc, digest
+        first = str(err).splitlines()[0] if str(err) else "unreadable"
+        raise ValidationError([Problem(f"{p}: YAML error: {first}", {"file": p})]) from err
+    except RecursionError as err:
+        raise ValidationError([Problem(f"{p}: YAML error: nested too deeply", {"file": p})]) from err
+    except ValueError as err:      # e.g. an integer beyond Python's 4300-digit conversion limit
+        raise ValidationError([Problem(f"{p}: YAML error: {str(err).splitlines()[0]}", {"file": p})]) from err
 
 
 class _Checker:
@@ -75,10 +139,15 @@ class _Checker:
 
     def __init__(self, path: str) -> None:
         self.path = path
-        self.problems: list[str] = []
+        self.details: list[Problem] = []
+
+    @property
+    def problems(self) -> list[str]:
+        return [p.message for p in self.details]
 
     def bad(self, key: str, what: str) -> object:
-        self.problems.append(f"{self.path}: {key} {what}" if key else f"{self.path}: {what}")
+        where = {"file": self.path, "key": key} if key else {"file": self.path}
+        self.details.append(Problem(f"{self.path}: {key} {what}" if key else f"{self.path}: {what}", where))
         return _MISSING
 
     def mapping(self, node: Any, key: str, allowed: set[str], required: set[str] = frozenset()) -> dict | object:
@@ -99,15 +168,36 @@ class _Checker:
             return default
         v = node[name]
         k = _join(key, name)
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            return self.bad(k, f"must be a number, got {_kind(v)}")
-        v = float(v)
-        if not math.isfinite(v):
-            return self.bad(k, f"= {v} is not finite")
+        v = self._finite(k, v)
+        if v is _MISSING:
+            return v
         if positive and v <= 0:
             return self.bad(k, f"= {_fmt(v)}{unit} must be positive")
         if nonneg and v < 0:
             return self.bad(k, f"= {_fmt(v)}{unit} must not be negative")
+        return v
+
+    def _finite(self, k: str, v: Any, limit: float = MAX_MAGNITUDE) -> float | object:
+        """v as a finite float of magnitude at most ``limit``, or a problem."""
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            return self.bad(k, f"must be a number, got {_kind(v)}")
+        try:
+            x = float(v)
+        except OverflowError:
+            return self.bad(k, f"is an integer of {len(str(abs(v)))} digits, too large for a number")
+        if not math.isfinite(x):
+            return self.bad(k, f"= {x} is not finite")
+        if abs(x) > limit:
+            return self.bad(k, f"= {_fmt(x)} is beyond the limit of {_fmt(limit)} in magnitude")
+        return x
+
+    def name(self, node: dict, key: str, name: str) -> str | object:
+        """A name that may become part of a file name (NAME_PATTERN)."""
+        v = self.string(node, key, name)
+        if v is not _MISSING and not NAME_PATTERN.fullmatch(v):
+            shown = v if len(v) <= 40 else v[:40] + "..."
+            return self.bad(_join(key, name), f"= {shown!r} is not a valid name: use 1 to 64 letters, digits, '_', "
+                                              f"'-' or '.', starting with a letter or digit (it names files)")
         return v
 
     def integer(self, node: dict, key: str, name: str, *, low: int | None = None, high: int | None = None,
@@ -118,10 +208,11 @@ class _Checker:
         k = _join(key, name)
         if isinstance(v, bool) or not isinstance(v, int):
             return self.bad(k, f"must be an integer, got {_kind(v)}")
+        shown = v if abs(v) < 10**20 else f"(an integer of {len(str(abs(v)))} digits)"
         if low is not None and v < low:
-            return self.bad(k, f"= {v} must be at least {low}")
+            return self.bad(k, f"= {shown} must be at least {low}")
         if high is not None and v > high:
-            return self.bad(k, f"= {v} must be at most {high}")
+            return self.bad(k, f"= {shown} must be at most {high}")
         return v
 
     def string(self, node: dict, key: str, name: str, *, default: object = _MISSING,
@@ -145,7 +236,7 @@ class _Checker:
         return v
 
     def vector(self, node: dict, key: str, name: str, n: int, *, positive: bool = False, nonneg: bool = False,
-               default: object = _MISSING) -> tuple[float, ...] | object:
+               default: object = _MISSING, limit: float = MAX_MAGNITUDE) -> tuple[float, ...] | object:
         if name not in node:
             return default
         v = node[name]
@@ -157,11 +248,8 @@ class _Checker:
         out = []
         ok = True
         for i, x in enumerate(v):
-            if isinstance(x, bool) or not isinstance(x, (int, float)):
-                self.bad(f"{k}[{i}]", f"must be a number, got {_kind(x)}")
-                ok = False
-            elif not math.isfinite(float(x)):
-                self.bad(f"{k}[{i}]", f"= {x} is not finite")
+            x = self._finite(f"{k}[{i}]", x, limit)
+            if x is _MISSING:
                 ok = False
             elif positive and x <= 0:
                 self.bad(f"{k}[{i}]", f"= {_fmt(float(x))} must be positive")
@@ -182,8 +270,14 @@ class _Checker:
         return v
 
     def raise_if_any(self, cls: type) -> None:
-        if self.problems:
-            raise cls("\n".join(self.problems))
+        if self.details:
+            shown = self.details[:MAX_PROBLEMS]
+            if len(self.details) > MAX_PROBLEMS:
+                shown.append(Problem(f"{self.path}: ... and {len(self.details) - MAX_PROBLEMS} more problems",
+                                     {"file": self.path}))
+            err = cls("\n".join(p.message for p in shown), **shown[0].where)
+            err.details = shown
+            raise err
 
 
 def _join(key: str, name: str) -> str:
@@ -240,7 +334,8 @@ def load_robot(path: str | Path) -> Robot:
     """Read and validate a robot YAML file. Raises RobotFileError listing every problem, one per line."""
     doc, digest = read_yaml(path)
     if is_trajectory_document(doc) and not is_robot_document(doc):
-        raise RobotFileError(f"{path}: is a trajectory file (it has `waypoints:` or `generator:`), not a robot file")
+        raise RobotFileError(f"{path}: is a trajectory file (it has `waypoints:` or `generator:`), not a robot file",
+                             file=str(path))
     return robot_from_document(doc, str(path), digest)
 
 
@@ -255,10 +350,12 @@ def robot_from_document(doc: Any, path: str = "<robot>", sha256: str = "") -> Ro
     gravity = c.number(doc, "", "gravity", positive=True, default=STANDARD_GRAVITY, unit=" m/s^2")
 
     fmin = fmax = _MISSING
+    workspace = True
     frame = doc.get("frame", _MISSING)
-    if frame is not _MISSING and c.mapping(frame, "frame", {"min", "max"}, {"min", "max"}) is not _MISSING:
-        fmin = c.vector(frame, "frame", "min", 3)
-        fmax = c.vector(frame, "frame", "max", 3)
+    if frame is not _MISSING and c.mapping(frame, "frame", {"min", "max", "workspace"}, {"min", "max"}) is not _MISSING:
+        workspace = c.boolean(frame, "frame", "workspace", default=True)
+        fmin = c.vector(frame, "frame", "min", 3, limit=MAX_COORDINATE_M)
+        fmax = c.vector(frame, "frame", "max", 3, limit=MAX_COORDINATE_M)
         if _ok(fmin, fmax):
             for i, ax in enumerate("xyz"):
                 if fmin[i] >= fmax[i]:
@@ -266,16 +363,31 @@ def robot_from_document(doc: Any, path: str = "<robot>", sha256: str = "") -> Ro
 
     platform = _platform(c, doc.get("platform", _MISSING))
     defaults = _cable_defaults(c, doc.get("cable", {}))
-    plcs = _plcs(c, doc)
-    cables = _cables(c, doc, defaults, plcs)
+    plcs, broken_plcs = _plcs(c, doc)
+    cables = _cables(c, doc, defaults, plcs, broken_plcs)
 
+    if cables is not _MISSING and _ok(fmin, fmax):
+        _check_counts_range(c, cables, float(np.linalg.norm(np.subtract(fmax, fmin))))
     if platform is not _MISSING and cables is not _MISSING:
         need = 6 if platform.type == "rigid" else 3
         if len(cables) < need:
             c.bad("cables", f"has {len(cables)} cables; a {platform.type} platform ({platform.dof} DOF) needs at least {need}")
     c.raise_if_any(RobotFileError)
     return Robot(name=name, gravity_mps2=gravity, frame_min_m=fmin, frame_max_m=fmax, platform=platform,
-                 cables=tuple(cables), plcs=tuple(plcs), source=path, sha256=sha256)
+                 cables=tuple(cables), plcs=tuple(plcs), source=path, sha256=sha256, frame_is_workspace=workspace)
+
+
+def _check_counts_range(c: _Checker, cables: list[Cable], diagonal_m: float) -> None:
+    """Encoder counts of a cable up to twice the frame's diagonal long must fit the PLCs' 32-bit DINT."""
+    for i, cable in enumerate(cables):
+        if cable.winch is None:
+            continue
+        with np.errstate(over="ignore"):
+            top = cable.winch.counts_per_metre() * 2.0 * diagonal_m
+        if not top <= INT32_MAX:
+            c.bad(f"cables[{i}].winch", f"gives {top:.3g} counts for a cable twice the frame's diagonal "
+                                        f"({2 * diagonal_m:g} m) long, more than the {INT32_MAX} of a 32-bit "
+                                        f"encoder count: check drum_radius, counts_per_rev and gear_ratio")
 
 
 def _platform(c: _Checker, node: Any) -> Platform | object:
@@ -285,8 +397,8 @@ def _platform(c: _Checker, node: Any) -> Platform | object:
         return _MISSING
     ptype = c.string(node, "platform", "type", default="rigid", choices=("rigid", "point"))
     mass = c.number(node, "platform", "mass", positive=True, unit=" kg")
-    size = c.vector(node, "platform", "size", 3, nonneg=True, default=(0.0, 0.0, 0.0))
-    com = c.vector(node, "platform", "com", 3, default=(0.0, 0.0, 0.0))
+    size = c.vector(node, "platform", "size", 3, nonneg=True, default=(0.0, 0.0, 0.0), limit=MAX_COORDINATE_M)
+    com = c.vector(node, "platform", "com", 3, default=(0.0, 0.0, 0.0), limit=MAX_COORDINATE_M)
     inertia = _MISSING
     if "inertia" in node:
         inertia = _inertia(c, node["inertia"])
@@ -338,18 +450,25 @@ def _cable_defaults(c: _Checker, node: Any) -> dict:
     return _cable_props(c, node, "cable", {})
 
 
-def _plcs(c: _Checker, doc: dict) -> list[Plc]:
+def _plcs(c: _Checker, doc: dict) -> tuple[list[Plc], set[str]]:
+    """The valid PLCs, and the names of those given with a problem (already reported)."""
+    broken: set[str] = set()
     items = c.items(doc, "", "plcs")
     if items is _MISSING:
-        return []
+        return [], broken
+    if len(items) > MAX_CABLES:
+        c.bad("plcs", f"has {len(items)} PLCs, more than the {MAX_CABLES} a robot may have")
+        return [], broken
     out: list[Plc] = []
     names: set[str] = set()
     endpoints: set[tuple] = set()
     for i, node in enumerate(items):
         key = f"plcs[{i}]"
         if c.mapping(node, key, _PLC_KEYS, {"name", "host"}) is _MISSING:
+            if isinstance(node, dict) and isinstance(node.get("name"), str):
+                broken.add(node["name"])
             continue
-        name = c.string(node, key, "name")
+        name = c.name(node, key, "name")
         host = c.string(node, key, "host")
         port = c.integer(node, key, "port", low=1, high=65535, default=102)
         rack = c.integer(node, key, "rack", low=0, high=7, default=0)
@@ -365,13 +484,17 @@ def _plcs(c: _Checker, doc: dict) -> list[Plc]:
             endpoints.add((host, port))
         if _ok(name, host, port, rack, slot, db):
             out.append(Plc(name=name, host=host, port=port, rack=rack, slot=slot, db=db))
-    return out
+        elif name is not _MISSING:
+            broken.add(name)
+    return out, broken
 
 
-def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc]) -> list[Cable] | object:
+def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc], broken_plcs: set[str]) -> list[Cable] | object:
     items = c.items(doc, "", "cables")
     if items is _MISSING:
         return _MISSING
+    if len(items) > MAX_CABLES:
+        return c.bad("cables", f"has {len(items)} cables, more than the {MAX_CABLES} a robot may have")
     plc_names = {p.name for p in plcs}
     out: list[Cable] = []
     names: set[str] = set()
@@ -383,13 +506,13 @@ def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc]) -> list[Cab
                      {"name", "anchor", "attachment"}) is _MISSING:
             ok_all = False
             continue
-        name = c.string(node, key, "name")
+        name = c.name(node, key, "name")
         if name is not _MISSING:
             if name in names:
                 c.bad(f"{key}.name", f"= '{name}' is used twice")
             names.add(name)
-        anchor = c.vector(node, key, "anchor", 3)
-        attach = c.vector(node, key, "attachment", 3)
+        anchor = c.vector(node, key, "anchor", 3, limit=MAX_COORDINATE_M)
+        attach = c.vector(node, key, "attachment", 3, limit=MAX_COORDINATE_M)
         props = _cable_props(c, node, key, defaults)
         for prop in _CABLE_PROPS:
             if prop not in props:
@@ -399,7 +522,7 @@ def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc]) -> list[Cab
             c.bad(f"{key}.tension_min", f"= {_fmt(tmin)} N is not below tension_max = {_fmt(tmax)} N")
         winch = None
         if "winch" in node:
-            winch = _winch(c, node["winch"], f"{key}.winch", plc_names, axes)
+            winch = _winch(c, node["winch"], f"{key}.winch", plc_names, axes, broken_plcs)
         values = [name, anchor, attach, winch, *(props.get(p, _MISSING) for p in _CABLE_PROPS)]
         if not _ok(*values):
             ok_all = False
@@ -413,18 +536,20 @@ def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc]) -> list[Cab
     return out if ok_all else _MISSING
 
 
-def _winch(c: _Checker, node: Any, key: str, plc_names: set[str], axes: set) -> Winch | object:
+def _winch(c: _Checker, node: Any, key: str, plc_names: set[str], axes: set,
+           broken_plcs: set[str] = frozenset()) -> Winch | object:
     if c.mapping(node, key, _WINCH_KEYS, {"drum_radius", "counts_per_rev", "gear_ratio", "plc", "axis"}) is _MISSING:
         return _MISSING
     r = c.number(node, key, "drum_radius", positive=True, unit=" m")
-    cpr = c.integer(node, key, "counts_per_rev", low=1)
+    cpr = c.integer(node, key, "counts_per_rev", low=1, high=INT32_MAX)
     gear = c.number(node, key, "gear_ratio", positive=True)
     plc = c.string(node, key, "plc")
     axis = c.integer(node, key, "axis", low=0, high=63)
     vmax = c.number(node, key, "max_speed", positive=True, default=1.0, unit=" m/s")
     amax = c.number(node, key, "max_acceleration", positive=True, default=5.0, unit=" m/s^2")
     if plc is not _MISSING and plc not in plc_names:
-        c.bad(f"{key}.plc", f"= '{plc}' names no PLC in `plcs:`")
+        if plc not in broken_plcs:        # an invalid PLC entry is reported once, where it is
+            c.bad(f"{key}.plc", f"= '{plc}' names no PLC in `plcs:`")
         plc = _MISSING
     if _ok(plc, axis):
         if (plc, axis) in axes:
@@ -450,7 +575,7 @@ def load_trajectory(path: str | Path) -> TrajectorySpec:
     doc, digest = read_yaml(path)
     if is_robot_document(doc) and not is_trajectory_document(doc):
         raise TrajectoryFileError(f"{path}: is a robot file (it has `cables:`, `platform:` or `frame:`), "
-                                  f"not a trajectory file")
+                                  f"not a trajectory file", file=str(path))
     return trajectory_from_document(doc, str(path), digest)
 
 
@@ -459,12 +584,14 @@ def trajectory_from_document(doc: Any, path: str = "<trajectory>", sha256: str =
     c = _Checker(path)
     if c.mapping(doc, "", _TRAJ_KEYS, {"name", "generator", "rate", "start", "waypoints"}) is _MISSING:
         c.raise_if_any(TrajectoryFileError)
-    name = c.string(doc, "", "name")
+    name = c.name(doc, "", "name")
     if "description" in doc and not isinstance(doc["description"], str):
         c.bad("description", "must be a string")
     gen = c.string(doc, "", "generator", choices=GENERATORS)
     rate = c.number(doc, "", "rate", positive=True, unit=" Hz")
-    start = c.vector(doc, "", "start", 6)
+    if rate is not _MISSING and rate < MIN_RATE_HZ:
+        rate = c.bad("rate", f"= {_fmt(rate)} Hz is below the {MIN_RATE_HZ:g} Hz a trajectory may have")
+    start = c.vector(doc, "", "start", 6, limit=MAX_COORDINATE_M)
     stop = c.boolean(doc, "", "stop_at_waypoints", default=True)
 
     lim = {}
@@ -482,13 +609,16 @@ def trajectory_from_document(doc: Any, path: str = "<trajectory>", sha256: str =
     items = c.items(doc, "", "waypoints")
     if items is not _MISSING and not items:
         c.bad("waypoints", "is empty: a trajectory needs at least one waypoint")
+    if items is not _MISSING and len(items) > MAX_WAYPOINTS:
+        c.bad("waypoints", f"has {len(items)} waypoints, more than the {MAX_WAYPOINTS} a trajectory may have")
+        items = _MISSING
     prev = start
     for i, node in enumerate(items if items is not _MISSING else []):
         key = f"waypoints[{i}]"
         if c.mapping(node, key, _WAYPOINT_KEYS, {"pose"}) is _MISSING:
             prev = _MISSING
             continue
-        pose = c.vector(node, key, "pose", 6)
+        pose = c.vector(node, key, "pose", 6, limit=MAX_COORDINATE_M)
         dur = c.number(node, key, "duration", positive=True, default=None, unit=" s")
         dwell = c.number(node, key, "dwell", nonneg=True, default=0.0, unit=" s")
         if _ok(pose, prev) and prev is not None and np.allclose(pose, prev, rtol=0, atol=1e-12):
@@ -504,13 +634,13 @@ def trajectory_from_document(doc: Any, path: str = "<trajectory>", sha256: str =
                           limits=limits, stop_at_waypoints=stop, source=path, sha256=sha256)
 
 
-def validate_files(paths: list[str]) -> tuple[list[str], list[str]]:
+def validate_files(paths: list[str]) -> tuple[list[str], list[Problem]]:
     """Validate robot and trajectory files, telling them apart by their keys.
 
-    Returns (ok lines, problem lines); never raises for bad input.
+    Returns (ok lines, problems, one line each with its where); never raises for bad input.
     """
     ok: list[str] = []
-    problems: list[str] = []
+    problems: list[Problem] = []
     loaders: list[tuple[Callable[[Any], bool], Callable[..., Any], str]] = [
         (is_robot_document, robot_from_document, "robot"),
         (is_trajectory_document, trajectory_from_document, "trajectory")]
@@ -523,8 +653,8 @@ def validate_files(paths: list[str]) -> tuple[list[str], list[str]]:
                     ok.append(f"{p}: valid {kind} '{obj.name}'")
                     break
             else:
-                problems.append(f"{p}: neither a robot file (needs `cables:`) nor a trajectory file "
-                                f"(needs `waypoints:`)")
+                problems.append(Problem(f"{p}: neither a robot file (needs `cables:`) nor a trajectory file "
+                                        f"(needs `waypoints:`)", {"file": str(p)}))
         except InputError as err:
-            problems.extend(err.problems)
+            problems.extend(err.details)
     return ok, problems

@@ -94,6 +94,7 @@ class Robot:
     plcs: tuple[Plc, ...] = ()
     source: str = ""
     sha256: str = field(default="", compare=False)
+    frame_is_workspace: bool = True    # poses must stay inside the frame's box (False: the box is for drawing only)
 
     @property
     def n_cables(self) -> int:

@@ -233,16 +233,11 @@ def _metadata(plan: Plan) -> dict[str, str]:
 
 
 def _parse_attachment(path: Path, attachments: dict, name: str, build, sha256: str):
-    import yaml
-
-    from ..description.load import _UniqueKeyLoader
+    from ..description.load import parse_yaml
 
     if name not in attachments:
-        raise InputError(f"{path}: attachment {name} is missing")
-    try:
-        doc = yaml.load(attachments[name].decode("utf-8"), Loader=_UniqueKeyLoader)  # noqa: S506 - SafeLoader
-    except (yaml.YAMLError, UnicodeDecodeError) as err:
-        raise InputError(f"{path}: corrupt attachment {name} ({err})") from err
+        raise InputError(f"{path}: attachment {name} is missing", file=str(path))
+    doc = parse_yaml(attachments[name], f"{path}:{name}")
     return build(doc, f"{path}:{name}", sha256)
 
 

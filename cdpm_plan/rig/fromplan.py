@@ -79,15 +79,16 @@ def choose_buffer_s(rate_hz: float, cycle_s: float, requested_s: float | None = 
     if requested_s is None:
         return max(DEFAULT_BUFFER_S, MIN_BUFFER_SAMPLES * period, 3.0 * cycle_s)
     if not math.isfinite(requested_s):
-        raise InputError(f"--buffer-s {requested_s} is not a finite number of seconds")
+        raise InputError(f"buffer_s {requested_s} is not a finite number of seconds", key="buffer_s")
     floor = 2.0 * cycle_s + period
     need = math.ceil(requested_s * rate_hz)
     if need + 2 > MAX_RING_SLOTS:    # ring_slots_for's slots
-        raise InputError(f"--buffer-s {requested_s:g} needs {need} samples at {rate_hz:g} Hz, more than the "
-                         f"{MAX_RING_SLOTS - 2} a ring holds (ring_slots is a UINT: at most {MAX_RING_SLOTS} slots)")
+        raise InputError(f"buffer_s {requested_s:g} needs {need} samples at {rate_hz:g} Hz, more than the "
+                         f"{MAX_RING_SLOTS - 2} a ring holds (ring_slots is a UINT: at most {MAX_RING_SLOTS} slots)",
+                         key="buffer_s")
     if requested_s < floor:
-        raise InputError(f"--buffer-s {requested_s:g} is below 2 PC cycles + 1 sample = {floor:g} s at "
-                         f"{rate_hz:g} Hz: the rings would run dry")
+        raise InputError(f"buffer_s {requested_s:g} is below 2 PC cycles + 1 sample = {floor:g} s at "
+                         f"{rate_hz:g} Hz: the rings would run dry", key="buffer_s")
     return float(requested_s)
 
 
