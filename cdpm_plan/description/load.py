@@ -26,10 +26,10 @@ _MISSING = object()
 _BaseLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 # Stated limits of an input file (docs/robots.md): bigger files are refused before they are parsed.
-MAX_FILE_BYTES = 16 * 2**20
+MAX_FILE_BYTES = 8 * 2**20      # parsing YAML costs about 1 s per MB on a loaded machine
 MAX_PROBLEMS = 50            # problems listed per file; the rest are counted
 MAX_CABLES = 64              # cables of one robot
-MAX_WAYPOINTS = 200_000      # waypoints of one trajectory
+MAX_WAYPOINTS = 100_000      # waypoints of one trajectory
 MAX_COORDINATE_M = 1e4       # |coordinate| of an anchor, attachment, frame corner or pose position (m)
 MAX_MAGNITUDE = 1e15         # |value| of any other number
 MIN_RATE_HZ = 1e-3           # sample rate of a trajectory (a plan's times are int64 nanoseconds in plan.mcap)
