@@ -16,7 +16,7 @@ import yaml
 
 from ..conventions import STANDARD_GRAVITY
 from ..errors import InputError, Problem, RobotFileError, TrajectoryFileError, ValidationError
-from .robot import Cable, Platform, Plc, Robot, Winch
+from .robot import Cable, Platform, Plc, Pulley, Robot, Winch
 from .trajectory import GENERATORS, Limits, TrajectorySpec, Waypoint
 
 _MISSING = object()
@@ -319,7 +319,8 @@ _CABLE_PROPS = ("linear_density", "youngs_modulus", "area", "tension_min", "tens
 _ROBOT_KEYS = {"name", "description", "gravity", "frame", "platform", "cable", "cables", "plcs"}
 _PLATFORM_KEYS = {"type", "mass", "size", "inertia", "com"}
 _WINCH_KEYS = {"drum_radius", "counts_per_rev", "gear_ratio", "plc", "axis", "max_speed", "max_acceleration"}
-_PLC_KEYS = {"name", "host", "port", "rack", "slot", "db"}
+_PLC_KEYS = {"name", "transport"}
+_LEGACY_S7_KEYS = {"host", "port", "rack", "slot", "db"}    # plcs[i] before `transport:`: an s7 transport
 
 
 def is_robot_document(doc: Any) -> bool:
@@ -363,8 +364,8 @@ def robot_from_document(doc: Any, path: str = "<robot>", sha256: str = "") -> Ro
 
     platform = _platform(c, doc.get("platform", _MISSING))
     defaults = _cable_defaults(c, doc.get("cable", {}))
-    plcs, broken_plcs = _plcs(c, doc)
-    cables = _cables(c, doc, defaults, plcs, broken_plcs)
+    plcs = _plcs(c, doc)
+    cables = _cables(c, doc, defaults, plcs)
 
     if cables is not _MISSING and _ok(fmin, fmax):
         _check_counts_range(c, cables, float(np.linalg.norm(np.subtract(fmax, fmin))))
@@ -450,46 +451,70 @@ def _cable_defaults(c: _Checker, node: Any) -> dict:
     return _cable_props(c, node, "cable", {})
 
 
-def _plcs(c: _Checker, doc: dict) -> tuple[list[Plc], set[str]]:
-    """The valid PLCs, and the names of those given with a problem (already reported)."""
-    broken: set[str] = set()
+def _plcs(c: _Checker, doc: dict) -> list[Plc]:
     items = c.items(doc, "", "plcs")
     if items is _MISSING:
-        return [], broken
+        return []
     if len(items) > MAX_CABLES:
         c.bad("plcs", f"has {len(items)} PLCs, more than the {MAX_CABLES} a robot may have")
-        return [], broken
+        return []
     out: list[Plc] = []
     names: set[str] = set()
     endpoints: set[tuple] = set()
     for i, node in enumerate(items):
         key = f"plcs[{i}]"
-        if c.mapping(node, key, _PLC_KEYS, {"name", "host"}) is _MISSING:
-            if isinstance(node, dict) and isinstance(node.get("name"), str):
-                broken.add(node["name"])
+        if c.mapping(node, key, _PLC_KEYS | _LEGACY_S7_KEYS, {"name"}) is _MISSING:
             continue
         name = c.name(node, key, "name")
-        host = c.string(node, key, "host")
-        port = c.integer(node, key, "port", low=1, high=65535, default=102)
-        rack = c.integer(node, key, "rack", low=0, high=7, default=0)
-        slot = c.integer(node, key, "slot", low=0, high=31, default=1)
-        db = c.integer(node, key, "db", low=1, high=65535, default=10)
         if name is not _MISSING:
             if name in names:
                 c.bad(f"{key}.name", f"= '{name}' is used twice")
             names.add(name)
-        if _ok(host, port):
-            if (host, port) in endpoints:
-                c.bad(key, f"uses {host}:{port} like another PLC")
-            endpoints.add((host, port))
-        if _ok(name, host, port, rack, slot, db):
-            out.append(Plc(name=name, host=host, port=port, rack=rack, slot=slot, db=db))
-        elif name is not _MISSING:
-            broken.add(name)
-    return out, broken
+        parsed = _transport(c, node, key)
+        settings = None                   # a bad transport is reported once; its winches still find the PLC
+        if parsed is not _MISSING:
+            transport, settings = parsed
+            endpoint = (settings.kind, transport.endpoint(settings))
+            if endpoint in endpoints:
+                c.bad(key, f"uses {transport.describe(settings)} like another PLC")
+            endpoints.add(endpoint)
+        if name is not _MISSING:
+            out.append(Plc(name=name, transport=settings))
+    return out
 
 
-def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc], broken_plcs: set[str]) -> list[Cable] | object:
+def _transport(c: _Checker, node: dict, key: str) -> tuple[Any, Any] | object:
+    """(transport, settings) of one ``plcs:`` entry, validated by the transport itself.
+
+    ``transport: {kind: s7, host: ..., ...}``, or the older form with the S7 keys (host, port, rack, slot, db)
+    directly in the entry, read as an s7 transport.
+    """
+    from ..registry import TRANSPORTS
+
+    legacy = sorted(k for k in node if k in _LEGACY_S7_KEYS)
+    if "transport" in node:
+        if legacy:
+            return c.bad(f"{key}.{legacy[0]}", "belongs in `transport:` (give either `transport:` or the s7 keys "
+                                               "host/port/rack/slot/db, not both)")
+        spec, tkey = node["transport"], f"{key}.transport"
+        if not isinstance(spec, dict):
+            return c.bad(tkey, f"must be a mapping, got {_kind(spec)}")
+        kind = spec.get("kind")
+        if not isinstance(kind, str) or kind not in TRANSPORTS:
+            return c.bad(f"{tkey}.kind", ("is missing" if kind is None else f"= {kind!r} is not a known transport")
+                         + f" (one of {', '.join(TRANSPORTS.names())})")
+    elif legacy:
+        spec, tkey, kind = {"kind": "s7", **{k: node[k] for k in legacy}}, key, "s7"
+    else:
+        return c.bad(f"{key}.transport", "is missing")
+    transport = TRANSPORTS.get(kind)
+    settings, problems = transport.parse(spec, tkey)
+    for k, what in problems:
+        c.bad(k, what)
+    return _MISSING if settings is None else (transport, settings)
+
+
+def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc]) -> list[Cable] | object:
     items = c.items(doc, "", "cables")
     if items is _MISSING:
         return _MISSING
@@ -502,7 +527,7 @@ def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc], broken_plcs
     ok_all = True
     for i, node in enumerate(items):
         key = f"cables[{i}]"
-        if c.mapping(node, key, {"name", "anchor", "attachment", "winch", *_CABLE_PROPS},
+        if c.mapping(node, key, {"name", "anchor", "attachment", "winch", "pulley", *_CABLE_PROPS},
                      {"name", "anchor", "attachment"}) is _MISSING:
             ok_all = False
             continue
@@ -522,22 +547,32 @@ def _cables(c: _Checker, doc: dict, defaults: dict, plcs: list[Plc], broken_plcs
             c.bad(f"{key}.tension_min", f"= {_fmt(tmin)} N is not below tension_max = {_fmt(tmax)} N")
         winch = None
         if "winch" in node:
-            winch = _winch(c, node["winch"], f"{key}.winch", plc_names, axes, broken_plcs)
-        values = [name, anchor, attach, winch, *(props.get(p, _MISSING) for p in _CABLE_PROPS)]
+            winch = _winch(c, node["winch"], f"{key}.winch", plc_names, axes)
+        pulley = _pulley(c, node["pulley"], f"{key}.pulley") if "pulley" in node else None
+        values = [name, anchor, attach, winch, pulley, *(props.get(p, _MISSING) for p in _CABLE_PROPS)]
         if not _ok(*values):
             ok_all = False
             continue
         out.append(Cable(name=name, anchor_m=anchor, attachment_m=attach,
                          linear_density_kgpm=props["linear_density"], youngs_modulus_Pa=props["youngs_modulus"],
                          area_m2=props["area"], tension_min_N=props["tension_min"],
-                         tension_max_N=props["tension_max"], winch=winch))
+                         tension_max_N=props["tension_max"], winch=winch, pulley=pulley))
     if not items:
         c.bad("cables", "is empty")
     return out if ok_all else _MISSING
 
 
-def _winch(c: _Checker, node: Any, key: str, plc_names: set[str], axes: set,
-           broken_plcs: set[str] = frozenset()) -> Winch | object:
+def _pulley(c: _Checker, node: Any, key: str) -> Pulley | object:
+    if c.mapping(node, key, {"radius", "inlet"}, {"radius", "inlet"}) is _MISSING:
+        return _MISSING
+    radius = c.number(node, key, "radius", positive=True, unit=" m")
+    inlet = c.string(node, key, "inlet", choices=("below", "above"))
+    if not _ok(radius, inlet):
+        return _MISSING
+    return Pulley(radius_m=radius, inlet=inlet)
+
+
+def _winch(c: _Checker, node: Any, key: str, plc_names: set[str], axes: set) -> Winch | object:
     if c.mapping(node, key, _WINCH_KEYS, {"drum_radius", "counts_per_rev", "gear_ratio", "plc", "axis"}) is _MISSING:
         return _MISSING
     r = c.number(node, key, "drum_radius", positive=True, unit=" m")
@@ -548,8 +583,7 @@ def _winch(c: _Checker, node: Any, key: str, plc_names: set[str], axes: set,
     vmax = c.number(node, key, "max_speed", positive=True, default=1.0, unit=" m/s")
     amax = c.number(node, key, "max_acceleration", positive=True, default=5.0, unit=" m/s^2")
     if plc is not _MISSING and plc not in plc_names:
-        if plc not in broken_plcs:        # an invalid PLC entry is reported once, where it is
-            c.bad(f"{key}.plc", f"= '{plc}' names no PLC in `plcs:`")
+        c.bad(f"{key}.plc", f"= '{plc}' names no PLC in `plcs:`")
         plc = _MISSING
     if _ok(plc, axis):
         if (plc, axis) in axes:
