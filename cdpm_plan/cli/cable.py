@@ -6,7 +6,6 @@ platform and anchor ends, sag_m the largest vertical distance of the cable below
 """
 from __future__ import annotations
 
-import csv
 import json
 import math
 from pathlib import Path
@@ -14,141 +13,40 @@ from pathlib import Path
 import click
 import numpy as np
 
-from ..cable import NO_SOLUTION, STATUS, get_model
+from ..cable import NO_SOLUTION, STATUS
+from ..cases import BEYOND_ELASTIC, ELASTIC_STRAIN_LIMIT, check_values, run_batch, solve_cases
 from ..conventions import STANDARD_GRAVITY
 from ..errors import CableModelError, InfeasiblePlanError, InputError
 from ..registry import CABLE_MODELS
-
-INPUT_COLUMNS = ("span_m", "dz_m", "rho_kgpm", "E_Pa", "A_m2", "L_m", "Tx_N")
-OUTPUT_COLUMNS = INPUT_COLUMNS + ("Tz_N", "Tplat_N", "Tanchor_N", "sag_m", "status")
-
-
-def solve_cases(model_name: str, span_m, dz_m, w_Npm, ea_N, length_m, tx_N,
-                gravity_mps2: float = STANDARD_GRAVITY) -> dict[str, np.ndarray]:
-    """Solve cables given either L (where length_m is finite) or Tx (where tx_N is finite), 1-D arrays.
-
-    Returns arrays L_m, Tx_N, Tz_N, Tplat_N, Tanchor_N, sag_m (NaN where unsolved) and status (int8 codes).
-    The model (a registered name) is taken at gravity_mps2 (m/s^2), as the planner takes it at the robot's g.
-    """
-    model = get_model(model_name).with_gravity(gravity_mps2)
-    span, dz, w, ea, length, tx = (np.asarray(v, dtype=float) for v in (span_m, dz_m, w_Npm, ea_N, length_m, tx_N))
-    n = span.size
-    out_l, out_tx, out_tz = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
-    status = np.zeros(n, dtype=np.int8)
-    by_length = np.isfinite(length)
-    if by_length.any():
-        i = np.flatnonzero(by_length)
-        t, z, s = model.tx_from_length(length[i], span[i], dz[i], w[i], ea[i])
-        out_l[i], out_tx[i], out_tz[i], status[i] = length[i], t, z, s
-    if (~by_length).any():
-        i = np.flatnonzero(~by_length)
-        state, s = model.tz_and_length_status(tx[i], span[i], dz[i], w[i], ea[i])
-        out_l[i], out_tx[i], out_tz[i], status[i] = state.length_m, tx[i], state.tz_N, s
-    ok = status == 0
-    sag = np.full(n, np.nan)
-    if ok.any():
-        sag[ok] = model.sag_m(out_tx[ok], out_tz[ok], out_l[ok], span[ok], dz[ok], w[ok], ea[ok])
-    bad = ~ok
-    for a in (out_l, out_tx, out_tz):
-        a[bad] = np.nan
-    out_l[bad & by_length] = length[bad & by_length]
-    out_tx[bad & ~by_length] = tx[bad & ~by_length]
-    return {"L_m": out_l, "Tx_N": out_tx, "Tz_N": out_tz, "Tplat_N": np.hypot(out_tx, out_tz),
-            "Tanchor_N": np.hypot(out_tx, out_tz + w * out_l), "sag_m": sag, "status": status}
-
-
-def _check_number(name: str, value: float, where: str, label: str | None = None) -> None:
-    """Raise InputError unless ``value`` is allowed for column ``name`` (shown as ``label``)."""
-    rules = {"span_m": (lambda v: v >= 0, "must be >= 0"), "rho_kgpm": (lambda v: v >= 0, "must be >= 0"),
-             "E_Pa": (lambda v: v > 0, "must be > 0"), "A_m2": (lambda v: v > 0, "must be > 0"),
-             "L_m": (lambda v: v > 0, "must be > 0"), "Tx_N": (lambda v: v > 0, "must be > 0")}
-    label = label or name
-    if math.isnan(value) or (math.isinf(value) and name != "E_Pa"):
-        raise InputError(f"{where}{label} = {value} is not a finite number", key=name)
-    rule = rules.get(name)
-    if rule and not rule[0](value):
-        raise InputError(f"{where}{label} = {value:g} {rule[1]}", key=name)
-
-
-def _read_cases(path: Path) -> tuple[list[list[str]], dict[str, np.ndarray]]:
-    """Parse CASES.csv: rows as text (for echoing) and float columns (NaN for the empty L_m or Tx_N)."""
-    try:
-        with path.open(newline="") as fh:
-            rows = list(csv.reader(fh))
-    except (OSError, UnicodeDecodeError, csv.Error) as err:
-        raise InputError(f"{path}: cannot read: {err}", path=str(path)) from err
-    if not rows:
-        raise InputError(f"{path}: empty file, expected the header {','.join(INPUT_COLUMNS)}", path=str(path))
-    header = [h.strip() for h in rows[0]]
-    if sorted(header) != sorted(INPUT_COLUMNS):
-        missing = [c for c in INPUT_COLUMNS if c not in header]
-        extra = [c for c in header if c not in INPUT_COLUMNS]
-        raise InputError(f"{path}:1: header must be {','.join(INPUT_COLUMNS)} (missing: {', '.join(missing) or '-'};"
-                         f" unknown: {', '.join(extra) or '-'})", path=str(path))
-    order = [header.index(c) for c in INPUT_COLUMNS]
-    body = [r for r in rows[1:] if any(cell.strip() for cell in r)]
-    line_of = [k + 2 for k, r in enumerate(rows[1:]) if any(cell.strip() for cell in r)]
-    cols = {c: np.empty(len(body)) for c in INPUT_COLUMNS}
-    text_rows = []
-    for k, (row, line) in enumerate(zip(body, line_of)):
-        where = f"{path}:{line}: "
-        if len(row) != len(header):
-            raise InputError(f"{where}expected {len(header)} fields, found {len(row)}", path=str(path))
-        cells = [row[j].strip() for j in order]
-        text_rows.append(cells)
-        for name, cell in zip(INPUT_COLUMNS, cells):
-            if cell == "" and name in ("L_m", "Tx_N"):
-                cols[name][k] = np.nan
-                continue
-            try:
-                value = float(cell)
-            except ValueError:
-                raise InputError(f"{where}{name} = {cell!r} is not a number", path=str(path), key=name) from None
-            _check_number(name, value, where)
-            cols[name][k] = value
-        if (cells[5] == "") == (cells[6] == ""):
-            raise InputError(f"{where}give exactly one of L_m and Tx_N (the other empty)", path=str(path))
-    return text_rows, cols
-
 
 def _fmt(v: float) -> str:
     return "" if not np.isfinite(v) else f"{v:.12g}"
 
 
-def _batch(cases: Path, output: Path, model: str, gravity: float) -> None:
-    text_rows, cols = _read_cases(cases)
-    w = cols["rho_kgpm"] * gravity
-    ea = cols["E_Pa"] * cols["A_m2"]
-    res = solve_cases(model, cols["span_m"], cols["dz_m"], w, ea, cols["L_m"], cols["Tx_N"], gravity)
-    tokens = {code: STATUS[code][0] for code in STATUS}
-    lines = [",".join(OUTPUT_COLUMNS)]
-    computed = [res[k].tolist() for k in ("L_m", "Tx_N", "Tz_N", "Tplat_N", "Tanchor_N", "sag_m")]
-    status = res["status"].tolist()
-    for k, cells in enumerate(text_rows):
-        ok = status[k] == 0
-        l_txt = cells[5] or (_fmt(computed[0][k]) if ok else "")
-        tx_txt = cells[6] or (_fmt(computed[1][k]) if ok else "")
-        rest = [_fmt(c[k]) if ok else "" for c in computed[2:]]
-        lines.append(",".join(cells[:5] + [l_txt, tx_txt] + rest + [tokens[status[k]]]))
-    try:
-        output.write_text("\n".join(lines) + "\n")
-    except OSError as err:
-        raise InputError(f"{output}: cannot write: {err}", path=str(output)) from err
-    n_bad = sum(1 for s in status if s != 0)
-    click.echo(f"{output}: {len(status)} rows, {len(status) - n_bad} solved, {n_bad} without solution")
-    if n_bad:
-        first = next(k for k, s in enumerate(status) if s != 0)
-        raise InfeasiblePlanError(f"{cases}: {n_bad} of {len(status)} cases have no solution (first: case {first + 1}:"
-                                  f" {STATUS[status[first]][1]})", path=str(cases))
+def _batch(cases: Path, output: Path | None, model: str, gravity: float) -> None:
+    res = run_batch(cases, output, model, gravity)
+    say = (lambda text: click.echo(text, err=True)) if output is None else click.echo
+    where = "stdout" if output is None else str(output)
+    beyond = f", {res.beyond_elastic} beyond the elastic limit" if res.beyond_elastic else ""
+    say(f"{where}: {res.rows} rows, {res.solved} solved{beyond}, {res.failed} failed")
+    if res.first_failure is not None:
+        k, line, token, message = res.first_failure
+        raise InfeasiblePlanError(f"{cases}: {res.failed} of {res.rows} cases failed (first: line {line}: "
+                                  f"{token}: {message})", file=str(cases), line=line)
 
 
 def _single(span: float, dz: float, rho: float, young: float, area: float, length: float | None,
             tx: float | None, model: str, gravity: float, as_json: bool) -> None:
-    for name, label, value in (("span_m", "--span", span), ("dz_m", "--dz", dz), ("rho_kgpm", "--rho", rho),
-                               ("E_Pa", "--E", young), ("A_m2", "--area", area), ("L_m", "--length", length),
-                               ("Tx_N", "--tx", tx)):
-        if value is not None:
-            _check_number(name, value, "", label)
+    given = {"span_m": span, "dz_m": dz, "rho_kgpm": rho, "E_Pa": young, "A_m2": area, "L_m": length, "Tx_N": tx}
+    flags = {"span_m": "--span", "dz_m": "--dz", "rho_kgpm": "--rho", "E_Pa": "--E", "A_m2": "--area",
+             "L_m": "--length", "Tx_N": "--tx"}
+    nan = [k for k, v in given.items() if v is not None and math.isnan(v)]
+    if nan:                                 # in a batch an empty (NaN) L_m or Tx_N means "not given"
+        raise InputError(f"{flags[nan[0]]} = nan is not a finite number")
+    problems = check_values({k: np.array([np.nan if v is None else v], dtype=float) for k, v in given.items()},
+                            flags)
+    if problems:
+        raise InputError(problems[0])
     w, ea = rho * gravity, young * area
     res = solve_cases(model, [span], [dz], [w], [ea], [np.nan if length is None else length],
                       [np.nan if tx is None else tx], gravity)
@@ -158,8 +56,8 @@ def _single(span: float, dz: float, rho: float, young: float, area: float, lengt
               (f"L = {length:g} m)" if length is not None else f"Tx = {tx:g} N)")
         raise (InfeasiblePlanError if code in NO_SOLUTION else CableModelError)(msg)
     values = {"model": model, "span_m": span, "dz_m": dz, "w_Npm": w, "EA_N": ea}
-    values.update({k: float(res[k][0]) for k in ("L_m", "Tx_N", "Tz_N", "Tplat_N", "Tanchor_N", "sag_m")})
-    values["status"] = "ok"
+    values.update({k: float(res[k][0]) for k in ("L_m", "Tx_N", "Tz_N", "Tplat_N", "Tanchor_N", "sag_m", "strain")})
+    values["status"] = "ok" if values["strain"] <= ELASTIC_STRAIN_LIMIT else BEYOND_ELASTIC
     if as_json:   # strict JSON: an inextensible cable's EA_N = inf becomes null
         click.echo(json.dumps({k: None if isinstance(v, float) and not math.isfinite(v) else v
                                for k, v in values.items()}, allow_nan=False))
@@ -182,11 +80,15 @@ def _single(span: float, dz: float, rho: float, young: float, area: float, lengt
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (single mode).")
 @click.option("--cases", type=click.Path(dir_okay=False, path_type=Path),
               help="Batch mode: CSV with columns span_m,dz_m,rho_kgpm,E_Pa,A_m2,L_m,Tx_N (one of L_m, Tx_N empty).")
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), help="Batch mode: results CSV.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, allow_dash=True, path_type=Path),
+              help="Batch mode: results CSV (default, or -: standard output).")
 def cable(span, dz, rho, young, area, length, tx, model, gravity, as_json, cases, output) -> None:
-    """Size one cable (L from Tx or Tx from L) or a batch of cases; prints L, Tx, Tz, both end tensions, sag.
+    """Size one cable (L from Tx or Tx from L) or a batch of cases; prints L, Tx, Tz, both end tensions, sag and
+    strain (status beyond_elastic_limit above a strain of 0.1: solved, but no real cable is linear-elastic there).
 
-    Exit status: 0 all solved, 2 invalid input or file, 3 a cable (or any case) without solution.
+    A batch writes every row, with a status and a message for the rows it cannot solve.
+    Exit status: 0 all solved, 2 invalid option or a file that is not a cases table, 3 a cable (or any row of a
+    batch) invalid or without solution.
     """
     if not (gravity > 0 and math.isfinite(gravity)):
         raise click.BadParameter(f"--gravity = {gravity} must be a positive number", param_hint="--gravity")
@@ -196,9 +98,7 @@ def cable(span, dz, rho, young, area, length, tx, model, gravity, as_json, cases
         given = [k for k, v in single.items() if v is not None]
         if given:
             raise click.UsageError(f"--cases does not combine with {', '.join(given)}")
-        if output is None:
-            raise click.UsageError("--cases needs -o RESULTS.csv")
-        _batch(cases, output, model, gravity)
+        _batch(cases, None if output is None or str(output) == "-" else output, model, gravity)
         return
     if output is not None:
         raise click.UsageError("-o is for batch mode (--cases)")

@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import re
+import stat
 from pathlib import Path
 from typing import Any, Callable
 
@@ -69,21 +71,28 @@ _UniqueKeyLoader.add_implicit_resolver(
     list("-+0123456789."))
 
 
-def read_bytes_checked(path: str | Path, what: str = "input file", limit: int = MAX_FILE_BYTES) -> bytes:
-    """The bytes of a regular file of at most ``limit`` bytes; a FIFO, a device, a folder or a bigger file is an
-    InputError naming the file (so that neither a FIFO nor /dev/zero can hang or exhaust a run)."""
-    import os
-    import stat
-
+def check_regular_file(path: str | Path, limit: int, what: str = "input file") -> int:
+    """The size of ``path`` if it is a regular file of at most ``limit`` bytes; else a ValidationError naming the
+    file (a FIFO, a device or a folder would hang or exhaust a run). Costs one stat, reads nothing."""
     p = Path(path)
     try:
         st = os.stat(p)
-        if not stat.S_ISREG(st.st_mode):
-            kind = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file (a FIFO, socket or device)"
-            raise ValidationError([Problem(f"{p}: cannot read: {kind}", {"file": str(p)})])
-        if st.st_size > limit:
-            raise ValidationError([Problem(f"{p}: {what} of {st.st_size} bytes, more than the {limit} bytes "
-                                           f"cdpm reads", {"file": str(p)})])
+    except OSError as err:
+        raise ValidationError([Problem(f"{p}: cannot read: {err.strerror or err}", {"file": str(p)})]) from err
+    if not stat.S_ISREG(st.st_mode):
+        kind = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file (a FIFO, socket or device)"
+        raise ValidationError([Problem(f"{p}: cannot read: {kind}", {"file": str(p)})])
+    if st.st_size > limit:
+        raise ValidationError([Problem(f"{p}: {what} of {st.st_size} bytes, more than the {limit} bytes cdpm "
+                                       f"reads", {"file": str(p)})])
+    return st.st_size
+
+
+def read_bytes_checked(path: str | Path, what: str = "input file", limit: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes (check_regular_file), else a ValidationError."""
+    p = Path(path)
+    check_regular_file(p, limit, what)
+    try:
         with open(p, "rb") as fh:
             raw = fh.read(limit + 1)
     except OSError as err:

@@ -101,34 +101,84 @@ def test_batch_all_ok_vectorized(tmp_path):
     r = run(["cable", "--cases", str(cases), "-o", str(out), "--model", "exact"])
     assert r.exit_code == 0, r.output
     rows = _read(out)
-    assert len(rows) == n and all(row["status"] == "ok" for row in rows)
-    got = np.array([[float(row[k]) for k in ("Tx_N", "Tz_N", "L_m")] for row in rows])
+    assert len(rows) == n and all(row["status"] in ("ok", "beyond_elastic_limit") for row in rows)
+    got = np.array([[float(row[k]) for k in ("Tx_N", "Tz_N", "L_m", "Tplat_N", "Tanchor_N", "strain")]
+                    for row in rows])
     s, z = catenary.end_position(got[:, 0], got[:, 1], got[:, 2], 0.09 * 9.81, 3.5e9 * 4e-6)
     np.testing.assert_allclose(s, span, atol=1e-9)
     np.testing.assert_allclose(z, dz, atol=1e-9)
+    # strain: the larger end tension over EA; rows beyond 10 % are solved but marked
+    np.testing.assert_allclose(got[:, 5], np.maximum(got[:, 3], got[:, 4]) / (3.5e9 * 4e-6), rtol=1e-9)
+    marked = np.array([row["status"] == "beyond_elastic_limit" for row in rows])
+    assert marked.any() and not marked.all()
+    np.testing.assert_array_equal(marked, got[:, 5] > 0.1)
+
+
+@pytest.mark.parametrize("rows, line, text", [
+    (["3,-2,0.067,2e9,2e-6,3.6,200"], 2, "give exactly one of L_m and Tx_N"),
+    (["3,-2,0.067,2e9,2e-6,,"], 2, "give exactly one of L_m and Tx_N"),
+    (["3,-2,abc,2e9,2e-6,,200"], 2, "rho_kgpm = 'abc' is not a number"),
+    (["3,-2,0.067,2e9,2e-6,,200", "3,-2,0.067,-2e9,2e-6,,200"], 3, "E_Pa = -2e+09 must be > 0"),
+    (["nan,-2,0.067,2e9,2e-6,,200"], 2, "span_m = nan is not a finite number"),
+    (["3,-2,0.067,2e9,2e-6,,200", "", "3,-2,0.067,2e9,2e-6,,0"], 4, "Tx_N = 0 must be > 0"),
+])
+def test_batch_bad_rows_are_written_with_their_message(tmp_path, rows, line, text):
+    """A bad row does not stop the batch: every row is written, the bad ones with status invalid_input and a
+    message; the exit status is 3 and the one error line names the file and the first bad row's line."""
+    cases, out = tmp_path / "cases.csv", tmp_path / "out.csv"
+    _write(cases, rows)
+    r = run(["cable", "--cases", str(cases), "-o", str(out)])
+    assert r.exit_code == 3, r.output
+    err = [ln for ln in r.output.splitlines() if ln.startswith("error: ")]
+    assert len(err) == 1 and f"{cases}:" in err[0] and f"line {line}: invalid_input: {text}" in err[0], r.output
+    got = _read(out)
+    assert len(got) == len([r for r in rows if r])
+    bad = [g for g in got if g["status"] == "invalid_input"]
+    assert len(bad) == 1 and bad[0]["message"].startswith(text) and bad[0]["Tz_N"] == ""
+    assert all(g["status"] == "ok" and g["message"] == "" for g in got if g is not bad[0])
 
 
 @pytest.mark.parametrize("rows, header, text", [
-    (["3,-2,0.067,2e9,2e-6,3.6,200"], None, ":2: give exactly one of L_m and Tx_N"),
-    (["3,-2,0.067,2e9,2e-6,,"], None, ":2: give exactly one of L_m and Tx_N"),
-    (["3,-2,abc,2e9,2e-6,,200"], None, ":2: rho_kgpm = 'abc' is not a number"),
-    (["3,-2,0.067,2e9,2e-6,,200", "3,-2,0.067,-2e9,2e-6,,200"], None, ":3: E_Pa = -2e+09 must be > 0"),
+    (["3,-2,0.067,2e9,2e-6,,200"], "span_m,dz_m,rho,E_Pa,A_m2,L_m,Tx_N", ":1: header must be"),
     (["3,-2,0.067,2e9,2e-6,,200"], "span_m,dz_m,rho,E_Pa,A_m2,L_m,Tx_N", "missing: rho_kgpm"),
-    (["3,-2,0.067,2e9,,200"], None, "expected 7 fields, found 6"),
-    (["nan,-2,0.067,2e9,2e-6,,200"], None, "span_m = nan is not a finite number"),
+    (["3,-2,0.067,2e9,,200"], None, ":2: expected 7 fields, found 6"),
 ])
-def test_batch_malformed_exit_2(tmp_path, rows, header, text):
+def test_batch_not_a_table_exit_2(tmp_path, rows, header, text):
     cases, out = tmp_path / "cases.csv", tmp_path / "out.csv"
     _write(cases, rows, header or "span_m,dz_m,rho_kgpm,E_Pa,A_m2,L_m,Tx_N")
     r = run(["cable", "--cases", str(cases), "-o", str(out)])
     assert r.exit_code == 2, r.output
     assert text in r.output
-    assert not out.exists()
+    assert not out.exists() and list(tmp_path.iterdir()) == [cases]
+
+
+def test_batch_to_stdout(tmp_path):
+    """No -o (or -o -): the results CSV on standard output, the summary on standard error."""
+    cases = tmp_path / "cases.csv"
+    _write(cases, ["3,-2,0.067,2e9,2e-6,,200", "3,-2,0.067,2e9,2e-6,3.6,"])
+    for extra in ([], ["-o", "-"]):
+        r = CliRunner().invoke(cli, ["cable", "--cases", str(cases), *extra])
+        assert r.exit_code == 0, r.output
+        rows = list(csv.DictReader(r.stdout.splitlines()))
+        assert [row["status"] for row in rows] == ["ok", "ok"] and rows[1]["L_m"] == "3.6"
+        assert "stdout: 2 rows, 2 solved" in r.stderr
+
+
+def test_strain_beyond_the_elastic_limit_is_marked():
+    """--length 5 on a 10.77 m chord: solved (Tx from Hooke's law at 115 % strain) but marked."""
+    r = run(["cable", "--span", "10", "--dz", "-4", "--rho", "0.067", "--E", "2e9", "--area", "2e-6",
+             "--length", "5", "--json"])
+    assert r.exit_code == 0, r.output
+    out = json.loads(r.output)
+    assert out["status"] == "beyond_elastic_limit"
+    assert out["strain"] == pytest.approx(max(out["Tplat_N"], out["Tanchor_N"]) / (2e9 * 2e-6), rel=1e-12)
+    assert out["strain"] > 1.0
+    ok = json.loads(run(BASE + ["--tx", "200", "--json"]).output)
+    assert ok["status"] == "ok" and 0 < ok["strain"] < 0.1
 
 
 def test_batch_usage_errors(tmp_path):
     cases = tmp_path / "cases.csv"
     _write(cases, ["3,-2,0.067,2e9,2e-6,,200"])
-    assert run(["cable", "--cases", str(cases)]).exit_code == 2
     assert run(["cable", "--cases", str(cases), "-o", str(tmp_path / "o.csv"), "--tx", "3"]).exit_code == 2
     assert run(["cable", "--cases", str(tmp_path / "missing.csv"), "-o", str(tmp_path / "o.csv")]).exit_code == 2

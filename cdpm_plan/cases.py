@@ -1,0 +1,305 @@
+"""Batches of single cables (``cdpm cable --cases``): read a cases CSV, check its columns, solve every row, write
+every row back with its status.
+
+Columnar throughout: pyarrow's CSV reader and writer, the checks vectorized over each column, one vectorized solve
+per mode (given L or given Tx). A row that cannot be solved (bad values, no solution) is still written, with its
+``status`` and a ``message``; only a file that cannot be read as a table at all is an InputError.
+
+Conventions (docs/conventions.md): span = horizontal distance anchor-attachment (m, >= 0), dz = z_attachment -
+z_anchor (m), forces on the platform (Tx >= 0 toward the anchor, Tz up), Tplat/Tanchor the tension magnitudes at the
+platform and anchor ends, sag_m the largest vertical distance of the cable below its chord, strain the largest
+strain T/EA along the cable (at the end with the larger tension).
+"""
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .cable import STATUS, get_model
+from .conventions import STANDARD_GRAVITY
+from .errors import InputError
+
+INPUT_COLUMNS = ("span_m", "dz_m", "rho_kgpm", "E_Pa", "A_m2", "L_m", "Tx_N")
+RESULT_COLUMNS = ("Tz_N", "Tplat_N", "Tanchor_N", "sag_m", "strain")
+OUTPUT_COLUMNS = INPUT_COLUMNS + RESULT_COLUMNS + ("status", "message")
+# Rows are solved and marked, not refused, beyond this strain: no real cable material stays linear-elastic
+# there (steel yields below 1 %, aramid and UHMWPE fibres break at 2 to 4 %); docs/cable-models.md.
+ELASTIC_STRAIN_LIMIT = 0.10
+INVALID = "invalid_input"
+BEYOND_ELASTIC = "beyond_elastic_limit"
+MAX_CASES_BYTES = 2 * 2**30           # a cases file of more bytes is refused before it is read
+
+# column -> (allowed, what the message says); E_Pa may be inf (an inextensible cable), the others must be finite
+_RULES = {"span_m": (lambda v: v >= 0, "must be >= 0"), "rho_kgpm": (lambda v: v >= 0, "must be >= 0"),
+          "E_Pa": (lambda v: v > 0, "must be > 0"), "A_m2": (lambda v: v > 0, "must be > 0"),
+          "L_m": (lambda v: v > 0, "must be > 0"), "Tx_N": (lambda v: v > 0, "must be > 0")}
+
+
+def solve_cases(model_name: str, span_m, dz_m, w_Npm, ea_N, length_m, tx_N,
+                gravity_mps2: float = STANDARD_GRAVITY) -> dict[str, np.ndarray]:
+    """Solve cables given either L (where length_m is finite) or Tx (where tx_N is finite), 1-D arrays.
+
+    Returns arrays L_m, Tx_N, Tz_N, Tplat_N, Tanchor_N, sag_m, strain (NaN where unsolved) and status (int8 codes).
+    The model (a registered name) is taken at gravity_mps2 (m/s^2), as the planner takes it at the robot's g.
+    """
+    model = get_model(model_name).with_gravity(gravity_mps2)
+    span, dz, w, ea, length, tx = (np.asarray(v, dtype=float) for v in (span_m, dz_m, w_Npm, ea_N, length_m, tx_N))
+    n = span.size
+    out_l, out_tx, out_tz = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
+    status = np.zeros(n, dtype=np.int8)
+    by_length = np.isfinite(length)
+    if by_length.any():
+        i = np.flatnonzero(by_length)
+        t, z, s = model.tx_from_length(length[i], span[i], dz[i], w[i], ea[i])
+        out_l[i], out_tx[i], out_tz[i], status[i] = length[i], t, z, s
+    if (~by_length).any():
+        i = np.flatnonzero(~by_length)
+        state, s = model.tz_and_length_status(tx[i], span[i], dz[i], w[i], ea[i])
+        out_l[i], out_tx[i], out_tz[i], status[i] = state.length_m, tx[i], state.tz_N, s
+    ok = status == 0
+    sag = np.full(n, np.nan)
+    if ok.any():
+        sag[ok] = model.sag_m(out_tx[ok], out_tz[ok], out_l[ok], span[ok], dz[ok], w[ok], ea[ok])
+    bad = ~ok
+    for a in (out_l, out_tx, out_tz):
+        a[bad] = np.nan
+    out_l[bad & by_length] = length[bad & by_length]
+    out_tx[bad & ~by_length] = tx[bad & ~by_length]
+    t_plat, t_anchor = np.hypot(out_tx, out_tz), np.hypot(out_tx, out_tz + w * out_l)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        strain = np.where(np.isinf(ea), 0.0, np.maximum(t_plat, t_anchor) / ea)
+    return {"L_m": out_l, "Tx_N": out_tx, "Tz_N": out_tz, "Tplat_N": t_plat, "Tanchor_N": t_anchor, "sag_m": sag,
+            "strain": strain, "status": status}
+
+
+def check_values(cols: dict[str, np.ndarray], labels: dict[str, str] | None = None) -> dict[int, str]:
+    """Vectorized checks of the input columns (NaN in L_m or Tx_N means "not given"): {row: message} for the
+    invalid rows, naming the first column at fault as ``labels`` spells it (the rules are evaluated on whole
+    columns; only the rows that fail one are visited)."""
+    labels = labels or {}
+    n = len(cols["span_m"])
+    rules: list[tuple[np.ndarray, object]] = []          # (bad mask, message of row k), in the order reported
+    for name in INPUT_COLUMNS:
+        v = cols[name]
+        label = labels.get(name, name)
+        optional = name in ("L_m", "Tx_N")
+        given = ~np.isnan(v) if optional else np.ones(n, bool)
+        bad_number = np.zeros(n, bool) if optional else np.isnan(v)
+        if name != "E_Pa":
+            bad_number |= np.isinf(v)
+        rules.append((given & bad_number, lambda k, v=v, label=label: f"{label} = {v[k]} is not a finite number"))
+        allowed, what = _RULES.get(name, (None, ""))
+        if allowed is not None:
+            with np.errstate(invalid="ignore"):
+                ok = allowed(v)
+            rules.append((given & ~ok & ~bad_number,
+                          lambda k, v=v, label=label, what=what: f"{label} = {v[k]:g} {what}"))
+    l_name, t_name = labels.get("L_m", "L_m"), labels.get("Tx_N", "Tx_N")
+    rules.append((np.isnan(cols["L_m"]) == np.isnan(cols["Tx_N"]),
+                  lambda k: f"give exactly one of {l_name} and {t_name} (the other empty)"))
+    any_bad = np.logical_or.reduce([m for m, _ in rules])
+    out: dict[int, str] = {}
+    for k in np.flatnonzero(any_bad).tolist():
+        out[k] = next(text(k) for m, text in rules if m[k])
+    return out
+
+
+@dataclass
+class BatchResult:
+    """What a batch did: rows, solved rows, rows marked beyond the elastic limit, and the first failed row
+    (index, line in the cases file, status token, message) if any."""
+
+    rows: int
+    solved: int
+    beyond_elastic: int
+    failed: int
+    first_failure: tuple[int, int, str, str] | None
+
+
+def _pa():
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+
+    return pa, pacsv
+
+
+def _data_line_numbers(raw_path: Path, n_rows: int) -> np.ndarray:
+    """1-based line of each data row (blank lines are skipped by the reader); only called to name a failure."""
+    with open(raw_path, "rb") as fh:
+        lines = fh.read().split(b"\n")
+    filled = np.flatnonzero([bool(ln.strip()) for ln in lines]) + 1
+    out = filled[1:n_rows + 1]          # the first filled line is the header
+    return out if out.size == n_rows else np.arange(2, n_rows + 2)
+
+
+def read_cases(path: Path) -> tuple[dict[str, np.ndarray], dict[int, str]]:
+    """Read a cases CSV into float columns (NaN where L_m or Tx_N is empty) and {row: message} for the rows with
+    a cell that is not a number. InputError (file and line) for a file that is not such a table."""
+    from .description.load import check_regular_file
+
+    pa, pacsv = _pa()
+    check_regular_file(path, MAX_CASES_BYTES, "cases file")
+    where = {"file": str(path)}
+    parse = pacsv.ParseOptions(newlines_in_values=False)
+    try:
+        header = pacsv.open_csv(path, read_options=pacsv.ReadOptions(block_size=1 << 16)).schema.names
+    except pa.ArrowInvalid as err:
+        text = str(err)
+        if "Empty CSV file" in text:
+            raise InputError(f"{path}: empty file, expected the header {','.join(INPUT_COLUMNS)}", **where) from err
+        raise _table_error(path, text) from err
+    except (OSError, UnicodeDecodeError) as err:
+        raise InputError(f"{path}: cannot read: {err}", **where) from err
+    names = [h.strip() for h in header]
+    if sorted(names) != sorted(INPUT_COLUMNS):
+        missing = [c for c in INPUT_COLUMNS if c not in names]
+        extra = [c for c in names if c not in INPUT_COLUMNS]
+        raise InputError(f"{path}:1: header must be {','.join(INPUT_COLUMNS)} (missing: {', '.join(missing) or '-'};"
+                         f" unknown: {', '.join(extra) or '-'})", **where, line=1)
+    read = pacsv.ReadOptions(block_size=1 << 24, column_names=names, skip_rows=1)
+    fast = pacsv.ConvertOptions(column_types={c: pa.float64() for c in names}, strings_can_be_null=True)
+    try:
+        table = pacsv.read_csv(path, read_options=read, parse_options=parse, convert_options=fast)
+        return {c: _floats(table.column(c)) for c in INPUT_COLUMNS}, {}
+    except pa.ArrowInvalid as err:
+        if "CSV conversion error" not in str(err):
+            raise _table_error(path, str(err)) from err
+    # some cell is not a number: read text, convert cell by cell only where the vectorized cast fails
+    slow = pacsv.ConvertOptions(column_types={c: pa.string() for c in names}, strings_can_be_null=False)
+    try:
+        table = pacsv.read_csv(path, read_options=read, parse_options=parse, convert_options=slow)
+    except pa.ArrowInvalid as err:
+        raise _table_error(path, str(err)) from err
+    msg: dict[int, str] = {}
+    cols = {}
+    for c in INPUT_COLUMNS:
+        text = np.asarray(table.column(c).to_pylist(), dtype=object)
+        values = np.full(text.size, np.nan)
+        for k, cell in enumerate(text):
+            cell = cell.strip()
+            if cell == "":
+                if c not in ("L_m", "Tx_N"):
+                    msg.setdefault(k, f"{c} is empty")
+                continue
+            try:
+                values[k] = float(cell)
+            except ValueError:
+                msg.setdefault(k, f"{c} = {cell!r} is not a number")
+        cols[c] = values
+    return cols, msg
+
+
+def _floats(col) -> np.ndarray:
+    return col.to_numpy(zero_copy_only=False).astype(float, copy=False)
+
+
+def _arrow_message(text: str) -> str:
+    return text.splitlines()[0].removeprefix("CSV parse error: ") if text else "unreadable"
+
+
+def _table_error(path: Path, text: str) -> InputError:
+    import re
+
+    m = re.search(r"Expected (\d+) columns, got (\d+)", text)
+    if m:
+        line = _first_line_with_fields(path, int(m.group(2)))
+        at = f":{line}" if line else ""
+        return InputError(f"{path}{at}: expected {m.group(1)} fields, found {m.group(2)}", file=str(path),
+                          **({"line": line} if line else {}))
+    if "invalid UTF8" in text or "UTF-8" in text or "UTF8" in text:
+        return InputError(f"{path}: cannot read: not UTF-8 text", file=str(path))
+    return InputError(f"{path}: cannot read as CSV: {_arrow_message(text)}", file=str(path))
+
+
+def _first_line_with_fields(path: Path, n_fields: int) -> int | None:
+    """The first line of ``path`` with ``n_fields`` comma-separated fields (to name a malformed row)."""
+    with open(path, "rb") as fh:
+        for k, line in enumerate(fh, start=1):
+            if line.strip() and line.count(b",") + 1 == n_fields:
+                return k
+    return None
+
+
+def run_batch(cases: Path, output: Path | None, model: str = "exact",
+              gravity_mps2: float = STANDARD_GRAVITY) -> BatchResult:
+    """Solve every row of ``cases`` and write every row to ``output`` (atomically; None: standard output) with
+    the columns OUTPUT_COLUMNS. Returns the counts; never raises for a row, only for a file that is not a table."""
+    pa, _ = _pa()
+    cols, msg = read_cases(cases)
+    n = len(cols["span_m"])
+    for k, text in check_values(cols).items():
+        msg.setdefault(k, text)
+    tokens = [STATUS.get(c, ("failed", ""))[0] for c in range(max(STATUS) + 1)] + [INVALID, BEYOND_ELASTIC]
+    texts = [STATUS.get(c, ("", "no solution"))[1] for c in range(max(STATUS) + 1)]
+    invalid_code, beyond_code = len(tokens) - 2, len(tokens) - 1
+    code = np.full(n, invalid_code, dtype=np.int8)
+    valid = np.ones(n, bool)
+    valid[list(msg)] = False
+    res = {k: np.full(n, np.nan) for k in ("L_m", "Tx_N") + RESULT_COLUMNS}
+    if valid.any():
+        i = np.flatnonzero(valid)
+        w = cols["rho_kgpm"][i] * gravity_mps2
+        ea = cols["E_Pa"][i] * cols["A_m2"][i]
+        got = solve_cases(model, cols["span_m"][i], cols["dz_m"][i], w, ea, cols["L_m"][i], cols["Tx_N"][i],
+                          gravity_mps2)
+        solved = got["status"] == 0
+        for k in res:
+            res[k][i] = np.where(solved, got[k], np.nan)
+        code[i] = np.where(solved & (got["strain"] > ELASTIC_STRAIN_LIMIT), beyond_code, got["status"])
+        for j in np.flatnonzero(~solved).tolist():
+            msg[int(i[j])] = texts[got["status"][j]]
+        for j in np.flatnonzero(code[i] == beyond_code).tolist():
+            msg[int(i[j])] = (f"strain {got['strain'][j]:.3g} beyond the linear-elastic model's limit of "
+                              f"{ELASTIC_STRAIN_LIMIT:g}")
+    columns = {c: cols[c] for c in INPUT_COLUMNS[:5]}
+    columns["L_m"] = np.where(np.isnan(cols["L_m"]), res["L_m"], cols["L_m"])
+    columns["Tx_N"] = np.where(np.isnan(cols["Tx_N"]), res["Tx_N"], cols["Tx_N"])
+    columns.update({k: res[k] for k in RESULT_COLUMNS})
+    # empty cells for what is not known; inf stays for an inextensible E_Pa; never a negative zero
+    arrays = [pa.array(v + 0.0, mask=np.isnan(v) if k == "E_Pa" else ~np.isfinite(v)) for k, v in columns.items()]
+    arrays.append(pa.DictionaryArray.from_arrays(pa.array(code), pa.array(tokens)).cast(pa.string()))
+    message = np.full(n, None, dtype=object)
+    if msg:
+        rows = np.fromiter(msg.keys(), dtype=np.int64, count=len(msg))
+        message[rows] = list(msg.values())
+    arrays.append(pa.array(message, type=pa.string()))
+    _write_table(pa.Table.from_arrays(arrays, names=list(OUTPUT_COLUMNS)), output)
+    counts = np.bincount(code, minlength=len(tokens))
+    failed = n - int(counts[0]) - int(counts[beyond_code])
+    first = None
+    if failed:
+        k = int(np.flatnonzero((code != 0) & (code != beyond_code))[0])
+        first = (k, int(_data_line_numbers(cases, n)[k]), tokens[code[k]], msg[k])
+    return BatchResult(rows=n, solved=n - failed, beyond_elastic=int(counts[beyond_code]), failed=failed,
+                       first_failure=first)
+
+
+def _write_table(table, output: Path | None) -> None:
+    """CSV of ``table`` to ``output`` (written to a temporary file beside it, then renamed) or to stdout."""
+    pa, pacsv = _pa()
+    opts = pacsv.WriteOptions(include_header=True, quoting_style="needed", batch_size=1 << 16)
+    if output is None:
+        sink = pa.BufferOutputStream()
+        pacsv.write_csv(table, sink, write_options=opts)
+        sys.stdout.buffer.write(sink.getvalue().to_pybytes())
+        sys.stdout.buffer.flush()
+        return
+    output = Path(output)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{output.name}.tmp-", dir=output.parent or ".")
+    except OSError as err:
+        raise InputError(f"{output}: cannot write: {err.strerror or err}", file=str(output)) from err
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            pacsv.write_csv(table, fh, write_options=opts)
+        os.replace(tmp, output)
+    except OSError as err:
+        raise InputError(f"{output}: cannot write: {err.strerror or err}", file=str(output)) from err
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
