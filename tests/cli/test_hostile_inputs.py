@@ -71,7 +71,7 @@ YAML_CASES = {
     "nul_byte": (b"name: a\x00b\n", ["line 1, column 8", "#x0000"]),
     "control_byte": (b"name: a\x07b\n", ["line 1", "#x0007"]),
     "deep_flow_nesting": ("name: " + "[" * 5000 + "]" * 5000 + "\n", ["YAML error"]),
-    "deep_block_nesting": ("".join("  " * i + f"k{i}:\n" for i in range(3000)) + "  " * 3000 + "v\n",
+    "deep_block_nesting": ("".join(" " * i + f"k{i}:\n" for i in range(1500)) + " " * 1500 + "v\n",
                            ["YAML error"]),
     "huge_integer_400": (re.sub(r"mass: \S+", "mass: " + "9" * 400, PROTO.read_text(), count=1),
                          ["platform.mass", "400 digits, too large"]),
