@@ -26,26 +26,14 @@ VERIFY_START_OFFSET = np.array([0.005, -0.005, 0.005, 0.002, -0.002, 0.002])
 
 def _check_options(robot: Robot, spec: TrajectorySpec, o: PlanOptions) -> None:
     CABLE_MODELS.get(o.cable_model)           # InputError naming the choices (key cable_model)
-<<<<<<< HEAD
-    if o.objective not in OBJECTIVES:
-        raise InputError(f"objective {o.objective!r} is not one of {', '.join(OBJECTIVES)}", key="objective")
-=======
->>>>>>> main
     if o.rate_hz is not None and not (np.isfinite(o.rate_hz) and o.rate_hz > 0):
         raise InputError(f"rate_hz {o.rate_hz:g} Hz must be positive and finite", key="rate_hz")
     if o.rate_hz is not None and o.rate_hz < MIN_RATE_HZ:
         raise InputError(f"rate_hz {o.rate_hz:g} Hz is below the {MIN_RATE_HZ:g} Hz a plan may have", key="rate_hz")
     if o.verify_every is not None and o.verify_every < 1:
-<<<<<<< HEAD
         raise InputError(f"verify_every {o.verify_every} must be at least 1", key="verify_every")
-    if not o.smooth_tau_s > 0:
-        raise InputError(f"smooth_tau_s {o.smooth_tau_s:g} s must be positive (inf for the paper's Eq. 55)",
-                         key="smooth_tau_s")
-    check_poses_in_frame(robot, spec)
-=======
-        raise InputError(f"--verify-every {o.verify_every} must be at least 1")
     o.tension_objective()                  # the objective's name and smooth_tau_s, checked where they are defined
->>>>>>> main
+    check_poses_in_frame(robot, spec)
     if robot.platform.type == "point":
         poses = spec.poses()
         bad = np.flatnonzero(np.any(poses[:, 3:] != 0.0, axis=1))
