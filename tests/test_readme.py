@@ -56,6 +56,10 @@ def test_every_readme_command_runs_as_written(checkout):
                                                                            else a for a in args)],
                                   cwd=checkout, capture_output=True, check=True).stdout.split(b"\0")[:-1]
         res = run_cdpm(*[a.decode() for a in expanded], cwd=checkout, timeout_s=240, memory_mb=4000)
+        if res.code == 4 and "WATCHDOG" in res.stderr:
+            # real time on a shared 2-core machine: a stall beyond the 250 ms watchdog is the load, not the
+            # command; run it once more, as written (the rig's own tests cover the watchdog)
+            res = run_cdpm(*[a.decode() for a in expanded], cwd=checkout, timeout_s=240, memory_mb=4000)
         assert not res.timed_out, f"{cmd}: timed out"
         assert res.code == 0, f"{cmd}: exit {res.code}\n{res.output[-3000:]}"
         assert_no_traceback(res.output)

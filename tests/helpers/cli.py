@@ -57,9 +57,9 @@ def error_where(*args) -> tuple[object, dict]:
     caught: list[CdpmError] = []
     original = cli_main.fail
 
-    def spy(err):
+    def spy(err, *args, **kwargs):
         caught.append(err)
-        original(err)
+        original(err, *args, **kwargs)
 
     cli_main.fail = spy
     try:
