@@ -27,6 +27,8 @@ from .errors import InputError
 INPUT_COLUMNS = ("span_m", "dz_m", "rho_kgpm", "E_Pa", "A_m2", "L_m", "Tx_N")
 RESULT_COLUMNS = ("Tz_N", "Tplat_N", "Tanchor_N", "sag_m", "strain")
 OUTPUT_COLUMNS = INPUT_COLUMNS + RESULT_COLUMNS + ("status", "message")
+PULLEY_COLUMNS = ("R_m", "inlet")                  # optional batch columns: a swivel pulley at the anchor
+PULLEY_OUTPUTS = ("wrap_rad", "ex_m", "ez_m")      # its wrap and exit point (the anchor at the origin)
 # Rows are solved and marked, not refused, beyond this strain: no real cable material stays linear-elastic
 # there (steel yields below 1 %, aramid and UHMWPE fibres break at 2 to 4 %); docs/cable-models.md.
 ELASTIC_STRAIN_LIMIT = 0.10
@@ -41,12 +43,22 @@ _RULES = {"span_m": (lambda v: v >= 0, "must be >= 0"), "rho_kgpm": (lambda v: v
 
 
 def solve_cases(model_name: str, span_m, dz_m, w_Npm, ea_N, length_m, tx_N,
-                gravity_mps2: float = STANDARD_GRAVITY) -> dict[str, np.ndarray]:
+                gravity_mps2: float = STANDARD_GRAVITY, radius_m=None, sign=None) -> dict[str, np.ndarray]:
     """Solve cables given either L (where length_m is finite) or Tx (where tx_N is finite), 1-D arrays.
 
     Returns arrays L_m, Tx_N, Tz_N, Tplat_N, Tanchor_N, sag_m, strain (NaN where unsolved) and status (int8 codes).
     The model (a registered name) is taken at gravity_mps2 (m/s^2), as the planner takes it at the robot's g.
+    radius_m, sign (1-D, optional): a swivel pulley at the anchor (radius 0: none; sign +1 inlet below, -1 above);
+    then also wrap_rad, ex_m, ez_m (the exit point, anchor at the origin), L counts from the anchor and Tanchor is
+    the tension at the exit point.
     """
+    if radius_m is not None and np.any(np.asarray(radius_m, float) > 0):
+        from .cli._cable_pulley import solve_pulley_cases
+
+        out = solve_pulley_cases(model_name, span_m, dz_m, w_Npm, ea_N, length_m, tx_N, gravity_mps2, radius_m,
+                                 sign)
+        out["strain"] = _strain(out["Tplat_N"], out["Tanchor_N"], np.asarray(ea_N, dtype=float))
+        return out
     model = get_model(model_name).with_gravity(gravity_mps2)
     span, dz, w, ea, length, tx = (np.asarray(v, dtype=float) for v in (span_m, dz_m, w_Npm, ea_N, length_m, tx_N))
     n = span.size
@@ -71,10 +83,14 @@ def solve_cases(model_name: str, span_m, dz_m, w_Npm, ea_N, length_m, tx_N,
     out_l[bad & by_length] = length[bad & by_length]
     out_tx[bad & ~by_length] = tx[bad & ~by_length]
     t_plat, t_anchor = np.hypot(out_tx, out_tz), np.hypot(out_tx, out_tz + w * out_l)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        strain = np.where(np.isinf(ea), 0.0, np.maximum(t_plat, t_anchor) / ea)
     return {"L_m": out_l, "Tx_N": out_tx, "Tz_N": out_tz, "Tplat_N": t_plat, "Tanchor_N": t_anchor, "sag_m": sag,
-            "strain": strain, "status": status}
+            "strain": _strain(t_plat, t_anchor, ea), "status": status}
+
+
+def _strain(t_plat: np.ndarray, t_anchor: np.ndarray, ea: np.ndarray) -> np.ndarray:
+    """The largest strain along a cable: its larger end tension over EA (0 for an inextensible cable)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(np.isinf(ea), 0.0, np.maximum(t_plat, t_anchor) / ea)
 
 
 def check_values(cols: dict[str, np.ndarray], labels: dict[str, str] | None = None) -> dict[int, str]:
@@ -156,16 +172,23 @@ def read_cases(path: Path) -> tuple[dict[str, np.ndarray], dict[int, str]]:
     except (OSError, UnicodeDecodeError) as err:
         raise InputError(f"{path}: cannot read: {err}", **where) from err
     names = [h.strip() for h in header]
-    if sorted(names) != sorted(INPUT_COLUMNS):
-        missing = [c for c in INPUT_COLUMNS if c not in names]
-        extra = [c for c in names if c not in INPUT_COLUMNS]
-        raise InputError(f"{path}:1: header must be {','.join(INPUT_COLUMNS)} (missing: {', '.join(missing) or '-'};"
+    pulleys = [c for c in PULLEY_COLUMNS if c in names]
+    if sorted(names) != sorted(INPUT_COLUMNS + tuple(pulleys)) or len(pulleys) == 1:
+        missing = [c for c in INPUT_COLUMNS + (PULLEY_COLUMNS if pulleys else ()) if c not in names]
+        extra = [c for c in names if c not in INPUT_COLUMNS + PULLEY_COLUMNS]
+        raise InputError(f"{path}:1: header must be {','.join(INPUT_COLUMNS)} (and optionally "
+                         f"{','.join(PULLEY_COLUMNS)}) (missing: {', '.join(missing) or '-'};"
                          f" unknown: {', '.join(extra) or '-'})", **where, line=1)
     read = pacsv.ReadOptions(block_size=1 << 24, column_names=names, skip_rows=1)
-    fast = pacsv.ConvertOptions(column_types={c: pa.float64() for c in names}, strings_can_be_null=True)
+    types = {c: pa.string() if c == "inlet" else pa.float64() for c in names}
+    fast = pacsv.ConvertOptions(column_types=types, strings_can_be_null=True)
     try:
         table = pacsv.read_csv(path, read_options=read, parse_options=parse, convert_options=fast)
-        return {c: _floats(table.column(c)) for c in INPUT_COLUMNS}, {}
+        cols = {c: _floats(table.column(c)) for c in INPUT_COLUMNS + (("R_m",) if pulleys else ())}
+        msg: dict[int, str] = {}
+        if pulleys:
+            cols["inlet"] = np.asarray(table.column("inlet").fill_null("").to_pylist(), dtype=object)
+        return cols, msg
     except pa.ArrowInvalid as err:
         if "CSV conversion error" not in str(err):
             raise _table_error(path, str(err)) from err
@@ -177,13 +200,15 @@ def read_cases(path: Path) -> tuple[dict[str, np.ndarray], dict[int, str]]:
         raise _table_error(path, str(err)) from err
     msg: dict[int, str] = {}
     cols = {}
-    for c in INPUT_COLUMNS:
+    if "inlet" in names:
+        cols["inlet"] = np.asarray([x.strip() for x in table.column("inlet").to_pylist()], dtype=object)
+    for c in INPUT_COLUMNS + (("R_m",) if "R_m" in names else ()):
         text = np.asarray(table.column(c).to_pylist(), dtype=object)
         values = np.full(text.size, np.nan)
         for k, cell in enumerate(text):
             cell = cell.strip()
             if cell == "":
-                if c not in ("L_m", "Tx_N"):
+                if c not in ("L_m", "Tx_N", "R_m"):
                     msg.setdefault(k, f"{c} is empty")
                 continue
             try:
@@ -234,22 +259,31 @@ def run_batch(cases: Path, output: Path | None, model: str = "exact",
     n = len(cols["span_m"])
     for k, text in check_values(cols).items():
         msg.setdefault(k, text)
+    pulleys = "R_m" in cols
+    radius = sign = None
+    if pulleys:
+        radius, sign, problems = _pulley_columns(cols["R_m"], cols["inlet"])
+        for k, text in problems.items():
+            msg.setdefault(k, text)
     tokens = [STATUS.get(c, ("failed", ""))[0] for c in range(max(STATUS) + 1)] + [INVALID, BEYOND_ELASTIC]
     texts = [STATUS.get(c, ("", "no solution"))[1] for c in range(max(STATUS) + 1)]
     invalid_code, beyond_code = len(tokens) - 2, len(tokens) - 1
     code = np.full(n, invalid_code, dtype=np.int8)
     valid = np.ones(n, bool)
     valid[list(msg)] = False
-    res = {k: np.full(n, np.nan) for k in ("L_m", "Tx_N") + RESULT_COLUMNS}
+    res = {k: np.full(n, np.nan) for k in ("L_m", "Tx_N") + RESULT_COLUMNS + PULLEY_OUTPUTS}
     if valid.any():
         i = np.flatnonzero(valid)
         w = cols["rho_kgpm"][i] * gravity_mps2
         ea = cols["E_Pa"][i] * cols["A_m2"][i]
         got = solve_cases(model, cols["span_m"][i], cols["dz_m"][i], w, ea, cols["L_m"][i], cols["Tx_N"][i],
-                          gravity_mps2)
+                          gravity_mps2, None if radius is None else radius[i], None if sign is None else sign[i])
         solved = got["status"] == 0
         for k in res:
-            res[k][i] = np.where(solved, got[k], np.nan)
+            if k in got:
+                res[k][i] = np.where(solved, got[k], np.nan)
+            elif k in PULLEY_OUTPUTS:          # no row of this batch has a pulley
+                res[k][i] = np.where(solved, 0.0, np.nan)
         code[i] = np.where(solved & (got["strain"] > ELASTIC_STRAIN_LIMIT), beyond_code, got["status"])
         for j in np.flatnonzero(~solved).tolist():
             msg[int(i[j])] = texts[got["status"][j]]
@@ -260,15 +294,22 @@ def run_batch(cases: Path, output: Path | None, model: str = "exact",
     columns["L_m"] = np.where(np.isnan(cols["L_m"]), res["L_m"], cols["L_m"])
     columns["Tx_N"] = np.where(np.isnan(cols["Tx_N"]), res["Tx_N"], cols["Tx_N"])
     columns.update({k: res[k] for k in RESULT_COLUMNS})
+    if pulleys:
+        columns["R_m"] = cols["R_m"]
+        columns.update({k: res[k] for k in PULLEY_OUTPUTS})
     # empty cells for what is not known; inf stays for an inextensible E_Pa; never a negative zero
     arrays = [pa.array(v + 0.0, mask=np.isnan(v) if k == "E_Pa" else ~np.isfinite(v)) for k, v in columns.items()]
+    names = list(columns)
+    if pulleys:
+        arrays.insert(names.index("R_m") + 1, pa.array(cols["inlet"].astype(str)))
+        names.insert(names.index("R_m") + 1, "inlet")
     arrays.append(pa.DictionaryArray.from_arrays(pa.array(code), pa.array(tokens)).cast(pa.string()))
     message = np.full(n, None, dtype=object)
     if msg:
         rows = np.fromiter(msg.keys(), dtype=np.int64, count=len(msg))
         message[rows] = list(msg.values())
     arrays.append(pa.array(message, type=pa.string()))
-    _write_table(pa.Table.from_arrays(arrays, names=list(OUTPUT_COLUMNS)), output)
+    _write_table(pa.Table.from_arrays(arrays, names=names + ["status", "message"]), output)
     counts = np.bincount(code, minlength=len(tokens))
     failed = n - int(counts[0]) - int(counts[beyond_code])
     first = None
@@ -277,6 +318,24 @@ def run_batch(cases: Path, output: Path | None, model: str = "exact",
         first = (k, int(_data_line_numbers(cases, n)[k]), tokens[code[k]], msg[k])
     return BatchResult(rows=n, solved=n - failed, beyond_elastic=int(counts[beyond_code]), failed=failed,
                        first_failure=first)
+
+
+def _pulley_columns(r: np.ndarray, inlet: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[int, str]]:
+    """(radius, sign, {row: message}) of the optional pulley columns: an empty R_m is no pulley; R_m > 0 and
+    finite; inlet below (+1, the default), above (-1), or empty."""
+    problems: dict[int, str] = {}
+    given = ~np.isnan(r)
+    bad_r = given & ~(np.isfinite(r) & (r > 0))
+    for k in np.flatnonzero(bad_r).tolist():
+        problems[k] = f"R_m = {r[k]:g} must be a positive finite number"
+    known = np.isin(inlet, ["", "below", "above"])
+    for k in np.flatnonzero(~known).tolist():
+        problems.setdefault(k, f"inlet = {inlet[k]!r} is not one of below, above")
+    for k in np.flatnonzero(~given & (inlet != "")).tolist():
+        problems.setdefault(k, f"inlet = {inlet[k]!r} without R_m")
+    radius = np.where(given & ~bad_r, r, 0.0)
+    sign = np.where(inlet == "above", -1.0, 1.0)
+    return radius, sign, problems
 
 
 def _write_table(table, output: Path | None) -> None:

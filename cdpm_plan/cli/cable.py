@@ -14,10 +14,29 @@ import click
 import numpy as np
 
 from ..cable import NO_SOLUTION, STATUS
-from ..cases import BEYOND_ELASTIC, ELASTIC_STRAIN_LIMIT, check_values, run_batch, solve_cases
+from ..cases import (BEYOND_ELASTIC, ELASTIC_STRAIN_LIMIT, PULLEY_COLUMNS, PULLEY_OUTPUTS, check_values, run_batch,
+                     solve_cases)
 from ..conventions import STANDARD_GRAVITY
 from ..errors import CableModelError, InfeasiblePlanError, InputError
 from ..registry import CABLE_MODELS
+
+def _pulley(radius: str, inlet: str, where: str, labels: tuple[str, str] = PULLEY_COLUMNS) -> tuple[float, float]:
+    """(R_m, sign) of a batch row's or the options' pulley: empty radius = none; radius > 0, finite; inlet
+    below (sign +1, the default) or above (-1)."""
+    if radius == "":
+        if inlet:
+            raise InputError(f"{where}{labels[1]} = {inlet!r} without {labels[0]}", key=labels[1])
+        return 0.0, 1.0
+    try:
+        value = float(radius)
+    except ValueError:
+        raise InputError(f"{where}{labels[0]} = {radius!r} is not a number", key=labels[0]) from None
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(f"{where}{labels[0]} = {radius} must be a positive finite number", key=labels[0])
+    if inlet not in ("", "below", "above"):
+        raise InputError(f"{where}{labels[1]} = {inlet!r} is not one of below, above", key=labels[1])
+    return value, -1.0 if inlet == "above" else 1.0
+
 
 def _fmt(v: float) -> str:
     return "" if not np.isfinite(v) else f"{v:.12g}"
@@ -36,7 +55,8 @@ def _batch(cases: Path, output: Path | None, model: str, gravity: float) -> None
 
 
 def _single(span: float, dz: float, rho: float, young: float, area: float, length: float | None,
-            tx: float | None, model: str, gravity: float, as_json: bool) -> None:
+            tx: float | None, model: str, gravity: float, as_json: bool, radius: float | None = None,
+            inlet: str | None = None) -> None:
     given = {"span_m": span, "dz_m": dz, "rho_kgpm": rho, "E_Pa": young, "A_m2": area, "L_m": length, "Tx_N": tx}
     flags = {"span_m": "--span", "dz_m": "--dz", "rho_kgpm": "--rho", "E_Pa": "--E", "A_m2": "--area",
              "L_m": "--length", "Tx_N": "--tx"}
@@ -48,8 +68,9 @@ def _single(span: float, dz: float, rho: float, young: float, area: float, lengt
     if problems:
         raise InputError(problems[0])
     w, ea = rho * gravity, young * area
+    r, sign = _pulley("" if radius is None else repr(radius), inlet or "", "", ("--pulley-radius", "--inlet"))
     res = solve_cases(model, [span], [dz], [w], [ea], [np.nan if length is None else length],
-                      [np.nan if tx is None else tx], gravity)
+                      [np.nan if tx is None else tx], gravity, [r], [sign])
     code = int(res["status"][0])
     if code != 0:
         msg = f"cable ({model}): {STATUS[code][1]} (span = {span:g} m, dz = {dz:g} m, " + \
@@ -57,6 +78,9 @@ def _single(span: float, dz: float, rho: float, young: float, area: float, lengt
         raise (InfeasiblePlanError if code in NO_SOLUTION else CableModelError)(msg)
     values = {"model": model, "span_m": span, "dz_m": dz, "w_Npm": w, "EA_N": ea}
     values.update({k: float(res[k][0]) for k in ("L_m", "Tx_N", "Tz_N", "Tplat_N", "Tanchor_N", "sag_m", "strain")})
+    if r > 0:
+        values.update({"R_m": r, "inlet": inlet or "below"})
+        values.update({k: float(res[k][0]) for k in PULLEY_OUTPUTS})
     values["status"] = "ok" if values["strain"] <= ELASTIC_STRAIN_LIMIT else BEYOND_ELASTIC
     if as_json:   # strict JSON: an inextensible cable's EA_N = inf becomes null
         click.echo(json.dumps({k: None if isinstance(v, float) and not math.isfinite(v) else v
@@ -77,12 +101,18 @@ def _single(span: float, dz: float, rho: float, young: float, area: float, lengt
 @click.option("--model", type=click.Choice(CABLE_MODELS.names()), default="exact", show_default=True,
               help="Cable model.")
 @click.option("--gravity", type=float, default=STANDARD_GRAVITY, show_default=True, help="g (m/s^2).")
+@click.option("--pulley-radius", "radius", type=float,
+              help="A swivel pulley at the anchor: wheel radius (m, to the cable's centreline); L counts from the "
+                   "anchor, where the cable first touches the wheel.")
+@click.option("--inlet", type=click.Choice(["below", "above"]),
+              help="Where the cable reaches the pulley from (with --pulley-radius; default below).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (single mode).")
 @click.option("--cases", type=click.Path(dir_okay=False, path_type=Path),
-              help="Batch mode: CSV with columns span_m,dz_m,rho_kgpm,E_Pa,A_m2,L_m,Tx_N (one of L_m, Tx_N empty).")
+              help="Batch mode: CSV with columns span_m,dz_m,rho_kgpm,E_Pa,A_m2,L_m,Tx_N (one of L_m, Tx_N empty) "
+                   "and optionally R_m,inlet (a pulley; empty R_m: none).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, allow_dash=True, path_type=Path),
               help="Batch mode: results CSV (default, or -: standard output).")
-def cable(span, dz, rho, young, area, length, tx, model, gravity, as_json, cases, output) -> None:
+def cable(span, dz, rho, young, area, length, tx, model, gravity, radius, inlet, as_json, cases, output) -> None:
     """Size one cable (L from Tx or Tx from L) or a batch of cases; prints L, Tx, Tz, both end tensions, sag and
     strain (status beyond_elastic_limit above a strain of 0.1: solved, but no real cable is linear-elastic there).
 
@@ -93,7 +123,7 @@ def cable(span, dz, rho, young, area, length, tx, model, gravity, as_json, cases
     if not (gravity > 0 and math.isfinite(gravity)):
         raise click.BadParameter(f"--gravity = {gravity} must be a positive number", param_hint="--gravity")
     single = {"--span": span, "--dz": dz, "--rho": rho, "--E": young, "--area": area, "--length": length,
-              "--tx": tx}
+              "--tx": tx, "--pulley-radius": radius, "--inlet": inlet}
     if cases is not None:
         given = [k for k, v in single.items() if v is not None]
         if given:
@@ -107,4 +137,6 @@ def cable(span, dz, rho, young, area, length, tx, model, gravity, as_json, cases
         raise click.UsageError(f"missing {', '.join(missing)} (or use --cases)")
     if (length is None) == (tx is None):
         raise click.UsageError("give exactly one of --length and --tx")
-    _single(span, dz, rho, young, area, length, tx, model, gravity, as_json)
+    if inlet is not None and radius is None:
+        raise InputError("--inlet needs --pulley-radius", key="inlet")
+    _single(span, dz, rho, young, area, length, tx, model, gravity, as_json, radius, inlet)

@@ -98,11 +98,17 @@ def _option_flags(ctx: click.Context) -> dict[str, str]:
 class CdpmGroup(LazyGroup):
     def invoke(self, ctx: click.Context):
         from ..errors import CdpmError
+        from .signals import Interrupted, handled
 
         try:
-            return super().invoke(ctx)
+            with handled():
+                return super().invoke(ctx)
         except CdpmError as err:
             fail(err, _option_flags(ctx))
+        except KeyboardInterrupt as err:      # SIGINT, SIGTERM, SIGHUP (cli/signals.py): one line, 128 + signal
+            code = err.exit_code if isinstance(err, Interrupted) else 130
+            click.echo(f"error: interrupted by {err.args[0] if isinstance(err, Interrupted) else 'SIGINT'}", err=True)
+            sys.exit(code)
         except RecursionError:
             # pathological nesting that a parser did not bound: one line rather than a traceback
             click.echo("error: input nested too deeply", err=True)
@@ -117,7 +123,8 @@ class CdpmGroup(LazyGroup):
 def cli() -> None:
     """Plan, execute and report motions of cable-driven parallel robots with sagging cables.
 
-    Exit status: 0 success, 2 invalid input, 3 infeasible plan, 4 rig fault or aborted execution.
+    Exit status: 0 success, 2 invalid input, 3 infeasible plan, 4 rig fault or aborted execution; 130, 143, 129
+    interrupted by SIGINT (Ctrl-C), SIGTERM or SIGHUP (128 + the signal; execute: 4).
     """
 
 
