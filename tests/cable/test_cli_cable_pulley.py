@@ -71,8 +71,9 @@ def test_batch_with_pulley_columns(tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("span_m,dz_m,rho_kgpm,E_Pa,A_m2,L_m,Tx_N,R_m,inlet\n3,-2,0.067,2e9,2e-6,,200,-0.05,below\n")
     # a bad row is written with its status and message; the exit status says a row failed (issue 16 item 5)
-    one_error(invoke("cable", "--cases", bad, "-o", out), "bad.csv: 1 of 1 cases failed (first: line 2: "
-              "invalid_input: R_m = -0.05 must be a positive", code=3)
+    r = invoke("cable", "--cases", bad, "-o", out)
+    assert r.exit_code == 3 and "Traceback" not in r.output
+    assert "bad.csv: 1 of 1 cases failed (first: line 2: invalid_input: R_m = -0.05 must be a positive" in r.output
     assert [row["status"] for row in csv.DictReader(out.open())] == ["invalid_input"]
     half = tmp_path / "half.csv"
     half.write_text("span_m,dz_m,rho_kgpm,E_Pa,A_m2,L_m,Tx_N,R_m\n3,-2,0.067,2e9,2e-6,,200,0.05\n")
