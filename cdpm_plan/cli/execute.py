@@ -57,7 +57,7 @@ def execute(plan_file: str, robot_file: str | None, target: str, log_file: str |
     Exit status 2 for an unusable plan or robot file or a setpoint beyond a winch's limits (nothing moved),
     4 for a rig fault or Ctrl-C (every PLC told to hold; the log is complete).
     """
-    from ..errors import InputError, RigError
+    from ..errors import InputError, RigError, located
     from ..io.mcap_log import read_plan_mcap
     from ..rig import fromplan
     from ..rig.run import SimOptions, execute as run_execute
@@ -67,7 +67,8 @@ def execute(plan_file: str, robot_file: str | None, target: str, log_file: str |
     try:
         plan = read_plan_mcap(plan_file)
         robot = fromplan.robot_for_plan(plan, robot_file)
-        sp = fromplan.setpoints_from_plan(plan, robot)
+        with located(file=str(plan_file)):
+            sp = fromplan.setpoints_from_plan(plan, robot)
         defaults = StreamOptions()
         lookahead = fromplan.choose_buffer_s(sp.rate_hz, defaults.cycle_s, buffer_s)
         options = dataclasses.replace(defaults, lookahead_s=lookahead, watchdog_ms=watchdog_ms,

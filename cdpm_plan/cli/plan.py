@@ -63,6 +63,20 @@ def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, 
     click.echo(format_summary(summary, target))
 
 
+def _fixed(v: float, digits: int = 2) -> str:
+    """v with ``digits`` decimals, never a negative zero (-0.001 shows as 0.00)."""
+    text = f"{v:.{digits}f}"
+    return text[1:] if text.startswith("-") and float(text) == 0.0 else text
+
+
+def _margin(m: dict, name: str) -> str:
+    """'12.30 N (cable c3, t = 4.5 s)': the smallest margin to a limit, where it is."""
+    if m.get(name) is None:
+        return "-"
+    at = f" (cable {m[name + '_cable']}, t = {m[name + '_t_s']:.6g} s)" if name + "_cable" in m else ""
+    return f"{_fixed(m[name])} N{at}"
+
+
 def format_summary(s: dict, target: Path) -> str:
     """A short table for the terminal."""
     e = s["positioning_error_mm"]
@@ -74,7 +88,8 @@ def format_summary(s: dict, target: Path) -> str:
              f"{'cable':<8}{'Tanchor min N':>14}{'Tanchor max N':>14}"]
     for name, t in s["tension_N"].items():
         lines.append(f"{name:<8}{t['min']:>14.2f}{t['max']:>14.2f}")
-    lines.append(f"tension margin: {s['tension_margin_N']['to_min']:.2f} N to min, "
-                 f"{s['tension_margin_N']['to_max']:.2f} N to max; planned in {s['wall_s']:.2f} s")
+    m = s["tension_margin_N"]
+    lines.append(f"tension margin: {_margin(m, 'to_min')} to min, {_margin(m, 'to_max')} to max; "
+                 f"planned in {s['wall_s']:.2f} s")
     lines.append(f"wrote {target}")
     return "\n".join(lines)

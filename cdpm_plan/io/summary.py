@@ -36,13 +36,23 @@ def plan_summary(plan: Plan) -> dict:
         "positioning_error_mm": plan.error_stats_mm(),
         "tension_N": tension,
         "tension_margin_N": {"to_min": float(margin_low.min()) if margin_low.size else None,
-                             "to_max": float(margin_high.min()) if margin_high.size else None},
+                             "to_max": float(margin_high.min()) if margin_high.size else None,
+                             **_where_smallest(plan, margin_low, "to_min"),
+                             **_where_smallest(plan, margin_high, "to_max")},
         "waypoint_times_s": [float(t) for t in plan.waypoint_times_s],
         "infeasible_samples": [],
         "versions": dict(plan.versions),
         "wall_s": float(plan.wall_s),
         "columns": columns_summary(),
     }
+
+
+def _where_smallest(plan: Plan, margin: np.ndarray, name: str) -> dict:
+    """The cable and time of the smallest margin: {name_cable, name_t_s} (empty for an empty plan)."""
+    if not margin.size:
+        return {}
+    k, i = np.unravel_index(int(np.argmin(margin)), margin.shape)
+    return {f"{name}_cable": plan.robot.cable_names[i], f"{name}_t_s": float(plan.t_s[k])}
 
 
 def _rate_hz(plan: Plan) -> float | None:

@@ -94,6 +94,12 @@ def _summary_rows(run: PlanRun, stats: dict, worst: analysis.Worst | None, verdi
     return rows
 
 
+def _pose_table_title(plan) -> str:
+    """'Static poses of <trajectory>', and '(the paper's Table 2)' only for the bundled Table 2 path."""
+    name = plan.trajectory.name
+    return "Static poses (the paper's Table 2)" if name == "paper-static-poses" else f"Static poses of {name}"
+
+
 def _cable_table(run: PlanRun, margins: analysis.Margins) -> str:
     plan = run.plan
     rows = []
@@ -175,7 +181,7 @@ def _plan_sections(run: PlanRun, info: dict, figs: _Figures) -> list:
             body += H.note("Static-pose table left out: the plan's waypoint times do not match the trajectory's "
                            f"{len(plan.trajectory.waypoints)} waypoints.")
         else:
-            body += "<h3>Static poses (the paper's Table 2)</h3>" + _pose_table(rows, plan.sim_pose is not None)
+            body += f"<h3>{H.esc(_pose_table_title(plan))}</h3>" + _pose_table(rows, plan.sim_pose is not None)
     sections.append(("error", "Positioning error", body))
 
     body = figs.add("tension_margins", figures.tension_margins(plan, margins),

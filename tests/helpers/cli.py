@@ -31,10 +31,12 @@ def invoke(*args, input: str | bytes | None = None, catch_exceptions: bool = Fal
 
 
 def assert_no_traceback(text: str) -> None:
-    """Neither a traceback nor the name of a bare Python exception in ``text``."""
+    """Neither a traceback, nor the name of a bare Python exception, nor a leaked warning in ``text``."""
     assert "Traceback" not in text, text
     m = BARE_EXCEPTIONS.search(text)
     assert m is None, f"bare exception name {m.group(0)!r} in: {text}"
+    w = re.search(r"\b\w+Warning: ", text)
+    assert w is None, f"a warning leaked: {text}"
 
 
 def one_error(res, *words, code: int = 2) -> str:
