@@ -93,11 +93,12 @@ def _spawn(args: list[str], payload: bytes) -> subprocess.Popen:
 def _reader(proc: subprocess.Popen, out: queue.Queue, tag: str) -> threading.Thread:
     """A thread that puts every JSON line of ``proc``'s stdout on ``out`` (and ``{"eof": tag}`` at the end)."""
     def run() -> None:
-        for line in proc.stdout:
-            try:
-                out.put(json.loads(line))
-            except ValueError:
-                continue
+        with proc.stdout:               # closed at EOF: no ResourceWarning for the pipe
+            for line in proc.stdout:
+                try:
+                    out.put(json.loads(line))
+                except ValueError:
+                    continue
         out.put({"eof": tag})
     t = threading.Thread(target=run, name=f"cdpm-read-{tag}", daemon=True)
     t.start()
