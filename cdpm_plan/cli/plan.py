@@ -1,6 +1,7 @@
 """`cdpm plan ROBOT PATH`"""
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import click
@@ -57,10 +58,12 @@ def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, 
     try:
         result = run_plan(robot, spec, options, progress=bar)
         bar("writing outputs", 0.0)
+        t_write = time.perf_counter()
         summary = write_plan_outputs(result, target, force=force, table_format=table_format, progress=bar)
+        write_s = time.perf_counter() - t_write
     finally:
         bar.close()
-    click.echo(format_summary(summary, target))
+    click.echo(format_summary(summary, target, write_s))
 
 
 def _fixed(v: float, digits: int = 2) -> str:
@@ -77,7 +80,7 @@ def _margin(m: dict, name: str) -> str:
     return f"{_fixed(m[name])} N{at}"
 
 
-def format_summary(s: dict, target: Path) -> str:
+def format_summary(s: dict, target: Path, write_s: float | None = None) -> str:
     """A short table for the terminal."""
     e = s["positioning_error_mm"]
     err = "not verified" if e["max"] is None else \
@@ -91,5 +94,5 @@ def format_summary(s: dict, target: Path) -> str:
     m = s["tension_margin_N"]
     lines.append(f"tension margin: {_margin(m, 'to_min')} to min, {_margin(m, 'to_max')} to max; "
                  f"planned in {s['wall_s']:.2f} s")
-    lines.append(f"wrote {target}")
+    lines.append(f"wrote {target}" + ("" if write_s is None else f" in {write_s:.2f} s"))
     return "\n".join(lines)
