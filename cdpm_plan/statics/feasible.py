@@ -73,8 +73,8 @@ class Unique(FeasibleSetSolver):
 
     def chain(self, p: Problem, g_mat, g_vec, q0, faces_guess=None) -> tuple[np.ndarray, np.ndarray, int]:
         inside = self._inside(p)
-        return np.zeros((p.n_samples, 0)), _no_faces(p.n_samples), int(np.argmin(inside)) if not inside.all() \
-            else p.n_samples
+        stop = p.n_samples if inside.all() else int(np.argmin(inside))
+        return np.zeros((p.n_samples, 0)), _no_faces(p.n_samples), stop
 
 
 class Interval(FeasibleSetSolver):

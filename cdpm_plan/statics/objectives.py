@@ -11,12 +11,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import InputError
 from ..registry import OBJECTIVES
 from .nullspace import Problem, bmtv
+
+if TYPE_CHECKING:
+    from .feasible import FeasibleSetSolver
 
 SMOOTH_TAU_S = 0.5       # default time constant of the smooth objective's pull toward the min-norm reference
 DEFAULT_DT_S = 0.01      # sample period assumed without t_s (the paper's 100 Hz)
@@ -45,7 +49,7 @@ class Objective:
     summary = ""
     sequential = False
 
-    def choose(self, p: Problem, solver, run: Run) -> Choice:
+    def choose(self, p: Problem, solver: "FeasibleSetSolver", run: Run) -> Choice:
         raise NotImplementedError
 
     def with_options(self, smooth_tau_s: float | None = None) -> "Objective":
@@ -105,7 +109,7 @@ class Smooth(Objective):
             return np.full(n_samples, -np.expm1(-DEFAULT_DT_S / self.tau_s))
         return -np.expm1(-_intervals(n_samples, t_s, t_start_s) / self.tau_s)
 
-    def choose(self, p: Problem, solver, run: Run) -> Choice:
+    def choose(self, p: Problem, solver: "FeasibleSetSolver", run: Run) -> Choice:
         n_s, r = p.n_samples, p.r
         gain = check_gain(run.gain, n_s)
         feas = np.ones(n_s, dtype=bool)
@@ -160,7 +164,7 @@ class MinNorm(Objective):
     name = "min-norm"
     summary = "least-norm feasible tensions (the minimum-norm solution projected onto the limits)"
 
-    def choose(self, p: Problem, solver, run: Run) -> Choice:
+    def choose(self, p: Problem, solver: "FeasibleSetSolver", run: Run) -> Choice:
         return solver.project(p, np.zeros((p.n_samples, p.r)))
 
 
@@ -171,7 +175,7 @@ class Centroid(Objective):
     name = "centroid"
     summary = "centre of the feasible set (area centroid, interval midpoint or Chebyshev centre)"
 
-    def choose(self, p: Problem, solver, run: Run) -> Choice:
+    def choose(self, p: Problem, solver: "FeasibleSetSolver", run: Run) -> Choice:
         lam, feas = solver.centre(p)
         return lam, np.full((p.n_samples, 2), -1), feas
 
@@ -183,7 +187,7 @@ class Nearest(Objective):
     target_N: np.ndarray
     name = "nearest"
 
-    def choose(self, p: Problem, solver, run: Run) -> Choice:
+    def choose(self, p: Problem, solver: "FeasibleSetSolver", run: Run) -> Choice:
         return solver.project(p, p.lam_of(np.asarray(self.target_N, float)))
 
 
