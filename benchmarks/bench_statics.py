@@ -15,6 +15,7 @@ import numpy as np
 
 from cdpm_plan.description import load_robot
 from cdpm_plan.errors import InputError
+from cdpm_plan.registry import OBJECTIVES
 from cdpm_plan.statics.distribution import _project_enumerate, constraints, particular_and_null, project
 from cdpm_plan.statics.polygon import edges_centroid, strip_edges
 from cdpm_plan.statics.simulate import simulate_equilibrium
@@ -52,7 +53,7 @@ def main() -> None:
         wr = required_wrench(robot, poses)
         per_model = {}
         for model in ("exact", "paper", "parabolic"):
-            for objective in ("smooth", "min-norm", "centroid"):
+            for objective in OBJECTIVES.names():
                 count = n if objective != "centroid" else n // 10
                 try:
                     res = solve_statics(robot, poses[:count], wr[:count], model, objective)
