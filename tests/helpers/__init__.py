@@ -5,7 +5,8 @@
   failure is one ``error:`` line with no traceback;
 - ``helpers.cable_refs``: independent cable references (Irvine in 50-digit decimals, the equilibrium ODE);
 - ``helpers.trajectory``: independent checks of a sampled trajectory, shared by every generator's tests;
-- ``helpers.report_synthetic``: synthetic plans for the report tests.
+- ``helpers.report_synthetic``: synthetic plans for the report tests;
+- ``helpers.plans``: ``synthetic_plan``, a self-consistent plan for the writers' and readers' tests.
 """
 from .paths import COGIRO, HOP, PROTO, ROBOTS, ROOT, TRAJECTORIES, bundled_robot, bundled_trajectory
 
