@@ -6,13 +6,12 @@ import json
 import numpy as np
 import pytest
 
-from cdpm_plan.description import load_robot, load_trajectory
 from cdpm_plan.errors import InputError
 from cdpm_plan.io.mcap_log import read_plan_mcap
 from cdpm_plan.io.outdir import atomic_folder
 from cdpm_plan.io.tables import read_table
 from cdpm_plan.io.write import write_plan_outputs
-from cdpm_plan.result import InputFile, Plan, PlanOptions, winch_setpoints
+from cdpm_plan.result import Plan, winch_setpoints
 from cdpm_plan.schema import by_column, by_name, plan_fields, quantize
 
 from helpers import ROOT
