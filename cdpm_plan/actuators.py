@@ -22,7 +22,7 @@ DINT_MAX = 2**31 - 1            # the PLC's encoder setpoints are signed 32-bit 
 NEAR_FRACTION = 0.9             # a value above this fraction of its limit is a near-violation
 # Above this strain no real cable material is linear-elastic (steel yields below 1 %, aramid and UHMWPE fibres
 # break at 2 to 4 %), so the elastic cable models the plan rests on no longer describe the cable.
-ELASTIC_STRAIN_LIMIT = 0.10
+ELASTIC_STRAIN_LIMIT = 0.10     # the limit `cdpm cable` marks rows beyond (cases.ELASTIC_STRAIN_LIMIT)
 REL_TOL = 1e-9                  # round-off allowance on a limit
 
 

@@ -9,7 +9,7 @@ import click
 from ..io.writers import table_formats
 from ..registry import CABLE_MODELS, OBJECTIVES
 from ..statics.solve import SMOOTH_TAU_S
-from ..verdict import fixed, summary_lines
+from ..verdict import summary_lines
 
 
 @click.command()
@@ -101,6 +101,20 @@ def _add_to_summary(target: Path, key: str, value: dict) -> dict:
     return summary
 
 
+def _fixed(v: float, digits: int = 2) -> str:
+    """v with ``digits`` decimals, never a negative zero (-0.001 shows as 0.00)."""
+    text = f"{v:.{digits}f}"
+    return text[1:] if text.startswith("-") and float(text) == 0.0 else text
+
+
+def _margin(m: dict, name: str) -> str:
+    """'12.30 N (cable c3, t = 4.5 s)': the smallest margin to a limit, where it is."""
+    if m.get(name) is None:
+        return "-"
+    at = f" (cable {m[name + '_cable']}, t = {m[name + '_t_s']:.6g} s)" if name + "_cable" in m else ""
+    return f"{_fixed(m[name])} N{at}"
+
+
 def format_summary(s: dict, target: Path, write_s: float | None = None) -> str:
     """A short table for the terminal."""
     e = s["positioning_error_mm"]
@@ -112,8 +126,9 @@ def format_summary(s: dict, target: Path, write_s: float | None = None) -> str:
              f"{'cable':<8}{'Tanchor min N':>14}{'Tanchor max N':>14}"]
     for name, t in s["tension_N"].items():
         lines.append(f"{name:<8}{t['min']:>14.2f}{t['max']:>14.2f}")
-    lines.append(f"tension margin: {fixed(s['tension_margin_N']['to_min'])} N to min, "
-                 f"{fixed(s['tension_margin_N']['to_max'])} N to max; planned in {s['wall_s']:.2f} s")
+    m = s["tension_margin_N"]
+    lines.append(f"tension margin: {_margin(m, 'to_min')} to min, {_margin(m, 'to_max')} to max; "
+                 f"planned in {s['wall_s']:.2f} s")
     lines += summary_lines(s)              # verdict, smallest margin (cable, time), reasons
     lines.append(f"wrote {target}" + ("" if write_s is None else f" in {write_s:.2f} s"))
     return "\n".join(lines)
