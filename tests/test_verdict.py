@@ -149,5 +149,5 @@ def test_cli_feasible_and_bad_option(tmp_path):
     assert res.exit_code == 0 and "verdict: FEASIBLE\n" in res.output
     assert json.loads((tmp_path / "o" / "plan.json").read_text())["reasons"] == []
     res = invoke("plan", COGIRO, HOP, "--min-margin", -2, "-o", tmp_path / "o2")
-    one_error(res, "min_margin_N", "must be a finite number >= 0", code=2)
+    one_error(res, "--min-margin -2 N", "must be a finite number >= 0", code=2)
     assert not (tmp_path / "o2").exists()
