@@ -122,9 +122,6 @@ def _calibrate(robot: Robot, meas: Measurements, fit: tuple[str, ...], per_cable
                     ("sigma_force_N", sigmas.force_N)):
         if not (np.isfinite(v) and v > 0):
             raise InputError(f"{name} = {v} must be a positive number", key=name)
-    if robot.has_pulleys:
-        raise InputError(f"{robot.source or robot.name}: calibration of robots with pulleys is not supported yet",
-                         file=robot.source)
     params = ParameterSet(robot, tuple(fit), per_cable)
     n_rows = meas.n_poses
     if holdout < 0 or holdout >= n_rows:

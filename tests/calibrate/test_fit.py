@@ -154,3 +154,24 @@ def test_too_few_rows_and_bad_holdout_are_input_errors(proto, rig):
         calibrate(proto, meas, ALL, holdout=meas.n_poses)
     with pytest.raises(InputError, match="sigma_pos_m"):
         calibrate(proto, meas, ALL, sigmas=Sigmas(pos_m=0.0))
+
+
+def test_rig_with_pulleys_meets_the_goals():
+    """The prototype with 40 mm swivel pulleys: the truth simulator and the sensitivities with pulleys (radii not
+    fitted), load cells reading the tension at the exit point."""
+    from helpers import bundled_robot
+
+    robot = bundled_robot("paper_prototype_pulleys")
+    truth = S.true_values(robot, seed=1)
+    poses, labels = S.rig_poses(robot, 29, seed=2, angle_rad=0.1)
+    meas, _ = S.measure(robot, truth, poses, sigma_rot_rad=1e-4, labels=labels, seed=3)
+    cal = calibrate(robot, meas, ALL, holdout=10)
+    assert cal.free.all()
+    err = truth_theta_error(cal, truth)
+    lengths, material = _split(cal)
+    assert np.abs(err[lengths]).max() <= 1e-3
+    assert np.abs(err[material] / cal.nominal[material]).max() <= 0.02
+    assert np.all(np.abs(err) <= 4.0 * cal.se)
+    assert cal.holdout_before.stats()["position_mm"]["max"] > 10.0
+    assert cal.holdout_after.stats()["position_mm"]["max"] <= 0.3
+    assert cal.robot.has_pulleys

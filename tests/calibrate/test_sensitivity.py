@@ -13,6 +13,8 @@ from cdpm_plan.calibrate.sensitivity import equilibria
 from cdpm_plan.statics import solve_statics
 from cdpm_plan.statics.wrench import required_wrench
 
+from helpers import bundled_robot
+
 POSES = np.array([[0.22, -0.45, 1.43, 0.0, 0.0, 0.0], [-0.13, 1.42, 0.68, 0.0, 0.0, 0.0],
                   [0.30, 1.26, 2.31, 0.02, -0.03, 0.01], [-0.6, -1.2, 1.9, -0.05, 0.04, 0.08]])
 STEPS = (1e-6, 1e-6, 1e-6, 1e-6, 1e-6, 1.0)    # anchor x, y, z, offset (m), density (kg/m), EA (N)
@@ -35,9 +37,10 @@ def _point(robot):
     return replace(robot, platform=replace(robot.platform, type="point"))
 
 
-@pytest.mark.parametrize("platform", ["rigid", "point"])
+@pytest.mark.parametrize("platform", ["rigid", "point", "pulleys"])
 def test_equilibrium_derivatives_match_finite_differences(proto, platform):
-    robot = proto if platform == "rigid" else _point(proto)
+    robot = {"rigid": proto, "point": _point(proto), "pulleys": bundled_robot("paper_prototype_pulleys")}[platform]
+    assert robot.has_pulleys == (platform == "pulleys")
     poses = POSES.copy()
     if platform == "point":
         poses[:, 3:] = 0.0
