@@ -91,6 +91,12 @@ def _adjusting(p) -> np.ndarray:
     return p.length_m - p.chord_m
 
 
+def _commanded(p) -> np.ndarray:
+    from .result import commanded_length
+
+    return commanded_length(p.robot, p.length_m)
+
+
 def _winch_rad(p) -> np.ndarray:
     from .result import winch_setpoints
 
@@ -118,6 +124,9 @@ FIELDS: tuple[Field, ...] = (
           optional=True, nullable=True),
     Field("length_m", "cable", ("L_m",), "m", "unstrained length to pay out (the sag-aware inverse kinematics)",
           decimals=8),
+    Field(None, "cable", ("L_cmd_m",), "m", "length commanded to the winch, L - length_offset (the robot file's "
+          "per-cable offset, default 0); the winch angle and counts are computed from it", decimals=8, in_mcap=False,
+          derive=_commanded),
     Field("chord_m", "cable", ("D_m",), "m", "chord |AB| from the anchor to the attachment", decimals=8),
     Field(None, "cable", ("d_m",), "m", "adjusting length L - D (the paper's d; negative when stretch exceeds sag)",
           decimals=8, in_mcap=False, derive=_adjusting),
@@ -127,10 +136,10 @@ FIELDS: tuple[Field, ...] = (
     Field("tension_platform_N", "cable", ("Tplat_N",), "N", "tension magnitude at the platform", decimals=5),
     Field("tension_anchor_N", "cable", ("Tanchor_N",), "N",
           "tension magnitude at the anchor (what a load cell at the winch reads)", decimals=5),
-    Field("winch_rad", "cable", ("winch_rad",), "rad", "drum angle L / r (cables with a winch)", decimals=8,
+    Field("winch_rad", "cable", ("winch_rad",), "rad", "drum angle L_cmd / r (cables with a winch)", decimals=8,
           winch_only=True, in_mcap=False, derive=_winch_rad),
     Field("winch_counts", "cable", ("winch_counts",), "counts",
-          "encoder counts round(L counts_per_metre) (cables with a winch; 0 in plan.mcap elsewhere)", dtype="i8",
+          "encoder counts round(L_cmd counts_per_metre) (cables with a winch; 0 in plan.mcap elsewhere)", dtype="i8",
           decimals=None, winch_only=True, fill=0, derive=_winch_counts),
 )
 """Every field, in table column order. Length resolution 1e-8 m: a 24th of the finest bundled encoder count

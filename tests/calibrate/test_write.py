@@ -90,6 +90,9 @@ def test_cli_end_to_end_plans_with_the_calibrated_file(tmp_path, proto, rig):
         rows = list(csv.DictReader(fh))
     c1 = cal.cables[0]
     for row in rows[:: max(1, len(rows) // 20)]:
-        l_cmd = float(row["L_m"]) - c1.length_offset_m
-        assert int(row["winch_counts"]) == round(l_cmd * c1.winch.counts_per_metre())
+        l_cmd = float(row["L_cmd_m"])
+        assert l_cmd == pytest.approx(float(row["L_m"]) - c1.length_offset_m, abs=1.5e-8)
+        cpm = c1.winch.counts_per_metre()
+        assert int(row["winch_counts"]) == round((float(row["L_m"]) - c1.length_offset_m) * cpm)
+        assert abs(l_cmd * cpm - int(row["winch_counts"])) <= 0.5 + 1e-8 * cpm     # L_cmd_m written to 1e-8 m
         assert float(row["winch_rad"]) == pytest.approx(l_cmd / c1.winch.drum_radius_m, abs=1e-8)

@@ -60,8 +60,9 @@ def test_tables_plan_json_and_mcap_round_trip(tmp_path):
     assert lines[2].split(",")[7] == ""   # not verified: empty, never "nan"
 
     c3 = read_table(out / "cable_c3.csv")
-    assert list(c3) == ["t_s", "L_m", "D_m", "d_m", "Tx_N", "Tz_N", "Tplat_N", "Tanchor_N", "winch_rad",
+    assert list(c3) == ["t_s", "L_m", "L_cmd_m", "D_m", "d_m", "Tx_N", "Tz_N", "Tplat_N", "Tanchor_N", "winch_rad",
                         "winch_counts"]
+    np.testing.assert_array_equal(c3["L_cmd_m"], c3["L_m"])      # length_offset 0
     np.testing.assert_allclose(c3["d_m"], c3["L_m"] - c3["D_m"], atol=2e-9)
     # three values each rounded to the stored resolution: within 1.5 units of it
     res_N = 10.0 ** -by_column("Tplat_N").decimals
