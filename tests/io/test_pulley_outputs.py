@@ -27,7 +27,7 @@ def test_pulley_columns_and_their_meaning(pulley_plan, tmp_path):
     p = pulley_plan
     write_plan_outputs(p, tmp_path / "out")
     c1 = read_table(tmp_path / "out" / "cable_c1.csv")
-    assert list(c1)[9:13] == ["wrap_rad", "ex_m", "ey_m", "ez_m"]     # after t_s, L_m, L_cmd_m, D_m, d_m, Tx, Tz, Tplat, Tanchor
+    assert list(c1)[9:13] == ["wrap_rad", "ex_m", "ey_m", "ez_m"]     # after Tanchor_N
     np.testing.assert_allclose(c1["wrap_rad"], p.wrap_rad[:, 0], atol=1e-9)
     # E on the wheel, D = |B - E|, d = L - D, the exact plan verified with the pulley simulator
     geo = cable_geometry(p.robot, p.pose)
