@@ -185,6 +185,30 @@ def _plan_sections(run: PlanRun, info: dict, figs: _Figures) -> list:
     return sections
 
 
+def _stiffness_section(run: PlanRun, figs: _Figures, min_frequency_hz: float | None) -> str | None:
+    """Stiffness and lowest natural frequency along the path; None when the plan has none."""
+    plan = run.plan
+    st = plan.stiffness_stats()
+    if st is None:
+        return None
+    f1, km = st["f1_hz"], st["kmin_Npm"]
+    body = ""
+    if min_frequency_hz is not None:
+        low = np.isfinite(plan.f1_hz) & (plan.f1_hz < min_frequency_hz)
+        if low.any():
+            body += (f'<p><span class="bad">f1 below {min_frequency_hz:g} Hz</span> at {int(low.sum())} verified '
+                     f'samples, lowest {f1["min"]:.4g} Hz at t = {f1["t_s"]:.4g} s</p>')
+        else:
+            body += f'<p><span class="ok">f1 above {min_frequency_hz:g} Hz</span> at every verified sample</p>'
+    body += figs.add("stiffness", figures.stiffness(plan, min_frequency_hz),
+                     "Lowest natural frequency f1 of the platform and smallest eigenvalue kmin of the translational "
+                     "stiffness, at the verified equilibria (energy Hessian with the lengths fixed, with the "
+                     "platform's mass and inertia). The cables' own mass and vibration are not modelled.")
+    body += H.key_values([("lowest f1", f"{f1['min']:.4g} Hz at t = {f1['t_s']:.4g} s"),
+                          ("smallest kmin", f"{km['min']:.4g} N/m at t = {km['t_s']:.4g} s")])
+    return body
+
+
 def _execution_section(trace: ExecutionTrace, figs: _Figures) -> str:
     st = tracking_stats(trace)
     body = figs.add("execution_tensions", figures.execution_tensions(trace),
@@ -209,6 +233,18 @@ def _execution_section(trace: ExecutionTrace, figs: _Figures) -> str:
     extra.append(("events", "<br>".join(H.esc(e) for e in trace.events) or "none"))
     body += H.key_values(extra, raw_values=True)
     return body
+
+
+def _failed_execution(trace) -> str:
+    """The top of the report of an execution that faulted, was aborted or was cut short: how it ended (the
+    one-line fault names the PLC, the cause and the sample), and the last plan time every PLC reported."""
+    last = (f"{np.nanmax(trace.t_s[-1]):.3f} s" if trace.t_s.size and np.isfinite(trace.t_s[-1]).any()
+            else "none (no cycle with every PLC executing)")
+    rows = [("outcome", f'<span class="bad">{H.esc((trace.outcome or "unknown: log cut short").upper())}</span>'),
+            ("fault", H.esc(trace.message or "-")),
+            ("last plan time recorded with every PLC executing", H.esc(last))]
+    return H.key_values(rows, raw_values=True) + H.note("The plots and tables below hold what was recorded up "
+                                                        "to the end of the run.")
 
 
 def _compare_section(a: PlanRun, b: PlanRun, info_a: dict, info_b: dict, figs: _Figures) -> str:
@@ -242,13 +278,18 @@ def _compare_section(a: PlanRun, b: PlanRun, info_a: dict, info_b: dict, figs: _
     return body
 
 
-def build_report(outdir: str | Path, compare: str | Path | None = None, output: str | Path | None = None) -> Path:
+def build_report(outdir: str | Path, compare: str | Path | None = None, output: str | Path | None = None,
+                 min_frequency_hz: float | None = None) -> Path:
     """Write OUTDIR/figures/*.png and the self-contained HTML report (OUTDIR/report.html, or `output`).
 
-    compare: another plan folder shown side by side. When OUTDIR holds an execution log (the newest execute*.mcap of a run that
-    moved), the execution is reported too. Returns the path of the HTML file. InputError when a folder holds no readable plan.
+    compare: another plan folder shown side by side. When OUTDIR holds an execution log (the newest execute*.mcap
+    of a run that moved), the execution is reported too. min_frequency_hz: flag the plan when its lowest natural
+    frequency falls below it. Returns the path of the HTML file. InputError when a folder holds no readable plan.
     """
     outdir = Path(outdir)
+    if (outdir / "workspace.json").is_file() and not (outdir / "plan.mcap").is_file():
+        from ..workspace.report import build_workspace_report
+        return build_workspace_report(outdir, output)
     # read and check everything first, then draw (in memory), then write: a failure leaves nothing behind
     run = read_plan_folder(outdir)
     other = read_plan_folder(compare) if compare is not None else None
@@ -259,8 +300,13 @@ def build_report(outdir: str | Path, compare: str | Path | None = None, output: 
     figs = _Figures(outdir / "figures")
     info = _plan_numbers(run)
     sections = _plan_sections(run, info, figs)
+    stiff = _stiffness_section(run, figs, min_frequency_hz)
+    if stiff is not None:
+        sections.append(("stiffness", "Stiffness and natural frequency", stiff))
     if trace is not None:
         sections.append(("execution", "Execution", _execution_section(trace, figs)))
+        if trace.outcome != "done":             # a failed or aborted execution says so first
+            sections.insert(0, ("execution-outcome", "Execution did not complete", _failed_execution(trace)))
     if other is not None:
         sections.append(("compare", "Comparison", _compare_section(run, other, info, _plan_numbers(other), figs)))
 
@@ -268,6 +314,8 @@ def build_report(outdir: str | Path, compare: str | Path | None = None, output: 
     title = f"cdpm plan: {plan.trajectory.name} on {plan.robot.name}"
     subtitle = (f"model {plan.options.cable_model}, objective {plan.options.objective}; "
                 f"{'feasible' if info['verdict'].feasible else 'NOT feasible'}")
+    if trace is not None and trace.outcome != "done":
+        subtitle += f"; EXECUTION {(trace.outcome or 'cut short').upper()}"
     text = H.page(title, subtitle, sections)
     target = Path(output) if output is not None else outdir / "report.html"
     tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
