@@ -43,7 +43,13 @@ def check_normal_log(log_path: Path, plan_path: Path) -> None:
     run = (log.sample >= 0).all(axis=1)
     assert log.sample[run].max() == plan.n_samples - 1
     np.testing.assert_array_equal(log.length_planned_m[run], np.take_along_axis(plan.length_m, log.sample[run], 0))
-    # at the end, at rest on the last setpoint, the truth load cells read the plan's anchor tensions (noise 0.5 N)
+
+
+def check_tensions_at_rest(log_path: Path, plan_path: Path) -> None:
+    """At the end, at rest on the last setpoint, the truth load cells read the plan's anchor tensions (noise 0.5 N).
+    Only on virtual time: in real time on a loaded machine the last records can precede the rig's settled reading."""
+    plan = read_plan_mcap(plan_path)
+    log = read_execution_log(log_path)
     last = log.tension_measured_N[-10:]
     np.testing.assert_allclose(last.mean(axis=0), plan.tension_anchor_N[-1], atol=4 * 0.5 / np.sqrt(10) + 0.05)
 
@@ -57,6 +63,7 @@ def test_execute_streams_the_plan_to_the_emulated_rig(planned):
     assert len(logs) == 1 and "nothing-moved" not in logs[0].name
     log_path = logs[0]
     check_normal_log(log_path, planned)
+    check_tensions_at_rest(log_path, planned)
     out = res.output
     assert "underruns 0;" in out and "p50" in out and "p99" in out and f"wrote {log_path}" in out
     assert "samples at 100 Hz" in out and "buffer 0.5 s" in out
