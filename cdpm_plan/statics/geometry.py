@@ -90,3 +90,12 @@ def cable_curves(robot: Robot, poses: np.ndarray, tx_N: np.ndarray, tz_N: np.nda
     world = geo.attach_world_m[:, :, None, :] + hz[..., 0:1] * geo.horizontal[:, :, None, :]
     world[..., 2] += hz[..., 1]
     return world
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """The cross-product matrices [v]x (..., 3, 3) of vectors v (..., 3): [v]x u = v x u."""
+    s = np.zeros(v.shape + (3,))
+    s[..., 0, 1], s[..., 0, 2] = -v[..., 2], v[..., 1]
+    s[..., 1, 0], s[..., 1, 2] = v[..., 2], -v[..., 0]
+    s[..., 2, 0], s[..., 2, 1] = -v[..., 1], v[..., 0]
+    return s

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..description.robot import Robot
 from ..errors import CableModelError
-from .geometry import cable_geometry, cable_wrench
+from .geometry import cable_geometry, cable_wrench, skew
 from .wrench import euler_rate_matrix, required_wrench
 
 CLOSURE_TOL_M = 1e-11
@@ -56,14 +56,6 @@ class SimulationResult:
     stiffness_min: np.ndarray
     stable: np.ndarray
     error_mm: np.ndarray
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    s = np.zeros(v.shape + (3,))
-    s[..., 0, 1], s[..., 0, 2] = -v[..., 2], v[..., 1]
-    s[..., 1, 0], s[..., 1, 2] = v[..., 2], -v[..., 0]
-    s[..., 2, 0], s[..., 2, 1] = -v[..., 1], v[..., 0]
-    return s
 
 
 def residual_and_jacobian(robot: Robot, poses: np.ndarray, tx: np.ndarray, tz: np.ndarray, length_m: np.ndarray,
@@ -123,7 +115,7 @@ def residual_and_jacobian(robot: Robot, poses: np.ndarray, tx: np.ndarray, tz: n
     dr_dp[..., 3:] = dr_dth
     wp = np.zeros((n_s, 6, 6))
     wp[:, :3] = df_dp.sum(axis=1)
-    wp[:, 3:] = (_skew(r) @ df_dp - _skew(f) @ dr_dp).sum(axis=1)
+    wp[:, 3:] = (skew(r) @ df_dp - skew(f) @ dr_dp).sum(axis=1)
     # the required wrench's moment r_c x m g z turns with the platform
     if robot.platform.type == "rigid":
         from ..conventions import rotation_matrix
@@ -131,7 +123,7 @@ def residual_and_jacobian(robot: Robot, poses: np.ndarray, tx: np.ndarray, tz: n
         weight = np.zeros((n_s, 3))
         weight[:, 2] = robot.platform.mass_kg * robot.gravity_mps2
         drc = np.swapaxes(np.cross(np.swapaxes(e_mat, 1, 2), r_c[:, None, :]), 1, 2)   # (N, 3, j)
-        wp[:, 3:, 3:] += _skew(weight) @ drc
+        wp[:, 3:, 3:] += skew(weight) @ drc
     b_mat = np.zeros((n_s, 6, n, k_f))
     b_mat[:, :3, :, 0] = np.swapaxes(h, 1, 2)
     b_mat[:, 3:, :, 0] = np.swapaxes(np.cross(r, h), 1, 2)

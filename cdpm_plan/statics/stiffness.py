@@ -22,17 +22,10 @@ import numpy as np
 
 from ..conventions import rotation_matrix
 from ..description.robot import Robot
+from .geometry import skew
 from .wrench import euler_rate_matrix
 
 NOT_MODELLED = "cables' own mass and vibration not modelled (platform on quasi-static cable stiffness)"
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    s = np.zeros(v.shape + (3,))
-    s[..., 0, 1], s[..., 0, 2] = -v[..., 2], v[..., 1]
-    s[..., 1, 0], s[..., 1, 2] = v[..., 2], -v[..., 0]
-    s[..., 2, 0], s[..., 2, 1] = -v[..., 1], v[..., 0]
-    return s
 
 
 def mass_matrix(robot: Robot, angles_rad: np.ndarray) -> np.ndarray:
@@ -45,7 +38,7 @@ def mass_matrix(robot: Robot, angles_rad: np.ndarray) -> np.ndarray:
         return np.broadcast_to(m * np.eye(3), (n_s, 3, 3)).copy()
     rot = rotation_matrix(angles)
     r_c = rot @ robot.com_platform_m
-    sk = _skew(r_c)
+    sk = skew(r_c)
     inertia = rot @ robot.inertia_kgm2 @ np.swapaxes(rot, 1, 2)
     tw = np.zeros((n_s, 6, 6))
     tw[:, :3, :3] = m * np.eye(3)
