@@ -237,13 +237,16 @@ class _Checker:
             return self.bad(k, f"= '{v}' is not one of {', '.join(choices)}")
         return v
 
-    def boolean(self, node: dict, key: str, name: str, *, default: object = _MISSING) -> bool | object:
+    def _typed(self, node: dict, key: str, name: str, types: type, what: str, default: object) -> object:
         if name not in node:
             return default
         v = node[name]
-        if not isinstance(v, bool):
-            return self.bad(_join(key, name), f"must be true or false, got {_kind(v)}")
+        if not isinstance(v, types):
+            return self.bad(_join(key, name), f"must be {what}, got {_kind(v)}")
         return v
+
+    def boolean(self, node: dict, key: str, name: str, *, default: object = _MISSING) -> bool | object:
+        return self._typed(node, key, name, bool, "true or false", default)
 
     def vector(self, node: dict, key: str, name: str, n: int, *, positive: bool = False, nonneg: bool = False,
                default: object = _MISSING, limit: float = MAX_MAGNITUDE) -> tuple[float, ...] | object:
@@ -272,12 +275,7 @@ class _Checker:
         return tuple(out) if ok else _MISSING
 
     def items(self, node: dict, key: str, name: str) -> list | object:
-        if name not in node:
-            return _MISSING
-        v = node[name]
-        if not isinstance(v, list):
-            return self.bad(_join(key, name), f"must be a list, got {_kind(v)}")
-        return v
+        return self._typed(node, key, name, list, "a list", _MISSING)
 
     def raise_if_any(self, cls: type) -> None:
         if self.details:
