@@ -31,8 +31,10 @@ MARGIN_TOL_N = 1e-6      # at convergence the LP on the final tangents cannot ra
 FEASIBLE_TOL_N = 1e-6    # a point is feasible when margin_N >= -FEASIBLE_TOL_N (the planner's limit tolerance)
 MERIT_N_PER_N = 10.0     # weight of the wrench residual (N, N m) against the margin (N) in the merit
 RADIUS_MIN_N = 1e-9      # a trust region this small cannot move t_x any more
+DAMP_MIN = 2.0 ** -20    # a restoring step this short that still fails: the point is given up (unresolved)
 MAX_ITERATIONS = 60      # the last accepts any exact balance and records its gap
 _TRACE = None
+HUGE = 1e150            # LP data clipped here (their products stay finite)
 SANE_FACTOR = 100.0      # LP data beyond this many times the largest tension_max: the point is given up
 STRIDE = 16             # cold LP solves on every STRIDE-th point of a block; the others start from them
 
@@ -44,9 +46,10 @@ class PointResult:
     margin_N   tension margin (N), exact where ``resolved``; -max(tension_max) where no taut balanced
                distribution was found (see docs/workspace.md)
     feasible   margin_N >= -1e-6 N at every orientation
-    stable     the equilibrium of the most robust tensions is a strict energy minimum (every orientation)
-    kmin_Npm   smallest eigenvalue of the translational block of K (N/m), 0 where not resolved
-    f1_hz      lowest natural frequency (Hz), 0 where not resolved or unstable
+    stable     the equilibrium of the most robust tensions is a strict energy minimum (every orientation; False
+               where not feasible)
+    kmin_Npm   smallest eigenvalue of the translational block of K (N/m), 0 where not resolved or not feasible
+    f1_hz      lowest natural frequency (Hz), 0 where not resolved, not feasible or unstable
     resolved   a taut, exactly balanced distribution was found (the margin is exact)
     gap_N      the linearized LP's claim above the margin at the final tangents (N; <= 1e-6 N, up to 1e-4 N on
                flat optima; see most_robust)
@@ -69,13 +72,19 @@ def _subset(geo: CableGeometry, idx: np.ndarray) -> CableGeometry:
     return CableGeometry(**{f: getattr(geo, f)[idx] for f in geo.__dataclass_fields__})
 
 
+def _clip(v: np.ndarray) -> np.ndarray:
+    return np.clip(v, -HUGE, HUGE)
+
+
 def _end_tensions(tx, tz, slope, length, dlength, w):
     """Tensions and their Tx-derivatives at both ends along each cable's relation: (T (2, N, n), g (2, N, n))."""
     tb = np.hypot(tx, tz)
     tza = tz + w * length
     ta = np.hypot(tx, tza)
-    gb = (tx + tz * slope) / np.where(tb > 0, tb, 1.0)
-    ga = (tx + tza * (slope + w * dlength)) / np.where(ta > 0, ta, 1.0)
+    # a cable in deep sag (Tz ~ 1e164 N, dTz/dTx ~ 1e153 while the iteration passes through it) would overflow
+    # the products: their factors are clipped to HUGE (no effect on any physical value)
+    gb = (tx + _clip(tz) * _clip(slope)) / np.where(tb > 0, tb, 1.0)
+    ga = (tx + _clip(tza) * _clip(slope + w * dlength)) / np.where(ta > 0, ta, 1.0)
     return np.stack([tb, ta]), np.stack([gb, ga])
 
 
@@ -85,9 +94,11 @@ def _margin_rows(t0, basis, tx_c, tens, grad, tmin, tmax):
     n_s, n, r = basis.shape
     a = np.empty((n_s, 4, n, r + 1))
     b = np.empty((n_s, 4, n))
-    dt0 = t0 - tx_c
+    # a cable in deep sag (Tz up to 1e164 N while the iteration passes through it) has gradients and offsets that
+    # would overflow their product: both are clipped to 1e150, so such a row reads 1e300 instead of inf
+    dt0 = _clip(t0 - tx_c)
     for e in range(2):
-        g = grad[e]
+        g = _clip(grad[e])
         gn = g[..., None] * basis
         a[:, 2 * e, :, :r] = -gn
         a[:, 2 * e + 1, :, :r] = gn
@@ -144,7 +155,8 @@ def _tangent_data(geo, tx, tz, slope, length, dlength, w_req, w, tmin, tmax, dof
     lam0 = (np.swapaxes(basis, 1, 2) @ (tx - t0)[..., None])[..., 0]
     res = np.abs((h @ tx[..., None])[..., 0] - rhs).max(axis=1)
     return {"tx": tx, "tz": tz, "length": length, "t0": t0, "basis": basis, "a": a, "b": b, "lam0": lam0,
-            "res": res, "m": _exact_margin(tens, tmin, tmax), "ok": ok}
+            "res": res, "m": _exact_margin(tens, tmin, tmax), "ok": ok,
+            "taut": np.all(grad > 0.0, axis=(0, 2))}
 
 
 def _take(d: dict, idx: np.ndarray) -> dict:
@@ -185,6 +197,8 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
     gap = np.zeros(n_s)
     state = {k: np.full((n_s, n), np.nan) for k in ("tx_N", "tz_N", "length_m")}
     resolved = np.zeros(n_s, dtype=bool)
+    best_m, best_gap = np.full(n_s, -np.inf), np.zeros(n_s)
+    best = {k: np.full((n_s, n), np.nan) for k in state}
     # a cable at (or nearly at) its anchor's vertical has no Tz(Tx) relation: such points are not resolved
     run = np.flatnonzero(np.all(geo_all.span_m > 1e-9, axis=1) & np.all(geo_all.chord_m > 1e-9, axis=1))
     if run.size == 0:
@@ -198,6 +212,8 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
     phi = np.full(run.size, -np.inf)
     radius = np.full(run.size, np.inf)
     step = np.zeros(run.size)
+    damp = np.ones(run.size)                 # length of the next restoring step (1: the full Newton step)
+    restore = np.zeros(run.size, dtype=bool)
     active = None
     for it in range(MAX_ITERATIONS):
         keep = np.ones(run.size, dtype=bool)
@@ -208,12 +224,16 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
                                  tmin, tmax, dof)
             good = np.all(status == 0, axis=1) & cand["ok"]
             phi_c = cand["m"] - MERIT_N_PER_N * cand["res"]
-            # accepted: no loss of merit, or half the residual (a restoring step, below)
-            accept = good & ((phi_c >= phi - 1e-12 * (1.0 + np.abs(phi))) | (cand["res"] <= 0.5 * acc["res"]))
+            # accepted: no loss of merit, or half the residual, or for a restoring step (below) of length damp a
+            # sufficient decrease of the residual (Armijo: a short enough step along Newton's direction gives one)
+            accept = good & ((phi_c >= phi - 1e-12 * (1.0 + np.abs(phi))) | (cand["res"] <= 0.5 * acc["res"])
+                             | (restore & (cand["res"] <= (1.0 - 0.5 * damp) * acc["res"])))
             _put(acc, accept, cand)
             phi = np.where(accept, phi_c, phi)
             radius = np.where(accept, 2.0 * radius, 0.25 * step)    # grow after a success, shrink after a failure
-            restore = ~accept
+            # a rejected restoring step is halved next time (the full one again could only repeat itself)
+            damp = np.where(accept, 1.0, np.where(restore, 0.5 * damp, 1.0))
+            restore = ~accept & (acc["res"] > WRENCH_TOL)     # a balanced point needs no restoring step
             keep = np.isfinite(phi)                  # the first exact point of a cable the model cannot take
         else:
             restore = np.zeros(run.size, dtype=bool)
@@ -221,10 +241,20 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
         keep &= solved                                                # LP on the accepted tangents
         if it:
             g = x[:, -1] - acc["m"]
-            balanced = acc["res"] <= WRENCH_TOL
+            # a distribution counts only with every tension on the taut side of its minimum over Tx (dT/dTx > 0 at
+            # both ends, the planner's branch, statics/structure.py): the other branch is a cable hundreds of metres
+            # long hanging far below the platform (Tx < 1 N), which the iteration near the walls can reach
+            balanced = (acc["res"] <= WRENCH_TOL) & acc["taut"]
             done = keep & balanced & ((g <= MARGIN_TOL_N) | (radius <= RADIUS_MIN_N) | (it == MAX_ITERATIONS - 1))
             if _TRACE is not None:
                 _TRACE.append((it, run.copy(), acc["res"].copy(), g.copy(), acc["m"].copy(), radius.copy()))
+            # the best exactly balanced distribution seen: the answer of a point that stops without converging
+            better = keep & balanced & (acc["m"] > best_m[run])
+            if better.any():
+                k = run[better]
+                best_m[k], best_gap[k] = acc["m"][better], np.maximum(g[better], 0.0)
+                best["tx_N"][k], best["tz_N"][k], best["length_m"][k] = (acc[v][better] for v in
+                                                                         ("tx", "tz", "length"))
             if done.any():
                 k = run[done]
                 margin[k] = acc["m"][done]
@@ -232,7 +262,7 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
                 gap[k] = np.maximum(g[done], 0.0)
                 state["tx_N"][k], state["tz_N"][k], state["length_m"][k] = (acc[v][done] for v in
                                                                             ("tx", "tz", "length"))
-            keep &= ~done & (radius > RADIUS_MIN_N)
+            keep &= ~done & (radius > RADIUS_MIN_N) & (damp >= DAMP_MIN)
         boxed = np.flatnonzero(np.isfinite(radius) & keep)
         if boxed.size:
             ab, bb = _box_rows(acc["lam0"][boxed], radius[boxed])
@@ -246,6 +276,7 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
         lam = np.where(restore[:, None], acc["lam0"], lam)
         step = np.where(restore, radius / 0.25, step)
         tx_new = acc["t0"] + (acc["basis"] @ lam[..., None])[..., 0]
+        tx_new = np.where(restore[:, None], acc["tx"] + damp[:, None] * (tx_new - acc["tx"]), tx_new)
         # the catenary needs Tx > 0: a point whose optimum slackens a cable is not resolved (far infeasible), nor
         # one whose margin is below -max(tension_max) (reported as that floor)
         keep &= (acc["ok"] & np.all(np.isfinite(tx_new), axis=1) & np.all(tx_new > TX_FLOOR_N, axis=1)
@@ -255,6 +286,12 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
         idx = np.flatnonzero(keep)
         run, geo, acc = run[idx], _subset(geo, idx), _take(acc, idx)
         tx_c, active, phi, radius, step = tx_new[idx], active[idx], phi[idx], radius[idx], step[idx]
+        damp, restore = damp[idx], restore[idx]
+    late = ~resolved & np.isfinite(best_m)
+    if late.any():
+        margin[late], gap[late], resolved[late] = best_m[late], best_gap[late], True
+        for v in state:
+            state[v][late] = best[v][late]
     return margin, resolved, state, gap
 
 
@@ -294,7 +331,8 @@ def evaluate_points(robot: Robot, model, positions_m: np.ndarray, orientations_r
         st = np.zeros(n_s, dtype=bool)
         km = np.zeros(n_s)
         fr = np.zeros(n_s)
-        k = np.flatnonzero(res)
+        # K and the modes only where the point can hold (feasible): elsewhere they describe no usable state
+        k = np.flatnonzero(res & (m >= -FEASIBLE_TOL_N))
         if k.size:
             hess = energy_hessian(robot, poses[k], state["tx_N"][k], state["tz_N"][k], state["length_m"][k])
             mod = modal(robot, poses[k], hess)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 _EPS = 1e-12
+_SQRT_EPS = 1e-6
 
 
 def _solve_small(g: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -110,7 +111,10 @@ def max_last(a: np.ndarray, b: np.ndarray, lam0: np.ndarray, max_steps: int | No
         u = -(y[..., None] * aw).sum(axis=1)
         u[:, -1] += 1.0
         # k independent active rows leave no direction: a nonzero u there is round-off of an ill-conditioned set
-        moving = ((u * u).sum(axis=1) > _EPS) & empty.any(axis=1)
+        # |u|^2 > _EPS, without squaring a huge u (an ill-conditioned active set): any entry above sqrt(_EPS)
+        # decides it
+        u_small = np.minimum(np.abs(u), _SQRT_EPS)
+        moving = ((np.abs(u).max(axis=1) > _SQRT_EPS) | ((u_small * u_small).sum(axis=1) > _EPS)) & empty.any(axis=1)
         # optimal or drop (not moving)
         y_occ = np.where(empty, np.inf, y)
         worst = np.argmin(y_occ, axis=1)

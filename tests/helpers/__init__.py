@@ -7,6 +7,7 @@
 - ``helpers.trajectory``: independent checks of a sampled trajectory, shared by every generator's tests;
 - ``helpers.report_synthetic``: synthetic plans for the report tests;
 - ``helpers.plans``: ``synthetic_plan``, a self-consistent plan for the writers' and readers' tests.
+- ``helpers.workspace_lp``: the workspace tests' independent LP (HiGHS on the exact structure), limits shifted.
 """
 from .paths import COGIRO, HOP, PROTO, ROBOTS, ROOT, TRAJECTORIES, bundled_robot, bundled_trajectory
 

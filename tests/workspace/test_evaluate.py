@@ -3,43 +3,20 @@ closed form for a point mass on straight cables, K against finite differences of
 wrench, natural frequencies against a hand-derived case."""
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
-from scipy.optimize import linprog
 
 from cdpm_plan.cable import catenary
 from cdpm_plan.description import load_robot
 from cdpm_plan.description.load import robot_from_document
 from cdpm_plan.statics.geometry import cable_geometry, cable_wrench
 from cdpm_plan.statics.simulate import energy_hessian
-from cdpm_plan.statics.structure import linear_structure
 from cdpm_plan.statics.wrench import euler_rate_matrix, required_wrench
 from cdpm_plan.workspace.evaluate import evaluate_points, most_robust
 from cdpm_plan.workspace.run import resolve_model
+from helpers.workspace_lp import lp_feasible as _lp_feasible, shifted as _shifted
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[2]
-
-
-def _shifted(robot, m: float):
-    """The robot with both tension limits moved inward by m (outward for m < 0)."""
-    cables = tuple(dataclasses.replace(c, tension_min_N=c.tension_min_N + m, tension_max_N=c.tension_max_N - m)
-                   for c in robot.cables)
-    return dataclasses.replace(robot, cables=cables)
-
-
-def _lp_feasible(robot, pose, tx_tangent) -> bool:
-    """Independent check: HiGHS on the exact model's structure at tx_tangent, with the exact Tx bounds of the
-    tension limits at both ends (statics.structure.linear_structure)."""
-    h, off, lo, hi = linear_structure(robot, pose[None, :], "exact",
-                                      tx_N=None if tx_tangent is None else tx_tangent[None, :])
-    if np.any(hi[0] < lo[0]):
-        return False
-    w = required_wrench(robot, pose[None, :])[0, :robot.dof]
-    res = linprog(np.zeros(robot.n_cables), A_eq=h[0], b_eq=w - off[0], bounds=list(zip(lo[0], hi[0])),
-                  method="highs")
-    return res.status == 0
 
 
 @pytest.mark.parametrize("name", ["cogiro_sim", "ipanema_sim"])
