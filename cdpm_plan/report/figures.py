@@ -10,14 +10,14 @@ import io
 
 import numpy as np
 
+from ..colours import CABLE_PALETTE, cable_hex
 from ..result import Plan
 from .analysis import MAX_POINTS, Margins, envelope, resample
 from .execution import ExecutionTrace
 from .scene import BOX_EDGES, box_corners, cable_curves, platform_corners
 
-# Tableau 10: distinguishable, and fixed so that a cable keeps its colour in every figure and every report.
-PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
-           "#bcbd22", "#17becf")
+# one palette for the report and plan.mcap (cdpm_plan.colours): a cable keeps its colour everywhere
+PALETTE = CABLE_PALETTE
 LIMIT_COLOR = "#000000"
 PATH_COLOR = "#333333"
 FRAME_COLOR = "#6f6f6f"
@@ -28,7 +28,7 @@ DPI = 100
 
 
 def cable_color(i: int) -> str:
-    return PALETTE[i % len(PALETTE)]
+    return cable_hex(i)
 
 
 def _figure(height_in: float, width_in: float = WIDTH_IN):
