@@ -37,7 +37,9 @@ def emulate(robot_file: str, plan_file: str | None, ports: str | None) -> None:
 
         plan = read_plan_mcap(plan_file)
         robot = robot_for_plan(plan, robot_file)
-        initial = np.asarray(plan.length_m[0], float)
+        from ..result import commanded_length
+
+        initial = commanded_length(robot, plan.length_m[:1])[0]    # the axes hold commanded lengths
         loadcell = TruthLoadCell(robot, plan.pose, plan.length_m)
     else:
         centre = 0.5 * (np.asarray(robot.frame_min_m) + np.asarray(robot.frame_max_m))

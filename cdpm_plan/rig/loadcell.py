@@ -1,7 +1,9 @@
 """The emulated rig's load cells from the truth simulator: the anchor tensions of the platform's equilibrium for the
 winches' actual unstrained lengths.
 
-For lengths L (n,) the platform settles where the exact elastic catenaries close and balance its weight
+The winches (and the emulator's axes) live in the commanded-length domain: an axis at L_cmd has paid out the
+unstrained length L = L_cmd + length_offset (the robot file's per-cable offset, docs/calibration.md), so the load
+cell adds the offsets before it solves. For lengths L (n,) the platform settles where the exact elastic catenaries close and balance its weight
 (statics.simulate.simulate_equilibrium); a load cell at the winch reads the anchor tension
 T_A = sqrt(Tx^2 + (Tz + w L)^2) (catenary.anchor_tension). A Newton solve of one sample costs ~1 ms per iteration
 in numpy on this machine, too slow for every 2 ms tick of the emulator, so the load cell solves only when the lengths
@@ -78,8 +80,9 @@ class TruthLoadCell:
 
     ``plan_pose`` (N, 6) and ``plan_length_m`` (N, n) are the plan's; the first call starts the Newton solve from
     the plan pose of the sample whose lengths are nearest to the actual ones, later solves from the previous
-    equilibrium moved along its sensitivity. A call takes the actual unstrained lengths (n,) m and returns the
-    anchor tensions (n,) N. ``resolve_m``: length change that triggers a new solve, but not sooner than
+    equilibrium moved along its sensitivity. A call takes the axes' actual lengths (n,) m in the commanded domain
+    (what the winches were told and the encoders measure; ``robot.length_offset_m`` is added to get the unstrained
+    lengths, those of ``plan_length_m``) and returns the anchor tensions (n,) N. ``resolve_m``: length change that triggers a new solve, but not sooner than
     ``min_interval_s`` after the last one unless the change exceeds ``max_extrapolate_m`` (see the module docstring). Raises CableModelError if no equilibrium is found (the emulated rig then stops, a rig fault).
     """
 
@@ -99,6 +102,7 @@ class TruthLoadCell:
         self._solved_t = -np.inf
         self._max_iterations = int(max_iterations)
         self._w = robot.weight_per_length_Npm
+        self._offset = np.array(robot.length_offset_m, float)     # unstrained = commanded + offset
         self._eq: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None   # pose, tx, tz, L (1, .)
         self._dp = self._dtx = self._dtz = self._dta = None
         self._ta = None
@@ -124,7 +128,8 @@ class TruthLoadCell:
             if res.converged[0]:
                 break
         if res is None or not res.converged[0]:
-            raise CableModelError(f"truth load cell: no equilibrium for lengths {np.round(length, 6).tolist()} m "
+            raise CableModelError(f"truth load cell: no equilibrium for unstrained lengths "
+                                  f"{np.round(length, 6).tolist()} m "
                                   f"(started from the plan pose of sample {k})")
         self._eq = (res.poses, res.tx_N, res.tz_N, length[None].copy())
         self._dp, self._dtx, self._dtz, self._dta = equilibrium_sensitivity(self._robot, res.poses, res.tx_N,
@@ -144,8 +149,9 @@ class TruthLoadCell:
         return catenary.anchor_tension(tx, tz, length, self._w)
 
     def exact(self, length_m: np.ndarray) -> np.ndarray:
-        """Noise-free anchor tensions (n,) N for lengths (n,) m (the expansion about the last solve)."""
-        length = np.asarray(length_m, float)
+        """Noise-free anchor tensions (n,) N for the axes' commanded-domain lengths (n,) m (the expansion about the
+        last solve)."""
+        length = np.asarray(length_m, float) + self._offset
         if self._eq is None:
             self._solve(length)
         else:

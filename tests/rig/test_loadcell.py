@@ -127,3 +127,28 @@ def test_emulated_rig_reports_the_truth_tensions(plan, offset_cable, tmp_path, f
         np.testing.assert_allclose(expected, plan.tension_anchor_N[0], atol=1e-3)
     else:
         assert meas[:, offset_cable].mean() < plan.tension_anchor_N[0, offset_cable] - 5.0
+
+
+def with_offsets(robot, offset_m):
+    from dataclasses import replace
+
+    return replace(robot, cables=tuple(replace(c, length_offset_m=float(o)) for c, o in zip(robot.cables, offset_m)))
+
+
+def test_a_length_offset_is_added_to_the_commanded_lengths(plan, tmp_path, fast):
+    """The axes hold commanded lengths L_cmd = L - length_offset; the load cells read the rig at L = L_cmd + offset
+    (the plan's unstrained lengths, whatever the offsets): the planned tensions, not those of L_cmd."""
+    offset = np.array([0.02, -0.015, 0.01, 0.0, -0.02, 0.012, 0.005, -0.008])
+    robot = with_offsets(plan.robot, offset)
+    lc = TruthLoadCell(robot, plan.pose, plan.length_m, noise_N=0.0)
+    np.testing.assert_allclose(lc(plan.length_m[0] - offset), plan.tension_anchor_N[0], atol=1e-3)
+    wrong, _ = direct_anchor_tension(plan.robot, plan.length_m[0] - offset, plan.pose[0])
+    assert np.abs(wrong - plan.tension_anchor_N[0]).max() > 20.0       # what ignoring the offset would read
+    n = 61
+    sp = setpoints_from_lengths(robot, np.arange(n) / 100.0, np.repeat(plan.length_m[:1] - offset, n, axis=0),
+                                np.repeat(plan.tension_anchor_N[:1], n, axis=0), 100.0)
+    lc = TruthLoadCell(robot, plan.pose, plan.length_m, noise_N=0.5, seed=2)
+    execute(robot, sp, "sim", tmp_path / "execute.mcap", options=fast, clock=SteppedClock(),
+            sim=SimOptions(loadcell=lc, processes=False))
+    meas = read_execution_log(tmp_path / "execute.mcap").tension_measured_N
+    np.testing.assert_allclose(meas.mean(axis=0), plan.tension_anchor_N[0], atol=4 * 0.5 / np.sqrt(meas.shape[0]) + 0.05)
