@@ -11,20 +11,30 @@ from .residuals import Sigmas
 from .write import write_calibrated
 
 
-def run_calibration(robot_file: str, measurements_file: str, output: str, *, fit: tuple[str, ...],
+def run_calibration(robot_file: str, measurements_file: str | None, output: str, *, fit: tuple[str, ...],
                     per_cable: bool = False, holdout: int = 0, report_dir: str | None = None,
-                    sigmas: tuple[float, float, float] | Sigmas = Sigmas()) -> str:
-    """Calibrate ``robot_file`` on ``measurements_file``, write ``output`` (and the report); returns the summary."""
+                    sigmas: tuple[float, float, float] | Sigmas = Sigmas(), log_file: str | None = None,
+                    tracker_file: str | None = None, min_dwell_s: float | None = None) -> str:
+    """Calibrate ``robot_file`` on ``measurements_file``, or on the dwells of the execution log ``log_file`` joined
+    with ``tracker_file`` (fromlog.py), write ``output`` (and the report); returns the summary."""
     robot = load_robot(robot_file)
-    meas = read_measurements(measurements_file, robot)
+    if measurements_file is None:
+        from .fromlog import DEFAULT_MIN_DWELL_S, measurements_from_log
+
+        meas = measurements_from_log(robot, log_file, tracker_file,
+                                     DEFAULT_MIN_DWELL_S if min_dwell_s is None else min_dwell_s)
+    else:
+        meas = read_measurements(measurements_file, robot)
     sig = sigmas if isinstance(sigmas, Sigmas) else Sigmas(*sigmas)
     cal = calibrate(robot, meas, fit, per_cable=per_cable, holdout=holdout, sigmas=sig)
-    write_calibrated(output, robot_file, robot, cal, meas.sha256, Path(measurements_file).name)
-    lines = summary_lines(cal)
+    write_calibrated(output, robot_file, robot, cal, meas.sha256, meas.name)
+    lines = ([f"{meas.n_poses} dwells found in {Path(log_file).name}, joined with {Path(tracker_file).name}"]
+             if measurements_file is None else [])
+    lines += summary_lines(cal)
     if report_dir is not None:
         from .report import build_report
 
-        path = build_report(cal, report_dir, robot.name, Path(measurements_file).name, meas.sha256, output)
+        path = build_report(cal, report_dir, robot.name, meas.name, meas.sha256, output)
         lines.append(f"report: {path}")
     lines.append(f"wrote {output}")
     return "\n".join(lines)

@@ -26,7 +26,8 @@ ANGLE_COLUMNS = ("alpha_rad", "beta_rad", "gamma_rad")
 class Measurements:
     """Measured static poses: labels (N,), position_m (N, 3), angle_rad (N, 3) or None, length_cmd_m (N, n),
     tension_N (N, n) with NaN for cables without a load-cell column (None when no cable has one), the source line
-    of each row (N,), the file's path and sha256."""
+    of each row (N,), the file's path and sha256; ``source``: how the data are named in outputs (default: the
+    file's name)."""
 
     labels: tuple[str, ...]
     position_m: np.ndarray
@@ -36,6 +37,12 @@ class Measurements:
     lines: tuple[int, ...]
     path: str = ""
     sha256: str = ""
+    source: str = ""
+
+    @property
+    def name(self) -> str:
+        """The data's name for outputs: ``source``, else the file's name."""
+        return self.source or Path(self.path).name
 
     @property
     def n_poses(self) -> int:
@@ -58,7 +65,8 @@ class Measurements:
                             angle_rad=None if self.angle_rad is None else self.angle_rad[rows],
                             length_cmd_m=self.length_cmd_m[rows],
                             tension_N=None if self.tension_N is None else self.tension_N[rows],
-                            lines=tuple(self.lines[k] for k in rows), path=self.path, sha256=self.sha256)
+                            lines=tuple(self.lines[k] for k in rows), path=self.path, sha256=self.sha256,
+                            source=self.source)
 
     def start_poses(self) -> np.ndarray:
         """Measured poses (N, 6) (zero angles where not measured): the fit's first Newton starts."""

@@ -49,11 +49,16 @@ def _parse_faults(specs: tuple[str, ...]) -> dict:
               help="Inject a fault into an emulated PLC: PLC:FIELD=VALUE (emulator.PlcFaults).")
 @click.option("--planned-loadcell", is_flag=True, hidden=True,
               help="Emulated load cells read the planned tensions instead of the truth simulator's.")
+@click.option("--sim-truth", "truth_file", type=click.Path(dir_okay=False), default=None, hidden=True,
+              help="The emulated rig's load cells read the truth simulator of this robot file (same cables; other "
+                   "anchors, length offsets, cable) instead of the plan's: a rig that is not its file, for "
+                   "calibration tests and demos.")
 @click.option("--virtual-time", is_flag=True, hidden=True,
               help="Run the streamer and the emulated rig on virtual time (rig.clock.SteppedClock): timing that "
                    "does not depend on the machine's load, for tests.")
 def execute(plan_file: str, robot_file: str | None, target: str, log_file: str | None, buffer_s: float | None,
-            watchdog_ms: int, sim_faults: tuple[str, ...], planned_loadcell: bool, virtual_time: bool) -> None:
+            watchdog_ms: int, sim_faults: tuple[str, ...], planned_loadcell: bool, truth_file: str | None,
+            virtual_time: bool) -> None:
     """Stream PLAN.mcap to the winch PLCs (or to an emulated rig) and log planned and measured values.
 
     Exit status 2 for an unusable plan or robot file or a setpoint beyond a winch's limits (nothing moved),
@@ -78,13 +83,19 @@ def execute(plan_file: str, robot_file: str | None, target: str, log_file: str |
         options = dataclasses.replace(defaults, lookahead_s=lookahead, watchdog_ms=watchdog_ms,
                                       plc_timeout_s=watchdog_ms * 1e-3)
         faults = _parse_faults(sim_faults)
-        if (faults or virtual_time) and target != "sim":
-            raise InputError("--sim-fault and --virtual-time need --target sim: they act on the emulated PLCs")
+        if (faults or virtual_time or truth_file) and target != "sim":
+            raise InputError("--sim-fault, --sim-truth and --virtual-time need --target sim: they act on the "
+                             "emulated rig")
+        if truth_file and planned_loadcell:
+            raise InputError("--sim-truth and --planned-loadcell exclude each other")
         sim = SimOptions(ring_slots=fromplan.ring_slots_for(lookahead, sp.rate_hz), faults=faults)
         if target == "sim" and not planned_loadcell:
             from ..rig.loadcell import TruthLoadCell
 
-            sim = dataclasses.replace(sim, loadcell=TruthLoadCell(robot, plan.pose, plan.length_m,
+            truth, truth_length = robot, plan.length_m
+            if truth_file:
+                truth, truth_length = _truth_robot(truth_file, robot, sp.length_m)
+            sim = dataclasses.replace(sim, loadcell=TruthLoadCell(truth, plan.pose, truth_length,
                                                                   noise_N=sim.noise_N, seed=sim.seed))
         try:
             from ..rig.clock import SteppedClock
@@ -108,6 +119,18 @@ def execute(plan_file: str, robot_file: str | None, target: str, log_file: str |
 
     stats = fromplan.tracking_stats(read_execution_log(res.log_path))
     click.echo(format_summary(plan_file, target, res, lookahead, sp.rate_hz, robot.cable_names, stats))
+
+
+def _truth_robot(path: str, robot, commanded_m):
+    """(the robot file ``path`` as the emulated rig's truth, its unstrained lengths for the commanded ones)."""
+    from ..description import load_robot
+    from ..errors import InputError
+
+    truth = load_robot(path)
+    if truth.cable_names != robot.cable_names:
+        raise InputError(f"{path}: its cables ({', '.join(truth.cable_names)}) are not the plan's "
+                         f"({', '.join(robot.cable_names)})", file=path)
+    return truth, commanded_m + truth.length_offset_m[None, :]
 
 
 def format_status(f: dict) -> str:
