@@ -3,7 +3,8 @@
 Plans paper_sim on both simulation robots with the paper's model and the exact one, and paper_static_poses on the
 prototype, all verified with the exact forward-statics simulator; writes each plan into outputs/paper/ and prints
 the positioning errors beside the paper's as a Markdown table (also saved as outputs/paper/summary.md). Ends with
-what ignoring the prototype's swivel pulleys costs (``pulley_cost``).
+what ignoring the prototype's swivel pulleys costs (``pulley_cost``). Every plan folder gets its report
+(report.html); the prototype's Table 2 plan's report shows the paper's Table 2 beside the exact and the paper model.
 """
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ from cdpm_plan.description import load_robot, load_trajectory  # noqa: E402
 from cdpm_plan.errors import CdpmError  # noqa: E402
 from cdpm_plan.io.write import write_plan_outputs  # noqa: E402
 from cdpm_plan.plan import plan  # noqa: E402
+from cdpm_plan.report import build_report  # noqa: E402
 from cdpm_plan.result import PlanOptions  # noqa: E402
 
 # Table 2 of the paper: desired position and the measured positioning error (mm) on the prototype.
@@ -59,6 +61,8 @@ def main() -> None:
     text = "\n".join(lines + table2 + pulley_cost(out)) + "\n"
     (out / "summary.md").write_text(text)
     print(text)
+    for folder in sorted(p for p in out.iterdir() if (p / "plan.mcap").is_file()):
+        print(f"report: {build_report(folder)}")
 
 
 def pulley_cost(out: Path) -> list[str]:

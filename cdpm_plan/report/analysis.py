@@ -90,7 +90,8 @@ def verdict(plan: Plan, summary: dict, worst: Worst | None) -> Verdict:
 @dataclass(frozen=True)
 class PoseRow:
     """One line of the static-pose table (the paper's Table 2): waypoint number, desired and simulated position (m),
-    positioning error at the measurement sample and its largest value over the dwell (mm); NaN where unknown."""
+    positioning error at the measurement sample and its largest value over the dwell (mm); NaN where unknown;
+    sample: the measurement sample (-1 when the dwell has no verified sample)."""
 
     index: int
     t_s: float
@@ -98,6 +99,12 @@ class PoseRow:
     simulated_m: np.ndarray
     err_mm: float
     max_err_mm: float
+    sample: int = -1
+
+    @property
+    def delta_mm(self) -> np.ndarray:
+        """(3,) simulated minus desired position, mm (NaN when unknown)."""
+        return (self.simulated_m - self.desired_m) * 1e3
 
 
 def is_static_pose_plan(plan: Plan) -> bool:
@@ -130,8 +137,32 @@ def static_pose_table(plan: Plan) -> list[PoseRow] | None:
         j = int(in_dwell[np.argmin(np.abs(plan.t_s[in_dwell] - (t_k + 0.5 * w.dwell_s)))])
         sim = plan.sim_pose[j, :3] if plan.sim_pose is not None else np.full(3, np.nan)
         rows.append(PoseRow(k + 1, float(plan.t_s[j]), desired, np.asarray(sim, dtype=float),
-                            float(plan.err_mm[j]), float(np.max(plan.err_mm[in_dwell]))))
+                            float(plan.err_mm[j]), float(np.max(plan.err_mm[in_dwell])), j))
     return rows
+
+
+def signed_error(plan: Plan) -> np.ndarray | None:
+    """(N, 6) simulated minus desired pose (m, rad) at the verified samples, NaN elsewhere; None when the plan's
+    tables carry the error magnitude only."""
+    if plan.sim_pose is None:
+        return None
+    return np.asarray(plan.sim_pose, dtype=float) - np.asarray(plan.pose, dtype=float)
+
+
+def waypoint_labels(plan: Plan) -> list[str]:
+    """'P1'..'Pn' for the trajectory's waypoints, 'P0' for one that returns to the start pose (the paper's home)."""
+    start = np.asarray(plan.trajectory.start, dtype=float)
+    return ["P0" if np.allclose(w.pose, start, atol=1e-9) else f"P{k + 1}"
+            for k, w in enumerate(plan.trajectory.waypoints)]
+
+
+def dwell_spans(plan: Plan) -> list[tuple[float, float]]:
+    """(start, end) times (s) of every dwell of the path (empty when the waypoint times do not match)."""
+    times = np.asarray(plan.waypoint_times_s, dtype=float)
+    wps = plan.trajectory.waypoints
+    if times.shape != (len(wps),):
+        return []
+    return [(float(t), float(t + w.dwell_s)) for t, w in zip(times, wps) if w.dwell_s > 0.0]
 
 
 def envelope(t: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:

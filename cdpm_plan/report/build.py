@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from . import analysis, figures
+from ..verdict import fixed
+from . import analysis, figures, table2
 from . import html as H
 from .execution import ExecutionTrace, load_execution, tracking_stats
 from .load import PlanRun, read_plan_folder
@@ -74,6 +75,8 @@ def _summary_rows(run: PlanRun, stats: dict, worst: analysis.Worst | None, verdi
     worst_txt = ("—" if worst is None else
                  f"{worst.value:.4g} N to {worst.limit}, cable {worst.cable}, t = {worst.t_s:.3f} s")
     err = ("not verified" if stats["max"] is None else
+           f"{ROUND_OFF_TEXT} at every verified sample ({stats['verified_samples']}; largest {stats['max']:.2g} mm)"
+           if stats["max"] < table2.ROUND_OFF_MM else
            f"max {stats['max']:.4g} mm, mean {stats['mean']:.4g} mm, p95 {stats['p95']:.4g} mm "
            f"({stats['verified_samples']} verified samples)")
     rows = [("Verdict", badge),
@@ -116,18 +119,122 @@ def _cable_table(run: PlanRun, margins: analysis.Margins) -> str:
                     "least margin to min (N)", "least margin to max (N)"], rows, raw=True)
 
 
-def _pose_table(rows: list[analysis.PoseRow], has_sim: bool) -> str:
-    def xyz(v: np.ndarray, digits: int = 4) -> str:
-        return "—" if not np.all(np.isfinite(v)) else "(" + ", ".join(f"{x:.{digits}f}" for x in v) + ")"
+ROUND_OFF_TEXT = "below 1e-6 mm (round-off)"
 
-    body = [[f"P{r.index}", f"{r.t_s:.2f}", xyz(r.desired_m, 2), xyz(r.simulated_m),
-             _fmt(r.err_mm, digits=5), _fmt(r.max_err_mm, digits=5)] for r in rows]
-    out = H.table(["waypoint", "t (s)", "desired position (m)", "simulated position (m)", "error (mm)",
-                   "max error in dwell (mm)"], body)
+
+def _mm(v: float) -> str:
+    """A signed distance in mm at 0.01 mm (never -0.00)."""
+    return "—" if not np.isfinite(v) else fixed(float(v))
+
+
+def _norm_mm(v: float) -> str:
+    """An error magnitude in mm at 0.01 mm, or the round-off wording below table2.ROUND_OFF_MM."""
+    if not np.isfinite(v):
+        return "—"
+    return ROUND_OFF_TEXT if v < table2.ROUND_OFF_MM else fixed(float(v))
+
+
+def _xyz(v: np.ndarray, digits: int = 4) -> str:
+    return "—" if not np.all(np.isfinite(v)) else "(" + ", ".join(fixed(float(x), digits) for x in v) + ")"
+
+
+def _pose_table(rows: list[analysis.PoseRow], labels: list[str], has_sim: bool) -> str:
+    body = []
+    for r in rows:
+        d = r.delta_mm
+        body.append([labels[r.index - 1], f"{r.t_s:.2f}", _xyz(r.desired_m, 2), _xyz(r.simulated_m),
+                     *(_mm(x) for x in d), _norm_mm(r.err_mm), _norm_mm(r.max_err_mm)])
+    out = H.table(["waypoint", "t (s)", "desired position (m)", "simulated position (m)", "Δx (mm)", "Δy (mm)",
+                   "Δz (mm)", "|Δ| (mm)", "max |Δ| in dwell (mm)"], body)
     if not has_sim:
         out += H.note("This plan's tables carry the error magnitude only: simulated positions appear when "
                       "platform.csv has the columns xs_m, ys_m, zs_m.")
     return out
+
+
+def _stat_mm(v: np.ndarray) -> str:
+    """'max X mm, mean Y mm' of error magnitudes (mm), or the round-off wording."""
+    if not np.isfinite(v).any():
+        return "—"
+    hi, mean = float(np.nanmax(v)), float(np.nanmean(v))
+    return ROUND_OFF_TEXT if hi < table2.ROUND_OFF_MM else f"max {fixed(hi)} mm, mean {fixed(mean)} mm"
+
+
+def _table2_section(run: PlanRun, rows: list[analysis.PoseRow], labels: list[str]) -> str | None:
+    """The paper's Table 2 beside the plan: simulated positions of the exact and the paper model and the paper's
+    measured ones, with Δx/Δy/Δz and |Δ| (mm); None unless the path's static poses are the paper's ten points."""
+    plan = run.plan
+    ref = table2.reference()
+    found = [r for r in rows if r.sample >= 0]
+    idx = table2.match(np.array([r.desired_m for r in found]).reshape(-1, 3), ref)
+    if idx is None:
+        return None
+    picked = [found[i] for i in idx]
+    samples = np.array([r.sample for r in picked])
+    own = plan.options.cable_model
+    sims = {}
+    for model in ("exact", "paper"):
+        if model == own and plan.sim_pose is not None:
+            sims[model] = np.asarray(plan.sim_pose[samples], dtype=float)
+        else:
+            sims[model] = table2.predict(plan, samples, model)
+    desired = np.array([r.desired_m for r in picked])
+    deltas = {m: (p[:, :3] - desired) * 1e3 for m, p in sims.items()}
+    deltas["measured"] = ref.delta_mm
+    # |Δ|: the plan's own err_mm (9 significant digits; its stored poses are rounded to 1e-9 m = 1e-6 mm), the
+    # other model's unrounded prediction, the paper's printed error
+    norms = {m: np.linalg.norm(d, axis=1) for m, d in deltas.items()}
+    if own in sims and plan.sim_pose is not None:
+        norms[own] = np.array([r.err_mm for r in picked])
+    norms["measured"] = ref.error_mm
+    pos_rows, err_rows = [], []
+    for k, r in enumerate(picked):
+        pos_rows.append([ref.points[k], _xyz(desired[k], 2), _xyz(sims["exact"][k, :3]),
+                         _xyz(sims["paper"][k, :3]), _xyz(ref.actual_m[k], 3)])
+        cells = [ref.points[k]]
+        for m in ("exact", "paper", "measured"):
+            d = deltas[m][k]
+            cells += [*(_mm(x) for x in d), _norm_mm(float(norms[m][k]))]
+        err_rows.append(cells)
+    names = ("exact model", "paper model", "measured (paper)")
+    body = H.note(f"The {len(picked)} test positions of Luan & Thinh 2020, Table 2, at the measurement sample of "
+                  "each dwell (the verified sample nearest its middle). Simulated: the exact forward-statics "
+                  "simulator's equilibrium with each model's unstrained lengths for the desired pose: this "
+                  f"plan's for its own model ({own}); the other model solved at the same poses at rest (tensions "
+                  "by the plan's objective; min-norm for the smooth tracker, which settles to it in a dwell). For "
+                  "the paper model that is the paper's own prediction error; the measured column is the "
+                  f"prototype's (cdpm_plan/data/{table2.DATA_FILE}).")
+    body += "<h3>Positions (m)</h3>" + H.table(["point", "desired", f"simulated, {names[0]}",
+                                                 f"simulated, {names[1]}", "measured (paper)"], pos_rows)
+    head = ["point"] + [f"{h} {n}" for n in names for h in ("Δx", "Δy", "Δz", "|Δ|")]
+    body += "<h3>Errors: position minus desired (mm)</h3>" + H.table(head, err_rows)
+    summary = [(n, H.esc(_stat_mm(norms[m]))) for n, m in zip(names, ("exact", "paper", "measured"))]
+    body += H.key_values(summary, raw_values=True)
+    body += _per_pose_cables(plan, picked, [ref.points[k] for k in range(len(picked))])
+    return body
+
+
+def _per_pose_cables(plan, rows: list[analysis.PoseRow], names: list[str]) -> str:
+    """Per pose and cable: tension at the anchor (what a load cell on the winch reads, the paper's Fig. 25) and
+    the unstrained length with its change from the start (Fig. 26), at the measurement sample."""
+    samples = np.array([r.sample for r in rows])
+    cables = plan.robot.cable_names
+    head = ["point"] + [H.swatch(figures.cable_color(i)) + H.esc(c) for i, c in enumerate(cables)]
+    t_rows = [[H.esc(n)] + [f"{plan.tension_anchor_N[j, i]:.2f}" for i in range(len(cables))]
+              for n, j in zip(names, samples)]
+    l_rows = [[H.esc(n)] + [f"{plan.length_m[j, i]:.4f} ({fixed(1e3 * (plan.length_m[j, i] - plan.length_m[0, i]), 1)})"
+                            for i in range(len(cables))] for n, j in zip(names, samples)]
+    return ("<h3>Tension at the anchor per pose (N; the paper's Fig. 25)</h3>" + _raw_head_table(head, t_rows)
+            + "<h3>Unstrained length per pose, m (change from the start, mm; the paper's Fig. 26)</h3>"
+            + _raw_head_table(head, l_rows))
+
+
+def _raw_head_table(head: list[str], rows: list[list[str]]) -> str:
+    """A table whose header cells hold markup built here (cable swatches)."""
+    th = "".join(f'<th class="k">{h}</th>' if j == 0 else f"<th>{h}</th>" for j, h in enumerate(head))
+    body = "".join("<tr>" + "".join(f'<td class="k">{c}</td>' if j == 0 else f"<td>{c}</td>"
+                                    for j, c in enumerate(r)) + "</tr>" for r in rows)
+    return f"<table><thead><tr>{th}</tr></thead><tbody>{body}</tbody></table>"
 
 
 def _plan_numbers(run: PlanRun) -> dict:
@@ -181,8 +288,16 @@ def _plan_sections(run: PlanRun, info: dict, figs: _Figures) -> list:
             body += H.note("Static-pose table left out: the plan's waypoint times do not match the trajectory's "
                            f"{len(plan.trajectory.waypoints)} waypoints.")
         else:
-            body += f"<h3>{H.esc(_pose_table_title(plan))}</h3>" + _pose_table(rows, plan.sim_pose is not None)
-    sections.append(("error", "Positioning error", body))
+            labels = analysis.waypoint_labels(plan)
+            body += f"<h3>{H.esc(_pose_table_title(plan))}</h3>" + _pose_table(rows, labels,
+                                                                                plan.sim_pose is not None)
+            t2 = _table2_section(run, rows, labels)
+            if t2 is not None:
+                sections.append(("error", "Positioning error", body))
+                sections.append(("table2", "The paper's Table 2: exact model, paper model, measured", t2))
+                body = None
+    if body is not None:
+        sections.append(("error", "Positioning error", body))
 
     body = figs.add("tension_margins", figures.tension_margins(plan, margins),
                     "Distance of each cable's tension to its limits; the limits hold at both ends of the cable "

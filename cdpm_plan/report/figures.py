@@ -11,15 +11,19 @@ import io
 import numpy as np
 
 from ..result import Plan
-from .analysis import MAX_POINTS, Margins, envelope, resample
+from .analysis import MAX_POINTS, Margins, dwell_spans, envelope, resample, signed_error, waypoint_labels
 from .execution import ExecutionTrace
+from .table2 import ROUND_OFF_MM
 from .scene import BOX_EDGES, box_corners, cable_curves, platform_corners
 
 # Tableau 10: distinguishable, and fixed so that a cable keeps its colour in every figure and every report.
 PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
            "#bcbd22", "#17becf")
 LIMIT_COLOR = "#000000"
-PATH_COLOR = "#333333"
+PATH_COLOR = "#555555"     # the path: dashed mid grey; the platform box: black, solid
+PLATFORM_COLOR = "#000000"
+DWELL_COLOR = "#9e9e9e"
+ROUND_OFF_RAD = 1e-9       # an orientation error below this (1e-6 mrad) is round-off, stated rather than plotted
 FRAME_COLOR = "#6f6f6f"
 STYLE = {"font.size": 10, "axes.titlesize": 11, "axes.labelsize": 10, "legend.fontsize": 9,
          "axes.grid": True, "grid.alpha": 0.3, "lines.linewidth": 1.3}
@@ -61,10 +65,37 @@ def _cable_legend(fig, plan_cables: tuple[str, ...], extra: list | None = None) 
     fig.legend(handles=handles, loc="outside upper center", ncols=len(handles) if sum(len(h.get_label()) + 6 for h in handles) < 120 else (len(handles) + 1) // 2, frameon=False)
 
 
+def coincident(y: np.ndarray, rel_tol: float = 2e-3) -> np.ndarray:
+    """For each column of y (N, n), the first earlier column it coincides with on the plot (within rel_tol of the
+    data's range at every sample: one line would hide the other), else -1."""
+    y = np.asarray(y, dtype=float)
+    n = y.shape[1]
+    out = np.full(n, -1)
+    if y.shape[0] == 0 or n < 2:
+        return out
+    sub = y[:: max(1, y.shape[0] // 2000)]
+    finite = sub[np.isfinite(sub)]
+    span = float(np.ptp(finite)) if finite.size else 0.0
+    tol = rel_tol * max(span, 1e-12)
+    with np.errstate(invalid="ignore"):
+        close = np.nanmax(np.abs(sub[:, :, None] - sub[:, None, :]), axis=0) <= tol
+    for i in range(1, n):
+        earlier = np.flatnonzero(close[i, :i])
+        if earlier.size:
+            out[i] = earlier[0]
+    return out
+
+
 def _plot_cables(ax, t: np.ndarray, y: np.ndarray, **kw) -> None:
+    """One line per cable in its colour; a cable whose curve lies on an earlier one's is drawn dashed on top of it,
+    so that both colours show (symmetric robots have such pairs)."""
     td, yd = envelope(t, y)
+    same = coincident(y) if "ls" not in kw else np.full(y.shape[1], -1)
     for i in range(y.shape[1]):
-        ax.plot(td[:, i], yd[:, i], color=cable_color(i), **kw)
+        style = dict(kw)
+        if same[i] >= 0:
+            style.update(ls=(0, (4, 4)), lw=kw.get("lw", 1.3) + 0.4)
+        ax.plot(td[:, i], yd[:, i], color=cable_color(i), **style)
 
 
 def _limit_lines(ax, values: np.ndarray, label: str) -> None:
@@ -100,9 +131,28 @@ def _legend_right(ax, **kw) -> None:
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
 
 
-def _waypoint_lines(ax, plan: Plan) -> None:
-    for t in plan.waypoint_times_s:
-        ax.axvline(float(t), color="#b0b0b0", ls=":", lw=0.8, zorder=0)
+def _waypoint_lines(ax, plan: Plan, names: bool = False) -> None:
+    """Shade the dwells, mark the arrival at waypoints without one (dotted), and with names=True write each
+    waypoint's name (P1, P2, ...) above the axes at its arrival."""
+    from matplotlib.transforms import blended_transform_factory
+
+    spans = dwell_spans(plan)
+    for t0, t1 in spans:
+        ax.axvspan(t0, t1, color=DWELL_COLOR, alpha=0.18, lw=0, zorder=0)
+    times = np.asarray(plan.waypoint_times_s, dtype=float)
+    starts = {round(t0, 9) for t0, _ in spans}
+    moving = [float(t) for t in times if round(float(t), 9) not in starts]
+    if moving:   # one collection in axes-height units: no Line2D among the data lines, no effect on the y limits
+        from matplotlib.collections import LineCollection
+
+        segs = [((t, 0.0), (t, 1.0)) for t in moving]
+        ax.add_collection(LineCollection(segs, transform=ax.get_xaxis_transform(), colors="#b0b0b0",
+                                         linestyles=":", lw=0.8, zorder=0), autolim=False)
+    if names and times.size == len(plan.trajectory.waypoints):
+        trans = blended_transform_factory(ax.transData, ax.transAxes)
+        for t, label in zip(times, waypoint_labels(plan)):
+            ax.text(float(t), 1.01, label, transform=trans, fontsize=7, ha="left", va="bottom", color="#444444",
+                    clip_on=False)
 
 
 def snapshot_samples(plan: Plan, count: int = 3) -> np.ndarray:
@@ -128,12 +178,25 @@ def _draw_box(ax, corners: np.ndarray, three_d: bool, **kw) -> None:
             ax.plot(seg[:, 0], seg[:, 1], **kw)
 
 
+def _waypoint_points(plan: Plan) -> tuple[np.ndarray, list[str]]:
+    """Positions (k, 3) and names of the waypoints (P0 for a return to the start), the start included as P0 once."""
+    pts = [np.asarray(plan.trajectory.start[:3], dtype=float)]
+    names = ["P0"]
+    for w, name in zip(plan.trajectory.waypoints, waypoint_labels(plan)):
+        if name != "P0":
+            pts.append(np.asarray(w.pose[:3], dtype=float))
+            names.append(name)
+    return np.array(pts), names
+
+
 def path_3d(plan: Plan, samples: np.ndarray | None = None):
-    """The path in 3D with the frame, the anchors, and the platform and cables at a few instants."""
+    """The path in 3D with the frame, the anchors, the waypoints by name, and the platform and cables at a few
+    instants (each instant's time written above its box)."""
     samples = snapshot_samples(plan) if samples is None else np.asarray(samples, dtype=int)
     robot = plan.robot
     curves, sagging = cable_curves(plan, samples)
     plat = platform_corners(plan, samples)
+    lo, hi = np.array(robot.frame_min_m), np.array(robot.frame_max_m)
     with _style():
         fig = _figure(7.5)
         ax = fig.add_subplot(projection="3d")
@@ -144,17 +207,24 @@ def path_3d(plan: Plan, samples: np.ndarray | None = None):
         # a 3D line needs one index set for its three coordinates: a plain stride, not the per-axis envelope
         step = max(1, plan.n_samples // MAX_POINTS)
         p = plan.pose[::step, :3]
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], color=PATH_COLOR, lw=1.6, label="platform path")
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], color=PATH_COLOR, lw=1.4, ls="--", label="platform path")
+        wp, names = _waypoint_points(plan)
+        if len(names) > 1:
+            ax.scatter(wp[:, 0], wp[:, 1], wp[:, 2], color=PATH_COLOR, s=12, marker="o", depthshade=False)
+            lift = 0.03 * (hi[2] - lo[2])
+            for q, name in zip(wp, names):
+                ax.text(q[0], q[1], q[2] + lift, name, fontsize=8, color="#222222", ha="center", va="bottom")
+        above = 0.5 * robot.platform.size_m[2] + 0.08 * (hi[2] - lo[2])
         for s in range(samples.size):
             alpha = 1.0 if s == 0 else 0.55
             for i in range(robot.n_cables):
                 c = curves[s, i]
                 ax.plot(c[:, 0], c[:, 1], c[:, 2], color=cable_color(i), lw=1.0, alpha=alpha)
-            _draw_box(ax, plat[s], True, color="#1a1a1a", lw=1.2)
+            _draw_box(ax, plat[s], True, color=PLATFORM_COLOR, lw=1.4, alpha=alpha)
             ctr = plan.pose[samples[s], :3]
-            ax.text(ctr[0], ctr[1], ctr[2] + 0.6 * robot.platform.size_m[2], f"t = {plan.t_s[samples[s]]:.1f} s",
-                    fontsize=8)
-        lo, hi = np.array(robot.frame_min_m), np.array(robot.frame_max_m)
+            ax.text(ctr[0], ctr[1], ctr[2] - above, f"t = {plan.t_s[samples[s]]:.1f} s", fontsize=8,
+                    ha="center", va="top", color=PLATFORM_COLOR,
+                    bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.75})
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
         ax.set_zlim(lo[2], hi[2])
@@ -167,13 +237,28 @@ def path_3d(plan: Plan, samples: np.ndarray | None = None):
                      + ", ".join(f"{plan.t_s[k]:.1f}" for k in samples) + " s")
         from matplotlib.lines import Line2D
 
-        _cable_legend(fig, robot.cable_names, [Line2D([], [], color=PATH_COLOR, lw=1.6, label="path"),
-                                               Line2D([], [], color="#1a1a1a", lw=1.2, label="platform")])
+        _cable_legend(fig, robot.cable_names, [Line2D([], [], color=PATH_COLOR, lw=1.4, ls="--", label="path"),
+                                               Line2D([], [], color=PLATFORM_COLOR, lw=1.4, label="platform")])
     return fig
 
 
+def anchor_label_groups(xy: np.ndarray, tol: float) -> list[list[int]]:
+    """Cables whose anchors coincide in a 2D view (within tol, m), grouped in cable order: one label per group."""
+    groups: list[list[int]] = []
+    for i, q in enumerate(np.asarray(xy, dtype=float)):
+        for g in groups:
+            if np.linalg.norm(xy[g[0]] - q) <= tol:
+                g.append(i)
+                break
+        else:
+            groups.append([i])
+    return groups
+
+
 def top_view(plan: Plan, samples: np.ndarray | None = None):
-    """The path seen from above (x-y) with the frame, anchors, platform and cables at a few instants."""
+    """The path seen from above (x-y) with the frame, anchors, waypoints by name, platform and cables at a few
+    instants. Anchors seen on top of each other get one label listing every cable there, in the cables' colours,
+    set outward from the frame's centre."""
     samples = snapshot_samples(plan) if samples is None else np.asarray(samples, dtype=int)
     robot = plan.robot
     curves, _ = cable_curves(plan, samples, n_points=2)
@@ -188,27 +273,40 @@ def top_view(plan: Plan, samples: np.ndarray | None = None):
         ax.add_patch(Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], fill=False, ec=FRAME_COLOR, lw=1.0))
         step = max(1, plan.n_samples // MAX_POINTS)
         p = plan.pose[::step, :3]
-        ax.plot(p[:, 0], p[:, 1], color=PATH_COLOR, lw=1.6, zorder=3)
-        if plan.n_samples:
+        ax.plot(p[:, 0], p[:, 1], color=PATH_COLOR, lw=1.4, ls="--", zorder=3)
+        wp, names = _waypoint_points(plan)
+        if len(names) > 1:
+            ax.plot(wp[:, 0], wp[:, 1], "o", color=PATH_COLOR, ms=4, zorder=4)
+            for q, name in zip(wp, names):
+                ax.annotate(name, q[:2], textcoords="offset points", xytext=(4, -10), fontsize=8, color="#222222",
+                            zorder=6)
+        elif plan.n_samples:
             ax.plot(*plan.pose[0, :2], "o", color=PATH_COLOR, ms=5, zorder=4)
         for s in range(samples.size):
             alpha = 1.0 if s == 0 else 0.5
             for i in range(robot.n_cables):
                 c = curves[s, i]
                 ax.plot(c[:, 0], c[:, 1], color=cable_color(i), lw=1.0, alpha=alpha)
-            _draw_box(ax, plat[s], False, color="#1a1a1a", lw=1.0)
+            _draw_box(ax, plat[s], False, color=PLATFORM_COLOR, lw=1.0)
         a = robot.anchor_world_m
         ax.scatter(a[:, 0], a[:, 1], color=[cable_color(i) for i in range(robot.n_cables)], s=25, zorder=5)
-        for i, name in enumerate(robot.cable_names):
-            ax.annotate(name, a[i, :2], textcoords="offset points", xytext=(4, 4), fontsize=8,
-                        color=cable_color(i))
+        centre = 0.5 * (lo[:2] + hi[:2])
+        span = max(hi[0] - lo[0], hi[1] - lo[1])
+        for group in anchor_label_groups(a[:, :2], 0.05 * span):
+            out = np.sign(a[group[0], :2] - centre)
+            out[out == 0] = 1.0
+            for k, i in enumerate(group):      # stacked outward, one line per cable
+                ax.annotate(robot.cable_names[i], a[i, :2], textcoords="offset points",
+                            xytext=(6 * out[0], out[1] * (6 + 10 * k)), fontsize=8, color=cable_color(i),
+                            ha="left" if out[0] > 0 else "right", va="bottom" if out[1] > 0 else "top",
+                            fontweight="bold", zorder=6)
         ax.set_aspect("equal")
-        pad = 0.05 * max(hi[0] - lo[0], hi[1] - lo[1])
+        pad = 0.12 * span
         ax.set_xlim(lo[0] - pad, hi[0] + pad)
         ax.set_ylim(lo[1] - pad, hi[1] + pad)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        ax.set_title("Top view: path (dot: start), platform and cables at t = "
+        ax.set_title("Top view: path (dashed) through the waypoints, platform and cables at t = "
                      + ", ".join(f"{plan.t_s[k]:.1f}" for k in samples) + " s")
     return fig
 
@@ -236,7 +334,7 @@ def pose_velocity(plan: Plan):
             if k == 1:
                 ts, ss = envelope(t, np.linalg.norm(y, axis=1))
                 ax.plot(ts, ss, color="#555555", ls="--", lw=1.0, label="|v|")
-            _waypoint_lines(ax, plan)
+            _waypoint_lines(ax, plan, names=k % 2 == 0)
             ax.set_ylabel(label)
             _legend_right(ax)
         for ax in axes[-1]:
@@ -244,7 +342,7 @@ def pose_velocity(plan: Plan):
         const = "" if rotates else (", orientation constant at ("
                                     + ", ".join(f"{a:.3g}" for a in (plan.pose[0, 3:] if plan.n_samples else [0] * 3))
                                     + ") rad")
-        fig.suptitle(f"Platform trajectory (dotted: arrival at waypoints){const}")
+        fig.suptitle(f"Platform trajectory (shaded: dwells; dotted: arrival at waypoints){const}")
     return fig
 
 
@@ -262,8 +360,9 @@ def cable_quantities(plan: Plan):
                   (axes[1, 1], plan.tz_N, "Tz, vertical pull, up + (N)"),
                   (axes[2, 0], plan.tension_anchor_N, "tension at the anchor (N)"),
                   (axes[2, 1], plan.tension_platform_N, "tension at the platform (N)")]
-        for ax, y, label in panels:
+        for k, (ax, y, label) in enumerate(panels):
             _plot_cables(ax, t, y)
+            _waypoint_lines(ax, plan, names=k < 2)
             ax.set_ylabel(label)
         both = [plan.tension_anchor_N, plan.tension_platform_N]
         for ax in (axes[2, 0], axes[2, 1]):
@@ -278,27 +377,64 @@ def cable_quantities(plan: Plan):
 
 
 def positioning_error(plan: Plan, stats: dict):
-    """Verified positioning error against time with its statistics (the paper's Fig. 22)."""
+    """Signed positioning error along the path (the paper's Fig. 22): simulated minus desired x, y, z (mm) and,
+    for a platform that has one, orientation (mrad), at the verified samples. Errors below ROUND_OFF_MM (and
+    ROUND_OFF_RAD) are floating-point round-off: the panel says so instead of plotting them. A plan whose tables
+    hold the error magnitude only gets |Δ|."""
     ok = np.isfinite(plan.err_mm)
+    delta = signed_error(plan)
+    rotates = plan.robot.dof == 6 and delta is not None
+    colors = ("#1f3b73", "#c0392b", "#27ae60")
     with _style():
-        fig = _figure(4.0)
-        ax = fig.add_subplot()
-        if ok.any():
-            t, e = envelope(plan.t_s[ok], plan.err_mm[ok])
-            ax.plot(t, e, color="#1f3b73", marker="." if ok.sum() <= 400 else None, ms=3,
-                    label=f"verified samples ({int(ok.sum())})")
-            ax.axhline(stats["max"], color="#c0392b", ls="--", lw=1.0, label=f"max {stats['max']:.4g} mm")
-            ax.axhline(stats["p95"], color="#e67e22", ls=":", lw=1.0, label=f"p95 {stats['p95']:.4g} mm")
-            ax.axhline(stats["mean"], color="#27ae60", ls="-.", lw=1.0, label=f"mean {stats['mean']:.4g} mm")
-            _legend_right(ax)
-        else:
+        fig = _figure(5.6 if rotates else 4.0)
+        axes = fig.subplots(2 if rotates else 1, 1, sharex=True, squeeze=False)[:, 0]
+        ax = axes[0]
+        n_ok = int(ok.sum())
+        marker = "." if n_ok <= 400 else None
+        if not ok.any():
             ax.text(0.5, 0.5, "no sample was verified", transform=ax.transAxes, ha="center")
-        _waypoint_lines(ax, plan)
-        ax.set_xlim(plan.t_s[0] if plan.n_samples else 0, plan.t_s[-1] if plan.n_samples else 1)
-        ax.set_ylim(bottom=0)
-        ax.set_xlabel("time (s)")
-        ax.set_ylabel("positioning error (mm)")
-        ax.set_title("Positioning error |simulated − desired| of the platform (truth simulator)")
+        elif stats.get("max") is not None and stats["max"] < ROUND_OFF_MM:
+            ax.text(0.5, 0.5, "below 1e-6 mm (round-off) at all {n_ok} verified samples\n"
+                    f"(largest {stats['max']:.2g} mm): not plotted", transform=ax.transAxes, ha="center",
+                    va="center", fontsize=11)
+            ax.set_ylim(-1, 1)
+        elif delta is None:
+            t, e = envelope(plan.t_s[ok], plan.err_mm[ok])
+            ax.plot(t, e, color="#1f3b73", marker=marker, ms=3, label=f"|Δ|, verified samples ({n_ok})")
+            ax.set_ylim(bottom=0)
+        else:
+            t, d = envelope(plan.t_s[ok], delta[ok, :3] * 1e3)
+            for j, name in enumerate(("Δx", "Δy", "Δz")):
+                ax.plot(t[:, j], d[:, j], color=colors[j], marker=marker, ms=3, label=name)
+            ts, es = envelope(plan.t_s[ok], plan.err_mm[ok])
+            ax.plot(ts, es, color="#555555", ls="--", lw=1.0, label="|Δ|")
+        if ok.any() and stats.get("max") is not None and stats["max"] >= ROUND_OFF_MM:
+            ax.axhline(0.0, color="#444444", lw=0.8)
+            ax.plot([], [], " ", label=f"max {stats['max']:.3g} mm, mean {stats['mean']:.3g} mm\n"
+                                       f"p95 {stats['p95']:.3g} mm ({n_ok} verified)")
+            _legend_right(ax)
+        ax.set_ylabel("position error (mm)")
+        ax.set_title("Positioning error: simulated − desired position (truth simulator; shaded: dwells)", pad=14)
+        if rotates:
+            ax2 = axes[1]
+            rot = delta[ok, 3:]
+            if not ok.any():
+                pass
+            elif np.nanmax(np.abs(rot)) < ROUND_OFF_RAD:
+                ax2.text(0.5, 0.5, "below 1e-6 mrad (round-off): not plotted",
+                         transform=ax2.transAxes, ha="center", va="center", fontsize=11)
+                ax2.set_ylim(-1, 1)
+            else:
+                t, d = envelope(plan.t_s[ok], rot * 1e3)
+                for j, name in enumerate(("Δα", "Δβ", "Δγ")):
+                    ax2.plot(t[:, j], d[:, j], color=colors[j], marker=marker, ms=3, label=name)
+                ax2.axhline(0.0, color="#444444", lw=0.8)
+                _legend_right(ax2)
+            ax2.set_ylabel("orientation error (mrad)")
+        for a_ in axes:
+            _waypoint_lines(a_, plan, names=a_ is axes[0])
+            a_.set_xlim(plan.t_s[0] if plan.n_samples else 0, plan.t_s[-1] if plan.n_samples else 1)
+        axes[-1].set_xlabel("time (s)")
     return fig
 
 
@@ -336,6 +472,7 @@ def tension_margins(plan: Plan, margins: Margins):
         for ax, y, label in ((axes[0], margins.to_min_N, "margin to tension_min (N)"),
                              (axes[1], margins.to_max_N, "margin to tension_max (N)")):
             _plot_cables(ax, plan.t_s, y)
+            _waypoint_lines(ax, plan, names=ax is axes[0])
             ax.axhline(0.0, color="#c0392b", lw=1.2, ls="--", label="limit")
             k, i = np.unravel_index(int(np.argmin(y)), y.shape) if y.size else (0, 0)
             if y.size:
@@ -344,7 +481,7 @@ def tension_margins(plan: Plan, margins: Margins):
             ax.set_ylabel(label)
             _legend_right(ax)
         axes[1].set_xlabel("time (s)")
-        axes[0].set_title("Tension margins (both cable ends; below zero: a limit is violated)")
+        axes[0].set_title("Tension margins (both cable ends; below zero: a limit is violated)", pad=14)
         _cable_legend(fig, plan.robot.cable_names)
     return fig
 

@@ -77,7 +77,7 @@ def test_static_pose_table_needs_matching_waypoint_times():
     assert len(rows) == 10 and all(np.isnan(r.simulated_m).all() for r in rows)
     from cdpm_plan.report.build import _pose_table
 
-    assert "xs_m, ys_m, zs_m" in _pose_table(rows, False)      # says why the simulated positions are missing
+    assert "xs_m, ys_m, zs_m" in _pose_table(rows, analysis.waypoint_labels(plan), False)    # says why the simulated positions are missing
     # the error shown is that of a verified sample within the dwell, the largest over the dwell bounds it
     for r in rows:
         assert np.isfinite(r.err_mm) and r.err_mm <= r.max_err_mm
@@ -115,7 +115,7 @@ def _figures_of(plan):
             "compare_cables": figures.compare_cables(plan, plan, ("A", "B"))}
 
 
-UNIT = re.compile(r"\((m|mm|s|N|m/s|rad|rad/s)\)$")
+UNIT = re.compile(r"\((m|mm|mrad|s|N|m/s|rad|rad/s)\)$")
 
 
 def test_every_axis_has_units_and_cables_keep_their_colour():
@@ -158,3 +158,63 @@ def test_tension_limits_are_drawn_or_said_off_scale():
     assert any("tension_max" in lab and "off the scale" in lab for lab in labels)     # 1000 N: said, not drawn
     lo, hi = ax.get_ylim()
     assert lo <= 10.0 and hi < 1000.0
+
+
+def test_fig22_plots_the_signed_error_per_axis():
+    """Δx, Δy, Δz are simulated − desired at the verified samples (the synthetic plan moves the simulated pose along
+    (2, -1, 2)/3 by err_mm); an error below 1e-6 mm is stated, not plotted."""
+    plan = make_plan("cogiro_sim.yaml", "paper_sim.yaml", rate_hz=10.0, err_scale_mm=5.0)
+    fig = figures.positioning_error(plan, plan.error_stats_mm())
+    lines = {ln.get_label(): ln for ln in fig.axes[0].get_lines()}
+    ok = np.isfinite(plan.err_mm)
+    for j, name in enumerate(("Δx", "Δy", "Δz")):
+        np.testing.assert_allclose(lines[name].get_xdata(), plan.t_s[ok])
+        expect = (plan.sim_pose[ok, j] - plan.pose[ok, j]) * 1e3
+        np.testing.assert_allclose(lines[name].get_ydata(), expect, atol=1e-9)
+        np.testing.assert_allclose(expect, plan.err_mm[ok] * np.array([2, -1, 2])[j] / 3, rtol=1e-6, atol=1e-9)
+    assert fig.axes[1].get_ylabel() == "orientation error (mrad)"
+    tiny = make_plan("cogiro_sim.yaml", "paper_sim.yaml", rate_hz=10.0, err_scale_mm=1e-8)
+    fig = figures.positioning_error(tiny, tiny.error_stats_mm())
+    assert not [ln for ln in fig.axes[0].get_lines() if len(ln.get_xdata()) > 1]
+    assert any("below 1e-6 mm (round-off)" in t.get_text() for t in fig.axes[0].texts)
+
+
+def test_waypoints_are_named_and_dwells_shaded(static_plan):
+    names = analysis.waypoint_labels(static_plan)
+    assert names == [f"P{k}" for k in range(1, 11)] + ["P0"]          # the return home is the start, P0
+    spans = analysis.dwell_spans(static_plan)
+    assert len(spans) == 10 and all(b - a == pytest.approx(5.0) for a, b in spans)
+    for fig in (figures.path_3d(static_plan), figures.top_view(static_plan)):
+        texts = {t.get_text() for ax in fig.axes for t in ax.texts}
+        assert {f"P{k}" for k in range(11)} <= texts
+    fig = figures.pose_velocity(static_plan)
+    for ax in fig.axes:
+        shaded = [p for p in ax.patches if abs(p.get_alpha() - 0.18) < 1e-9]
+        assert len(shaded) == 10
+    assert {f"P{k}" for k in range(1, 11)} <= {t.get_text() for t in fig.axes[0].texts}
+
+
+def test_coincident_cables_stay_visible():
+    t = np.linspace(0, 1, 500)
+    y = np.column_stack([np.sin(t), np.cos(t), np.sin(t) + 1e-5, np.cos(t) + 0.5])
+    assert figures.coincident(y).tolist() == [-1, -1, 0, -1]
+    from matplotlib.figure import Figure
+
+    ax = Figure().add_subplot()
+    figures._plot_cables(ax, t, y)
+    styles = [ln.get_linestyle() for ln in ax.get_lines()]
+    assert styles[0] == "-" and styles[2] != "-" and styles[3] == "-"
+    assert [ln.get_color() for ln in ax.get_lines()] == list(figures.PALETTE[:4])
+
+
+def test_anchors_seen_on_top_of_each_other_share_a_label():
+    xy = np.array([[0.0, 0.0], [0.0, 0.001], [1.0, 0.0], [0.0, 0.0]])
+    assert figures.anchor_label_groups(xy, 0.01) == [[0, 1, 3], [2]]
+    plan = make_plan("ipanema_sim.yaml", "paper_sim.yaml", rate_hz=5.0)
+    fig = figures.top_view(plan)
+    ax = fig.axes[0]
+    labels = [t for t in ax.texts if t.get_text() in plan.robot.cable_names]
+    assert sorted(t.get_text() for t in labels) == sorted(plan.robot.cable_names)
+    # no two cable labels at the same place on the page
+    pos = {(round(t.xy[0], 6), round(t.xy[1], 6), t.xyann) for t in labels}
+    assert len(pos) == len(labels)

@@ -144,9 +144,16 @@ def test_simulated_positions_fill_the_static_pose_table(tmp_path, static_plan):
         assert rows[k].err_mm == pytest.approx(np.linalg.norm(wp_offset[k]) * 1e3, abs=1e-6)
         t_k, dwell = static_plan.waypoint_times_s[k], static_plan.trajectory.waypoints[k].dwell_s
         assert t_k <= rows[k].t_s <= t_k + dwell
-    text = _pose_table(rows, True)
+    from cdpm_plan.report.analysis import waypoint_labels
+
+    text = _pose_table(rows, waypoint_labels(run.plan), True)
     for k, p in enumerate(paper_p):
         assert "(" + ", ".join(f"{x:.4f}" for x in np.array(p) + wp_offset[k]) + ")" in text, k
+        # the signed offsets at 0.01 mm and their norm, in the row of P(k+1)
+        cells = [f"{1e3 * d:.2f}".replace("-0.00", "0.00") for d in wp_offset[k]]
+        cells.append(f"{1e3 * np.linalg.norm(wp_offset[k]):.2f}")
+        row = text.split(f">P{k + 1}<", 1)[1].split("</tr>", 1)[0]
+        assert all(f"<td>{c}</td>" in row for c in cells), (k, cells, row)
     assert "xs_m, ys_m, zs_m" not in text
 
 
