@@ -10,15 +10,15 @@ import io
 
 import numpy as np
 
+from ..colours import CABLE_PALETTE, cable_hex
 from ..result import Plan
 from .analysis import MAX_POINTS, Margins, dwell_spans, envelope, resample, signed_error, waypoint_labels
 from .execution import ExecutionTrace
 from .table2 import ROUND_OFF_MM
 from .scene import BOX_EDGES, box_corners, cable_curves, platform_corners
 
-# Tableau 10: distinguishable, and fixed so that a cable keeps its colour in every figure and every report.
-PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
-           "#bcbd22", "#17becf")
+# one palette for the report and plan.mcap (cdpm_plan.colours): a cable keeps its colour everywhere
+PALETTE = CABLE_PALETTE
 LIMIT_COLOR = "#000000"
 PATH_COLOR = "#555555"     # the path: dashed mid grey; the platform box: black, solid
 PLATFORM_COLOR = "#000000"
@@ -32,7 +32,7 @@ DPI = 100
 
 
 def cable_color(i: int) -> str:
-    return PALETTE[i % len(PALETTE)]
+    return cable_hex(i)
 
 
 def _figure(height_in: float, width_in: float = WIDTH_IN):
