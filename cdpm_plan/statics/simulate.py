@@ -135,6 +135,17 @@ def residual_and_jacobian(robot: Robot, poses: np.ndarray, tx: np.ndarray, tz: n
     return closure, balance, jac, g_mat, b_mat, wp
 
 
+def _inv(jac: np.ndarray) -> np.ndarray:
+    """Inverses of the cables' flexibilities (..., k, k); closed form for k = 2 (LAPACK's per-matrix overhead)."""
+    if jac.shape[-1] != 2:
+        return np.linalg.inv(jac)
+    a, b, c, d = jac[..., 0, 0], jac[..., 0, 1], jac[..., 1, 0], jac[..., 1, 1]
+    det = a * d - b * c
+    out = np.empty_like(jac)
+    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1] = d / det, -b / det, -c / det, a / det
+    return out
+
+
 def _pulley_start(robot: Robot, geo, length: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Forces and free lengths (N, n) of the cables over their pulleys at the start pose (``pulley.forces_status``);
     raises CableModelError naming the sample and cable that cannot reach its attachment."""
@@ -149,7 +160,7 @@ def _pulley_start(robot: Robot, geo, length: np.ndarray) -> tuple[np.ndarray, np
 
 
 def _reduced(jac, g_mat, b_mat, wp, dof):
-    kinv = np.linalg.inv(jac)                                                # (N, n, 2, 2) cable stiffness
+    kinv = _inv(jac)                                                         # (N, n, 2, 2) cable stiffness
     kg = kinv @ g_mat[..., :dof]                                             # (N, n, 2, dof)
     n_s, n, k_f = kg.shape[:3]
     red = b_mat[:, :dof].reshape(n_s, dof, n * k_f) @ kg.reshape(n_s, n * k_f, dof) + wp[:, :dof, :dof]

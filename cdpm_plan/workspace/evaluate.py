@@ -76,16 +76,39 @@ def _clip(v: np.ndarray) -> np.ndarray:
     return np.clip(v, -HUGE, HUGE)
 
 
-def _end_tensions(tx, tz, slope, length, dlength, w):
-    """Tensions and their Tx-derivatives at both ends along each cable's relation: (T (2, N, n), g (2, N, n))."""
+def _end_tensions(tx, tz, slope, tza, dtza):
+    """Tensions and their Tx-derivatives at both ends along each cable's relation: (T (2, N, n), g (2, N, n)).
+    tza, dtza: the vertical force at the upper end (the anchor, or a pulley's exit point) and its Tx-derivative."""
     tb = np.hypot(tx, tz)
-    tza = tz + w * length
     ta = np.hypot(tx, tza)
     # a cable in deep sag (Tz ~ 1e164 N, dTz/dTx ~ 1e153 while the iteration passes through it) would overflow
     # the products: their factors are clipped to HUGE (no effect on any physical value)
     gb = (tx + _clip(tz) * _clip(slope)) / np.where(tb > 0, tb, 1.0)
-    ga = (tx + _clip(tza) * _clip(slope + w * dlength)) / np.where(ta > 0, ta, 1.0)
+    ga = (tx + _clip(tza) * _clip(dtza)) / np.where(ta > 0, ta, 1.0)
     return np.stack([tb, ta]), np.stack([gb, ga])
+
+
+def _model_at(robot: Robot, model, geo: CableGeometry, tx: np.ndarray):
+    """The model's relation at tx (N, n): (tz, dTz/dTx, L, upper-end vertical force, its Tx-derivative) and
+    whether every cable of a point was evaluated (N,). Over its pulley where a cable has one
+    (``cable.pulley``: the exit point solved with the cable; L from the anchor, the upper end at the exit)."""
+    w, ea = robot.weight_per_length_Npm[None, :], robot.stiffness_N[None, :]
+    if robot.has_pulleys:
+        from ..cable import pulley
+
+        ps, status = pulley.tz_and_length_status(model, tx, geo.span_m, geo.dz_m, w, ea,
+                                                 robot.pulley_radius_m[None, :], robot.pulley_sign[None, :],
+                                                 robot.gravity_mps2)
+        st = ps.state
+        tza, dtza = np.asarray(ps.tz_exit_N, float), np.asarray(ps.dtz_exit_dtx, float)
+    else:
+        st, status = model.tz_and_length_status(tx, geo.span_m, geo.dz_m, w, ea)
+        tza = dtza = None
+    tz, slope = np.asarray(st.tz_N, float), np.asarray(st.dtz_dtx, float)
+    length, dlength = np.asarray(st.length_m, float), np.asarray(st.dlength_dtx, float)
+    if tza is None:
+        tza, dtza = tz + w * length, slope + w * dlength
+    return tz, slope, length, tza, dtza, np.all(status == 0, axis=1)
 
 
 def _margin_rows(t0, basis, tx_c, tens, grad, tmin, tmax):
@@ -144,12 +167,12 @@ def balance_basis(h: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarra
     return t0, q[:, :, dof:], ok
 
 
-def _tangent_data(geo, tx, tz, slope, length, dlength, w_req, w, tmin, tmax, dof) -> dict:
+def _tangent_data(geo, tx, tz, slope, length, tza, dtza, w_req, tmin, tmax, dof) -> dict:
     """Everything about the tangent at t_x: the margin LP's rows, the balanced set's basis, and the exact
-    residual and margin at t_x (exact when (tz, slope, length, dlength) come from the model at t_x)."""
+    residual and margin at t_x (exact when (tz, slope, length, tza, dtza) come from the model at t_x)."""
     h, offset = structure_matrix(geo, slope, tz - slope * tx, dof)
     rhs = w_req - offset
-    tens, grad = _end_tensions(tx, tz, slope, length, dlength, w)
+    tens, grad = _end_tensions(tx, tz, slope, tza, dtza)
     t0, basis, ok = balance_basis(h, rhs)
     a, b = _margin_rows(t0, basis, tx, tens, grad, tmin, tmax)
     lam0 = (np.swapaxes(basis, 1, 2) @ (tx - t0)[..., None])[..., 0]
@@ -189,7 +212,6 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
     geo_all = cable_geometry(robot, poses)
     w_all = required_wrench(robot, poses)[:, :dof]
     w = robot.weight_per_length_Npm[None, :]
-    ea = robot.stiffness_N[None, :]
     tmin, tmax = robot.tension_min_N[None, :], robot.tension_max_N[None, :]
     floor = -float(np.max(robot.tension_max_N))
     scale = float(np.max(robot.tension_max_N))
@@ -206,9 +228,9 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
     geo = _subset(geo_all, run)
     first = first_order_tangent(geo, robot, elastic=True)
     tx_c = np.sqrt(robot.tension_min_N * robot.tension_max_N)[None, :] * np.cos(geo.elevation_rad)
-    acc = _tangent_data(geo, tx_c, first.slope * tx_c + first.intercept_N, first.slope,
-                        first.length_m + first.dlength_dtx * tx_c, first.dlength_dtx, w_all[run], w, tmin, tmax,
-                        dof)
+    tz1, len1 = first.slope * tx_c + first.intercept_N, first.length_m + first.dlength_dtx * tx_c
+    acc = _tangent_data(geo, tx_c, tz1, first.slope, len1, tz1 + w * len1, first.slope + w * first.dlength_dtx,
+                        w_all[run], tmin, tmax, dof)
     phi = np.full(run.size, -np.inf)
     radius = np.full(run.size, np.inf)
     step = np.zeros(run.size)
@@ -218,11 +240,9 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
     for it in range(MAX_ITERATIONS):
         keep = np.ones(run.size, dtype=bool)
         if it:
-            st, status = model.tz_and_length_status(tx_c, geo.span_m, geo.dz_m, w, ea)
-            cand = _tangent_data(geo, tx_c, np.asarray(st.tz_N, float), np.asarray(st.dtz_dtx, float),
-                                 np.asarray(st.length_m, float), np.asarray(st.dlength_dtx, float), w_all[run], w,
-                                 tmin, tmax, dof)
-            good = np.all(status == 0, axis=1) & cand["ok"]
+            *rel, evaluated = _model_at(robot, model, geo, tx_c)
+            cand = _tangent_data(geo, tx_c, *rel, w_all[run], tmin, tmax, dof)
+            good = evaluated & cand["ok"]
             phi_c = cand["m"] - MERIT_N_PER_N * cand["res"]
             # accepted: no loss of merit, or half the residual, or for a restoring step (below) of length damp a
             # sufficient decrease of the residual (Armijo: a short enough step along Newton's direction gives one)

@@ -65,9 +65,6 @@ def evaluate_block(robot: Robot, model_name: str, grid: Grid, orientations: np.n
 def check_options(robot: Robot, options: WorkspaceOptions) -> tuple[Grid, np.ndarray]:
     """The grid and the orientations (n_o, 3); InputError for bad options."""
     resolve_model(robot, options.model)                      # InputError for an unknown name
-    if getattr(robot, "has_pulleys", False):
-        raise InputError(f"robot '{robot.name}' has swivel pulleys: the workspace does not model them yet",
-                         key="cables")
     grid = Grid.for_robot(robot, options.step_m, options.region)
     orient = np.asarray(options.orientations, float).reshape(-1, 3)
     if orient.shape[0] == 0:
