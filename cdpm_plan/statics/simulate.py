@@ -141,6 +141,7 @@ def _inv(jac: np.ndarray) -> np.ndarray:
         return np.linalg.inv(jac)
     a, b, c, d = jac[..., 0, 0], jac[..., 0, 1], jac[..., 1, 0], jac[..., 1, 1]
     det = a * d - b * c
+    det = np.where(det != 0.0, det, np.nan)          # singular (never for a taut cable): NaN, as a failed solve
     out = np.empty_like(jac)
     out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1] = d / det, -b / det, -c / det, a / det
     return out

@@ -13,6 +13,12 @@ tmax - T_e - g_e (Tx - Tx*) >= m  is solved in the null-space coordinates (``lp.
 becomes the next t_x*. At a fixed point the tangents are exact, so the balance and the margin are exact there
 (Newton's method on the LP's active set). The reported margin is the exact one of the final, exactly balanced
 t_x. The first tangent is the elastic first-order relation (no model call).
+
+Only the taut branch counts: every end's tension increasing in Tx (dT_e/dTx > 0), the planner's branch. A point
+stops at convergence, at a stall (STALL iterations without a rise of its margin), off the taut branch after
+TAUT_BY iterations, or at MAX_ITERATIONS; one that has not converged reports the best exactly balanced taut
+distribution it met, with its optimality gap. With swivel pulleys the upper end is the exit point on the wheel
+(``cable.pulley``).
 """
 from __future__ import annotations
 
@@ -32,8 +38,10 @@ FEASIBLE_TOL_N = 1e-6    # a point is feasible when margin_N >= -FEASIBLE_TOL_N 
 MERIT_N_PER_N = 10.0     # weight of the wrench residual (N, N m) against the margin (N) in the merit
 RADIUS_MIN_N = 1e-9      # a trust region this small cannot move t_x any more
 DAMP_MIN = 2.0 ** -20    # a restoring step this short that still fails: the point is given up (unresolved)
+STALL = 8                # iterations without a rise of the margin that end a balanced point (gap recorded)
+TAUT_BY = 12             # iterations after which an accepted distribution off the taut branch ends the point
 MAX_ITERATIONS = 60      # the last accepts any exact balance and records its gap
-_TRACE = None
+_TRACE = None            # a list to record (it, points, residual, gap, margin, radius, taut) per iteration (tests)
 HUGE = 1e150            # LP data clipped here (their products stay finite)
 SANE_FACTOR = 100.0      # LP data beyond this many times the largest tension_max: the point is given up
 STRIDE = 16             # cold LP solves on every STRIDE-th point of a block; the others start from them
@@ -236,6 +244,8 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
     step = np.zeros(run.size)
     damp = np.ones(run.size)                 # length of the next restoring step (1: the full Newton step)
     restore = np.zeros(run.size, dtype=bool)
+    m_ref = np.full(run.size, -np.inf)       # the accepted margin at its last rise, and iterations since
+    since = np.zeros(run.size, dtype=np.int64)
     active = None
     for it in range(MAX_ITERATIONS):
         keep = np.ones(run.size, dtype=bool)
@@ -265,9 +275,16 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
             # both ends, the planner's branch, statics/structure.py): the other branch is a cable hundreds of metres
             # long hanging far below the platform (Tx < 1 N), which the iteration near the walls can reach
             balanced = (acc["res"] <= WRENCH_TOL) & acc["taut"]
-            done = keep & balanced & ((g <= MARGIN_TOL_N) | (radius <= RADIUS_MIN_N) | (it == MAX_ITERATIONS - 1))
+            # a stall: STALL iterations without the accepted margin rising by MARGIN_TOL_N (a flat optimum whose
+            # trust region only oscillates) ends a balanced point as the iteration bound would, gap recorded
+            rose = acc["m"] > m_ref + MARGIN_TOL_N
+            m_ref = np.where(rose, acc["m"], m_ref)
+            since = np.where(rose, 0, since + 1)
+            done = keep & balanced & ((g <= MARGIN_TOL_N) | (radius <= RADIUS_MIN_N) | (since >= STALL)
+                                      | (it == MAX_ITERATIONS - 1))
             if _TRACE is not None:
-                _TRACE.append((it, run.copy(), acc["res"].copy(), g.copy(), acc["m"].copy(), radius.copy()))
+                _TRACE.append((it, run.copy(), acc["res"].copy(), g.copy(), acc["m"].copy(), radius.copy(),
+                               acc["taut"].copy()))
             # the best exactly balanced distribution seen: the answer of a point that stops without converging
             better = keep & balanced & (acc["m"] > best_m[run])
             if better.any():
@@ -282,7 +299,9 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
                 gap[k] = np.maximum(g[done], 0.0)
                 state["tx_N"][k], state["tz_N"][k], state["length_m"][k] = (acc[v][done] for v in
                                                                             ("tx", "tz", "length"))
-            keep &= ~done & (radius > RADIUS_MIN_N) & (damp >= DAMP_MIN)
+            # still off the taut branch after TAUT_BY iterations: such a point crawls toward a distribution that
+            # cannot count (cables hundreds of metres long at Tx ~ 1 N) until the bound; it is given up now
+            keep &= ~done & (radius > RADIUS_MIN_N) & (damp >= DAMP_MIN) & (acc["taut"] | (it < TAUT_BY))
         boxed = np.flatnonzero(np.isfinite(radius) & keep)
         if boxed.size:
             ab, bb = _box_rows(acc["lam0"][boxed], radius[boxed])
@@ -306,7 +325,7 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
         idx = np.flatnonzero(keep)
         run, geo, acc = run[idx], _subset(geo, idx), _take(acc, idx)
         tx_c, active, phi, radius, step = tx_new[idx], active[idx], phi[idx], radius[idx], step[idx]
-        damp, restore = damp[idx], restore[idx]
+        damp, restore, m_ref, since = damp[idx], restore[idx], m_ref[idx], since[idx]
     late = ~resolved & np.isfinite(best_m)
     if late.any():
         margin[late], gap[late], resolved[late] = best_m[late], best_gap[late], True

@@ -15,9 +15,9 @@ from cdpm_plan.cli.main import cli
 from cdpm_plan.description import load_robot
 from cdpm_plan.errors import InfeasiblePlanError
 from cdpm_plan.statics.geometry import cable_geometry, cable_wrench
-from cdpm_plan.statics.simulate import residual_and_jacobian
+from cdpm_plan.statics.simulate import energy_hessian, residual_and_jacobian
 from cdpm_plan.statics.solve import solve_statics
-from cdpm_plan.statics.wrench import required_wrench
+from cdpm_plan.statics.wrench import euler_rate_matrix, required_wrench
 from cdpm_plan.workspace.evaluate import most_robust
 from cdpm_plan.workspace.run import resolve_model
 from helpers.workspace_lp import lp_feasible, shifted
@@ -107,3 +107,32 @@ def test_cli_workspace_of_the_pulley_robot(tmp_path):
     summary = json.loads((out / "workspace.json").read_text())
     assert summary["counts"]["feasible"] > 0
     assert (out / "workspace.csv").exists() and (out / "workspace.vti").exists()
+
+
+def _restoring(robot, pose, length):
+    """Generalized restoring force diag(I, E^T) (cable wrench - weight) at pose with the unstrained lengths held
+    fixed: the forces of the exact catenary over each pulley from its length (``pulley.forces_status``, the inverse
+    problem: independent of the Jacobians the stiffness is built from)."""
+    geo = cable_geometry(robot, pose[None, :])
+    tx, tz, _, status = pulley.forces_status(geo.span_m, geo.dz_m, length[None, :],
+                                             robot.weight_per_length_Npm[None, :], robot.stiffness_N[None, :],
+                                             robot.pulley_radius_m[None, :], robot.pulley_sign[None, :])
+    assert np.all(status == 0)
+    w = (cable_wrench(geo, tx, tz) - required_wrench(robot, pose[None, :]))[0]
+    return np.concatenate([w[:3], euler_rate_matrix(pose[3:6]).T @ w[3:]])
+
+
+def test_stiffness_over_the_pulleys_against_finite_differences(sampled):
+    robot, poses, margin, resolved, state, _ = sampled
+    use = np.flatnonzero(resolved & (margin > 0))[:3]
+    assert use.size == 3
+    k = energy_hessian(robot, poses[use], state["tx_N"][use], state["tz_N"][use], state["length_m"][use])
+    for i, p in enumerate(use):
+        length = state["length_m"][p]
+        assert np.abs(_restoring(robot, poses[p], length)).max() < 1e-6               # an equilibrium
+        fd = np.empty((6, 6))
+        for j in range(6):
+            dp = np.zeros(6)
+            dp[j] = 1e-6
+            fd[:, j] = -(_restoring(robot, poses[p] + dp, length) - _restoring(robot, poses[p] - dp, length)) / 2e-6
+        np.testing.assert_allclose(k[i], fd, atol=2e-6 * np.abs(k[i]).max())

@@ -83,10 +83,11 @@ def test_a_whole_block_emits_no_numpy_warning(cogiro):
     assert np.all(np.isfinite(res.margin_N)) and np.all(np.isfinite(res.kmin_Npm))
 
 
-def test_slow_points_stop_at_the_iteration_bound_with_a_recorded_gap(cogiro, monkeypatch):
-    """The stop rule near the walls: at most MAX_ITERATIONS model evaluations; a point that has not converged by
-    then reports its best exactly balanced taut distribution (a lower bound of the margin) with its optimality gap,
-    or is unresolved."""
+def test_slow_points_stop_by_the_stated_rules_with_a_recorded_gap(cogiro, monkeypatch):
+    """The stop rules near the walls: at most MAX_ITERATIONS model evaluations; a balanced taut point whose margin
+    has not risen for STALL iterations stops; a point still off the taut branch after TAUT_BY iterations is given
+    up; a point that has not converged reports its best exactly balanced taut distribution (a lower bound of the
+    margin) with its optimality gap, or is unresolved."""
     robot, model = cogiro
     trace: list = []
     monkeypatch.setattr(evaluate, "_TRACE", trace)
@@ -94,7 +95,18 @@ def test_slow_points_stop_at_the_iteration_bound_with_a_recorded_gap(cogiro, mon
     poses = _poses(grid.points(0, 4096))
     margin, resolved, state, gap = most_robust(robot, model, poses)
     assert max(t[0] for t in trace) <= MAX_ITERATIONS - 1
-    # the few that reach the bound are counted by their gap (workspace.json: gap_over_1e-3_N)
+    history: dict[int, list] = {}
+    for it, run, res, _, m, _, taut in trace:
+        for j, p in enumerate(run):
+            history.setdefault(int(p), []).append((it, res[j], m[j], taut[j]))
+    for p, hist in history.items():
+        its = [h[0] for h in hist]
+        assert not any(it >= evaluate.TAUT_BY and not taut for it, _, _, taut in hist[:-1]), p
+        # no run of STALL + 1 balanced taut iterations without a rise of the margin
+        flat = 0
+        for (_, _, m0, _), (_, res, m1, taut) in zip(hist, hist[1:]):
+            flat = flat + 1 if (m1 <= m0 + evaluate.MARGIN_TOL_N and res <= evaluate.WRENCH_TOL and taut) else 0
+            assert flat <= evaluate.STALL + 1, (p, its)
     assert resolved.sum() > 3000
     # resolved points balance exactly and their margin is the exact one of their distribution
     k = np.flatnonzero(resolved)
