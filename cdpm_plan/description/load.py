@@ -614,7 +614,8 @@ def _winch(c: _Checker, node: Any, key: str, plc_names: set[str], axes: set) -> 
 
 _TRAJ_KEYS = {"name", "description", "generator", "rate", "start", "limits", "waypoints", "stop_at_waypoints"}
 _LIMIT_KEYS = {"velocity", "acceleration", "jerk"}
-_WAYPOINT_KEYS = {"pose", "duration", "dwell"}
+_WAYPOINT_KEYS = {"pose", "duration", "dwell", "tolerance"}
+_TOLERANCE_KEYS = {"position", "orientation"}
 
 
 def load_trajectory(path: str | Path) -> TrajectorySpec:
@@ -667,17 +668,43 @@ def trajectory_from_document(doc: Any, path: str = "<trajectory>", sha256: str =
         pose = c.vector(node, key, "pose", 6, limit=MAX_COORDINATE_M)
         dur = c.number(node, key, "duration", positive=True, default=None, unit=" s")
         dwell = c.number(node, key, "dwell", nonneg=True, default=0.0, unit=" s")
+        tol_m, tol_rad = _tolerance(c, node, key)
         if _ok(pose, prev) and prev is not None and np.allclose(pose, prev, rtol=0, atol=1e-12):
             before = "the start pose" if i == 0 else f"waypoints[{i - 1}]"
             c.bad(f"{key}.pose", f"is identical to {before}: a segment needs distinct poses (use dwell to hold)")
         for k, what in generator.waypoint_problems(i, dur, given) if generator and _ok(dur) else ():
             c.bad(k, what)                                              # ... and what it needs of a waypoint
-        if _ok(pose, dur, dwell):
-            waypoints.append(Waypoint(pose=pose, duration_s=dur, dwell_s=dwell))
+        if _ok(pose, dur, dwell, tol_m, tol_rad):
+            waypoints.append(Waypoint(pose=pose, duration_s=dur, dwell_s=dwell, tolerance_m=tol_m,
+                                      tolerance_rad=tol_rad))
         prev = pose
     c.raise_if_any(TrajectoryFileError)
     return TrajectorySpec(name=name, generator=gen, rate_hz=rate, start=start, waypoints=tuple(waypoints),
                           limits=limits, stop_at_waypoints=stop, source=path, sha256=sha256)
+
+
+def _tolerance(c: _Checker, node: dict, key: str) -> tuple[float | object, float | object]:
+    """A waypoint's ``tolerance``: a number (position, m) or ``{position: m, orientation: rad}``, each >= 0."""
+    if "tolerance" not in node:
+        return 0.0, 0.0
+    tol = node["tolerance"]
+    k = f"{key}.tolerance"
+    if not isinstance(tol, dict):
+        m = c.number(node, key, "tolerance", nonneg=True, unit=" m")
+        if m is not _MISSING and m > MAX_COORDINATE_M:
+            m = c.bad(k, f"= {_fmt(m)} m is beyond the limit of {_fmt(MAX_COORDINATE_M)}")
+        return m, 0.0
+    if c.mapping(tol, k, _TOLERANCE_KEYS) is _MISSING:
+        return _MISSING, _MISSING
+    if not tol:
+        return c.bad(k, "is empty: give position (m) and/or orientation (rad)"), _MISSING
+    out = []
+    for name, unit in (("position", " m"), ("orientation", " rad")):
+        v = c.number(tol, k, name, nonneg=True, default=0.0, unit=unit)
+        if v is not _MISSING and v > MAX_COORDINATE_M:
+            v = c.bad(f"{k}.{name}", f"= {_fmt(v)}{unit} is beyond the limit of {_fmt(MAX_COORDINATE_M)}")
+        out.append(v)
+    return out[0], out[1]
 
 
 def validate_files(paths: list[str]) -> tuple[list[str], list[Problem]]:

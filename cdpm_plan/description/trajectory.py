@@ -18,11 +18,15 @@ class Limits:
 
 @dataclass(frozen=True)
 class Waypoint:
-    """A pose to reach, the time to get there (None: shortest within limits) and a hold after it (s)."""
+    """A pose to reach, the time to get there (None: shortest within limits), a hold after it (s), and how far a path
+    that passes it without stopping may stay from it: tolerance_m (position, m, Euclidean) and tolerance_rad
+    (orientation, rad, Euclidean norm of the Euler-angle difference); 0 passes exactly through it."""
 
     pose: tuple[float, ...]
     duration_s: float | None = None
     dwell_s: float = 0.0
+    tolerance_m: float = 0.0
+    tolerance_rad: float = 0.0
 
 
 @dataclass(frozen=True)

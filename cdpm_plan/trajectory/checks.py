@@ -63,4 +63,9 @@ def check_poses(spec: TrajectorySpec) -> np.ndarray:
             raise TrajectoryFileError(f"{where(spec)}: waypoints[{i}].duration = {w.duration_s:g} s must be positive")
         if not (np.isfinite(w.dwell_s) and w.dwell_s >= 0):
             raise TrajectoryFileError(f"{where(spec)}: waypoints[{i}].dwell = {w.dwell_s:g} s must not be negative")
+        for name, value, unit in (("position", w.tolerance_m, "m"), ("orientation", w.tolerance_rad, "rad")):
+            if not (np.isfinite(value) and value >= 0):
+                key = f"waypoints[{i}].tolerance.{name}"
+                raise TrajectoryFileError(f"{where(spec)}: {key} = {value:g} {unit} must not be negative and finite",
+                                          key=key)
     return poses

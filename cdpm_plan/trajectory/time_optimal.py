@@ -1,9 +1,10 @@
 """Time-optimal motion along a smooth path with toppra, under velocity, acceleration and tension limits.
 
-Path. The platform stops at the start, at the last waypoint, at every dwell and, with ``stop_at_waypoints: true``
-(the default), at every waypoint: the waypoints are cut into pieces between stops. Each piece is a cubic spline
-q(s) (scipy, not-a-knot; a straight line for two points) through its waypoints, with s the chord length of the pose
-steps scaled by the velocity limits (s_i - s_{i-1} = |(q_i - q_{i-1}) / v_max|, in seconds at full speed).
+Path. The platform stops at the start, at the last waypoint, at every dwell, with ``stop_at_waypoints: true``
+(the default) at every waypoint, and where the exact path has to stop (``path.geometric_stops``): the waypoints are
+cut into pieces between stops. Each piece is the C2 path of ``path.py`` (monotone quintic Hermite pieces through
+the waypoints without a tolerance, corner blends within the others'), with s the chord length of the pose steps
+scaled by the velocity limits (s_i - s_{i-1} = |(q_i - q_{i-1}) / v_max|, in seconds at full speed).
 
 Constraints at every grid point of s (toppra's canonical linear form a u + b x + c = v, F v <= g, u = s_ddot,
 x = s_dot^2):
@@ -36,14 +37,16 @@ from ..errors import InfeasiblePlanError, InputError, TrajectoryFileError
 from ..statics.wrench import required_wrench
 from .checks import where
 from .samples import Samples, build_samples, steps
+from .path import Path, build_path, chord_knots, geometric_stops, waypoint_tolerances
 from .certify import GridTension, cell_margins, grid_tension, structure_at, toppra_rows
 from .tension import straight_structure, time_scale_needed
 
 MARGIN = 0.005          # relative margin on limits and tension half-widths at toppra's grid points
 GRID_STEP = 0.02        # path-parameter step (s at full speed) of toppra's grid
 MIN_GRID = 100          # grid points per piece, at least
+PIECE_GRID = 8          # grid cells per polynomial piece of the path, at least
 MAX_GRID = 40000
-MAX_REFINE = 4          # resample-and-check rounds per piece
+MAX_REFINE = 6          # resample-and-check rounds per piece
 _TOL = 1e-9
 _CHUNK = 2000          # samples per tension check (cache-sized: 2.5x faster than 20000)
 
@@ -52,7 +55,7 @@ _CHUNK = 2000          # samples per tension check (cache-sized: 2.5x faster tha
 class _Piece:
     first: int            # index in poses (0 = start) of the piece's first pose
     last: int             # index in poses of the piece's last pose (a stop)
-    spline: object        # scipy CubicSpline q(s)
+    spline: Path          # the geometric path q(s) (path.py)
     knots: np.ndarray     # s of the piece's poses
     grid: np.ndarray      # toppra grid s_i
     sd: np.ndarray        # s_dot at the grid
@@ -90,6 +93,7 @@ def generate_toppra(spec: TrajectorySpec, rate_hz: float, robot: Robot | None = 
     stops = np.ones(n_wp + 1, dtype=bool)
     if not spec.stop_at_waypoints:
         stops[1:-1] = [w.dwell_s > 0 for w in spec.waypoints[:-1]]
+        stops |= geometric_stops(spec, poses, stops, limits["velocity"])
     stop_idx = np.flatnonzero(stops)
 
     arrival_t = np.empty(n_wp)
@@ -149,16 +153,19 @@ def _solve_piece(spec, poses, first, last, limits, robot, structure_fn) -> _Piec
     import toppra as ta  # heavy: imported only here
     import toppra.algorithm as algo
     import toppra.constraint as constraint
-    from scipy.interpolate import CubicSpline
 
     q = poses[first:last + 1]
-    step = np.linalg.norm(np.diff(q, axis=0) / limits["velocity"], axis=1)
-    knots = np.concatenate([[0.0], np.cumsum(step)])
-    spline = CubicSpline(knots, q, bc_type="not-a-knot", axis=0)
+    knots = chord_knots(q, limits["velocity"])
+    spline = build_path(q, knots, waypoint_tolerances(spec, first, last))
     n_grid = int(np.clip(np.ceil(knots[-1] / GRID_STEP), MIN_GRID, MAX_GRID))
-    grid = np.unique(np.concatenate([np.linspace(0.0, knots[-1], n_grid + 1), knots]))
+    # Every piece of the path gets PIECE_GRID cells at least: a short piece bends within a few mm of s, where
+    # toppra (which keeps the limits at grid points only) would otherwise miss its curvature.
+    b = spline.breaks
+    short = np.flatnonzero(np.diff(b) < PIECE_GRID * GRID_STEP)
+    sub = b[short, None] + np.diff(b)[short, None] * (np.arange(1, PIECE_GRID) / PIECE_GRID)
+    grid = np.unique(np.concatenate([np.linspace(0.0, knots[-1], n_grid + 1), b, sub.ravel()]))
     knot_index = np.searchsorted(grid, knots)
-    path = ta.SplineInterpolator(knots, q, bc_type="not-a-knot")
+    path = _toppra_path(ta, spline)
     shrink = 1.0 - MARGIN
     cons = [constraint.JointVelocityConstraint(np.column_stack([-limits["velocity"], limits["velocity"]]) * shrink),
             constraint.JointAccelerationConstraint(
@@ -188,6 +195,27 @@ def _solve_piece(spec, poses, first, last, limits, robot, structure_fn) -> _Piec
     t_grid = np.concatenate([[0.0], np.cumsum(2.0 * ds / mean)])
     return _Piece(first=first, last=last, spline=spline, knots=knots, grid=grid, sd=sd, t_grid=t_grid,
                   knot_index=knot_index, tension=tension)
+
+
+def _toppra_path(ta, path: Path):
+    """path as toppra's geometric path (its PPoly and two derivatives, evaluated directly)."""
+
+    class PolyPath(ta.interpolator.AbstractGeometricPath):
+        def __init__(self) -> None:
+            self._q = (path.poly, path.poly.derivative(1), path.poly.derivative(2))
+
+        def __call__(self, path_positions, order=0):
+            return self._q[order](path_positions)
+
+        @property
+        def dof(self):
+            return 6
+
+        @property
+        def path_interval(self):
+            return np.array([path.knots[0], path.knots[-1]])
+
+    return PolyPath()
 
 
 def _wrench_constraint(constraint, grid: np.ndarray, rows: tuple[np.ndarray, np.ndarray, np.ndarray]):
@@ -234,7 +262,7 @@ def _sample_piece(spec, piece: _Piece, rate_hz: float, limits, robot, structure_
         need = _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k, cell)
         if need <= 1.0 + _TOL:
             return p, v, a, k
-        k *= need * (1.0 + 1e-6)
+        k *= need * (1.0 + 1e-3)    # a little more: resampled, the peaks between samples move
     raise InfeasiblePlanError(f"{where(spec)}: toppra's motion to waypoints[{piece.last - 1}] keeps exceeding the "
                               f"limits between grid points after {MAX_REFINE} slow-downs")
 
@@ -266,6 +294,12 @@ def _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz,
     more; the samples of the other cells are checked exactly (their own zonotope)."""
     need = max(1.0, float((np.abs(v) / limits["velocity"]).max()),
                float(np.sqrt((np.abs(a) / limits["acceleration"]).max())))
+    # Between samples too: the mean velocity and acceleration over each sample period (finite differences of the
+    # samples) keep the limits; a short, sharply curved piece can otherwise peak between two samples.
+    dt = 1.0 / rate_hz
+    if p.shape[0] > 1:
+        need = max(need, float((np.abs(np.diff(p, axis=0)) / (limits["velocity"] * dt)).max()),
+                   float(np.sqrt((np.abs(np.diff(v, axis=0)) / (limits["acceleration"] * dt)).max())))
     if structure_fn is None:
         return need
     todo = np.ones(p.shape[0], dtype=bool)

@@ -24,6 +24,31 @@ def vertical_toppra_spec(limits, rate=500.0):
                           limits=limits, source="v.yaml")
 
 
+def waypoint_tolerances(spec) -> np.ndarray:
+    """(n_waypoints, 2) position (m) and orientation (rad) tolerance of every waypoint."""
+    return np.array([[w.tolerance_m, w.tolerance_rad] for w in spec.waypoints], dtype=float).reshape(-1, 2)
+
+
+def _within(err, tol, slack) -> bool:
+    return bool(np.linalg.norm(err[:3]) <= tol[0] + slack and np.linalg.norm(err[3:]) <= tol[1] + slack)
+
+
+def assert_no_overshoot(spec, s, slack: float = 1e-9) -> None:
+    """Between two consecutive waypoints (by their arrival times) every coordinate stays within the range of the two
+    waypoints' values, widened by the larger of their tolerances (position m, orientation rad)."""
+    poses = spec.poses()
+    tol = np.vstack([[0.0, 0.0], waypoint_tolerances(spec)])
+    times = np.concatenate([[0.0], s.waypoint_times_s])
+    for j in range(1, poses.shape[0]):
+        sel = (s.t_s >= times[j - 1] - 1e-12) & (s.t_s <= times[j] + 1e-12)
+        e = np.repeat(np.maximum(tol[j - 1], tol[j]), 3)
+        lo = np.minimum(poses[j - 1], poses[j]) - e - slack
+        hi = np.maximum(poses[j - 1], poses[j]) + e + slack
+        p = s.pose[sel]
+        assert ((p >= lo) & (p <= hi)).all(), (f"segment to waypoints[{j - 1}] overshoots by",
+                                               np.maximum(lo - p, p - hi).max(axis=0))
+
+
 def assert_trajectory_ok(spec, s, check_jerk=True, acc_continuous=True):
     poses = spec.poses()
     dt = 1.0 / s.rate_hz
@@ -35,8 +60,14 @@ def assert_trajectory_ok(spec, s, check_jerk=True, acc_continuous=True):
     # Start, waypoints and end exact (bitwise), at rest at the start and at the end.
     assert np.array_equal(s.pose[0], poses[0])
     assert np.array_equal(s.pose[-1], poses[-1])
+    tol = waypoint_tolerances(spec)
+    exact = (tol == 0).all(axis=1)
     on = np.abs(s.t_s[s.waypoint_index] - s.waypoint_times_s) <= 1e-9
-    assert np.array_equal(s.pose[s.waypoint_index[on]], poses[1:][on])
+    assert np.array_equal(s.pose[s.waypoint_index[on & exact]], poses[1:][on & exact])
+    # A waypoint with a tolerance is passed within it (position: Euclidean, m; orientation: Euclidean norm of the
+    # Euler angles, rad).
+    for i in np.flatnonzero(on & ~exact):
+        assert _within(s.pose[s.waypoint_index[i]] - poses[i + 1], tol[i], 1e-9), (i, s.pose[s.waypoint_index[i]])
     # Waypoints passed between two samples (toppra, stop_at_waypoints false): cubic Hermite interpolation of the
     # bracketing samples at the arrival time, error <= a_max dt^2 for a bounded acceleration.
     for i in np.flatnonzero(~on):
@@ -46,8 +77,9 @@ def assert_trajectory_ok(spec, s, check_jerk=True, acc_continuous=True):
         h = (s.waypoint_times_s[i] - s.t_s[k]) / dt
         h00, h10, h01, h11 = 2 * h**3 - 3 * h**2 + 1, h**3 - 2 * h**2 + h, -2 * h**3 + 3 * h**2, h**3 - h**2
         interp = h00 * s.pose[k] + h10 * dt * s.vel[k] + h01 * s.pose[k + 1] + h11 * dt * s.vel[k + 1]
-        a_lim = np.asarray(spec.limits.acceleration)
-        assert (np.abs(interp - poses[i + 1]) <= a_lim * dt * dt + 1e-9).all(), (interp - poses[i + 1])
+        a_lim = float(np.max(spec.limits.acceleration))
+        assert _within(interp - poses[i + 1], tol[i], 2 * a_lim * dt * dt + 1e-9), (interp - poses[i + 1])
+    assert_no_overshoot(spec, s)
     assert s.waypoint_index[-1] == n - 1 - steps(spec.waypoints[-1].dwell_s, s.rate_hz)
     np.testing.assert_allclose(s.vel[[0, -1]], 0.0, atol=1e-9)
     # Every dwell holds its waypoint, at rest.

@@ -27,6 +27,8 @@ BUNDLED = {"paper_sim.yaml": "cogiro_sim.yaml", "paper_static_poses.yaml": "pape
 
 
 def _check(spec, s):
+    # assert_trajectory_ok also checks that no coordinate leaves the range of its two waypoints beyond their
+    # tolerances (assert_no_overshoot)
     smooth = spec.generator != "toppra"   # toppra's acceleration jumps at its grid points; no jerk limit
     assert_trajectory_ok(spec, s, check_jerk=smooth, acc_continuous=smooth)
 
@@ -67,7 +69,10 @@ def specs(draw, generator):
     amax = draw(st.floats(0.2, 1.0)) * np.array([1, 1, 1, 0.5, 0.5, 0.5])
     jmax = draw(st.floats(1.0, 4.0)) * np.array([1, 1, 1, 0.5, 0.5, 0.5])
     dwells = draw(st.lists(st.sampled_from([0.0, 0.0, 0.3]), min_size=n, max_size=n))
-    wps = tuple(Waypoint(pose=tuple(p), dwell_s=d) for p, d in zip(poses[1:], dwells))
+    tol_m = draw(st.lists(st.sampled_from([0.0, 0.0, 0.05, 0.3]), min_size=n, max_size=n))
+    tol_rad = draw(st.lists(st.sampled_from([0.0, 0.0, 0.02, 0.1]), min_size=n, max_size=n))
+    wps = tuple(Waypoint(pose=tuple(p), dwell_s=d, tolerance_m=a, tolerance_rad=b)
+                for p, d, a, b in zip(poses[1:], dwells, tol_m, tol_rad))
     return TrajectorySpec(name="h", generator=generator, rate_hz=draw(st.sampled_from([50.0, 100.0, 200.0])),
                           start=tuple(poses[0]), waypoints=wps,
                           limits=Limits(velocity=tuple(vmax), acceleration=tuple(amax), jerk=tuple(jmax)),

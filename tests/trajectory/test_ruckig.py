@@ -118,3 +118,37 @@ def test_bad_input():
     slow = [WAYPOINTS[0], dataclasses.replace(WAYPOINTS[1], duration_s=20.0)]
     s = generate(_spec(slow))
     assert s.waypoint_times_s[1] - s.waypoint_times_s[0] == pytest.approx(20.0, abs=1e-9)
+
+
+def test_pass_through_never_overshoots_and_tolerance_rounds_the_rectangle(root):
+    spec = load_trajectory(root / "trajectories" / "paper_sim_ruckig.yaml")
+    stop = generate(spec)
+    go_spec = dataclasses.replace(spec, stop_at_waypoints=False)
+    go = generate(go_spec)
+    assert_trajectory_ok(go_spec, go)          # includes the range check of every segment (assert_no_overshoot)
+    # Every corner of the rectangle turns both moving axes: without a tolerance, passing it means stopping there.
+    assert go.duration_s == pytest.approx(stop.duration_s, abs=1e-9)
+    tol = dataclasses.replace(go_spec, waypoints=tuple(dataclasses.replace(w, tolerance_m=0.25)
+                                                       for w in go_spec.waypoints))
+    rounded = generate(tol)
+    assert_trajectory_ok(tol, rounded)
+    assert rounded.duration_s < 0.9 * stop.duration_s
+    corners = rounded.waypoint_index[:-1]
+    assert np.linalg.norm(rounded.vel[corners, :2], axis=1).min() > 0.05      # it keeps moving at the corners
+    d = np.linalg.norm(rounded.pose[corners, :3] - spec.poses()[1:-1, :3], axis=1)
+    assert (d > 0.0).all() and (d <= 0.25 + 1e-12).all()
+
+
+def test_overshoot_is_measured_exactly_on_the_profiles():
+    import ruckig
+    # From rest at 0 to 1 arriving at 1 m/s, with a short distance: ruckig goes beyond 1 and comes back.
+    lim = {"velocity": np.full(6, 2.0), "acceleration": np.full(6, 1.0), "jerk": np.full(6, 5.0)}
+    v1 = np.zeros(6)
+    v1[0] = -1.0
+    res, tr = jerk_limited._calculate(ruckig, ruckig.Ruckig(6), lim, np.zeros(6), np.zeros(6),
+                                      np.r_[0.2, np.zeros(5)], v1, None)
+    lo, hi = jerk_limited.profile_range([tr], np.array([True]))
+    x = np.array([tr.at_time(t)[0][0] for t in np.linspace(0.0, tr.duration, 20001)])
+    assert hi[0, 0] > 0.2 + 0.05                   # it overshoots the target ...
+    assert x.max() <= hi[0, 0] + 1e-12 and hi[0, 0] - x.max() < 1e-7    # ... by what the profile reaches
+    assert lo[0, 0] == pytest.approx(min(0.0, x.min()), abs=1e-12)

@@ -115,24 +115,42 @@ def test_pass_through_and_stops(root, robot):
     go_spec = dataclasses.replace(spec, stop_at_waypoints=False)
     go = generate(go_spec, robot=load_robot(root / "robots" / "paper_prototype.yaml"))
     assert_trajectory_ok(go_spec, go, check_jerk=False, acc_continuous=False)
-    assert go.duration_s < stop.duration_s
-    assert np.linalg.norm(go.vel[go.waypoint_index[:-1], :3], axis=1).min() > 0.01
+    # Without a tolerance the path passes each waypoint exactly and never overshoots: where x, y and z all turn
+    # (or stay), it must stop there; it keeps moving through the others.
+    q = spec.poses()
+    d_in, d_out = q[1:-1] - q[:-2], q[2:] - q[1:-1]
+    turns = ((d_in * d_out)[:, :3] <= 0).all(axis=1)
+    speed = np.linalg.norm(go.vel[go.waypoint_index[:-1], :3], axis=1)
+    assert turns.any() and not turns.all()
+    np.testing.assert_allclose(speed[turns], 0.0, atol=1e-9)
+    assert speed[~turns].min() > 0.01
+    # With a tolerance it rounds every corner and stops nowhere on the way.
+    tol_spec = dataclasses.replace(go_spec, waypoints=tuple(dataclasses.replace(w, tolerance_m=0.05)
+                                                            for w in go_spec.waypoints))
+    tol = generate(tol_spec, robot=load_robot(root / "robots" / "paper_prototype.yaml"))
+    assert_trajectory_ok(tol_spec, tol, check_jerk=False, acc_continuous=False)
+    assert tol.duration_s < min(go.duration_s, stop.duration_s)
+    assert np.linalg.norm(tol.vel[tol.waypoint_index[:-1], :3], axis=1).min() > 0.01
 
 
 def test_infeasible_path_is_located(root, robot):
-    # Rounding the rectangle's corners with a spline bulges out past y = 5 m, where 8 top cables cannot hold it.
+    # A path through y = 5.18 m, where 8 top cables cannot hold the platform even at rest.
     spec = load_trajectory(root / "trajectories" / "paper_sim.yaml")
-    spec = dataclasses.replace(spec, generator="toppra", stop_at_waypoints=False,
-                               waypoints=tuple(dataclasses.replace(w, duration_s=None) for w in spec.waypoints))
+    wps = list(dataclasses.replace(w, duration_s=None) for w in spec.waypoints)
+    wps.insert(2, Waypoint(pose=(3.0, 5.18, 1.5, 0.0, 0.0, 0.0)))
+    spec = dataclasses.replace(spec, generator="toppra", stop_at_waypoints=False, waypoints=tuple(wps))
     with pytest.raises(InfeasiblePlanError) as err:
         generate(spec, robot=robot)
     msg = str(err.value)
-    assert "of the way from waypoints[" in msg and "pose [" in msg and "\n" not in msg
+    assert "of the way from waypoints[1] to waypoints[2]" in msg and "pose [" in msg and "\n" not in msg
     assert err.value.exit_code == 3
-    # The same path with stops follows the rectangle's edges and is feasible.
-    s = generate(dataclasses.replace(spec, stop_at_waypoints=True), robot=robot)
-    assert_trajectory_ok(dataclasses.replace(spec, stop_at_waypoints=True), s, check_jerk=False,
-                         acc_continuous=False)
+    # Without that detour the rectangle is feasible: without tolerances it stops at its corners (no coordinate
+    # may keep moving there without overshooting), with the stops as with stop_at_waypoints.
+    spec = dataclasses.replace(spec, waypoints=tuple(wps[:2] + wps[3:]))
+    go = generate(spec, robot=robot)
+    assert_trajectory_ok(spec, go, check_jerk=False, acc_continuous=False)
+    stop = generate(dataclasses.replace(spec, stop_at_waypoints=True), robot=robot)
+    np.testing.assert_allclose(go.duration_s, stop.duration_s)
 
 
 def test_durations(robot):
@@ -148,8 +166,8 @@ def test_durations(robot):
     with pytest.raises(TrajectoryFileError, match=r"waypoints\[0\].duration = 0.2 s is too short"):
         generate(short, robot=robot)
     mixed = dataclasses.replace(slow, stop_at_waypoints=False,
-                                waypoints=(slow.waypoints[0], dataclasses.replace(slow.waypoints[1],
-                                                                                  duration_s=None)))
+                                waypoints=(dataclasses.replace(slow.waypoints[0], tolerance_m=0.1),
+                                           dataclasses.replace(slow.waypoints[1], duration_s=None)))
     with pytest.raises(TrajectoryFileError, match=r"waypoints\[1\].duration is missing"):
         generate(mixed)
     assert s.duration_s < 3.0
@@ -237,7 +255,10 @@ def test_slowdown_repairs_violations_between_grid_points(robot, monkeypatch):
         return needs[-1]
 
     monkeypatch.setattr(to, "_needed_slowdown", spy)
-    spec = dataclasses.replace(_vertical(FAST), stop_at_waypoints=False)
+    spec = _vertical(FAST)
+    spec = dataclasses.replace(spec, stop_at_waypoints=False,
+                               waypoints=(dataclasses.replace(spec.waypoints[0], tolerance_m=0.3),
+                                          spec.waypoints[1]))
     s = generate(spec, robot=robot)
     assert max(needs) > 1.0 + 1e-6 and needs[-1] <= 1.0 + 1e-9
     assert_trajectory_ok(spec, s, check_jerk=False, acc_continuous=False)
@@ -245,3 +266,18 @@ def test_slowdown_repairs_violations_between_grid_points(robot, monkeypatch):
     H, off, lo, hi = straight_structure(robot)(s.pose)
     for k in range(0, s.n_samples, 11):
         assert _member_lp(H[k], off[k], lo[k], hi[k], w[k])
+
+
+def test_rounded_rectangle_is_feasible_within_its_tolerance(root, robot):
+    # trajectories/paper_sim_rounded.yaml: the paper_sim rectangle with 0.25 m corner tolerances, toppra
+    # pass-through, tension limits of cogiro_sim.
+    spec = load_trajectory(root / "trajectories" / "paper_sim_rounded.yaml")
+    assert {w.tolerance_m for w in spec.waypoints[:-1]} == {0.25}
+    s = generate(spec, robot=robot)
+    assert_trajectory_ok(spec, s, check_jerk=False, acc_continuous=False)   # tolerances and ranges included
+    stop = generate(dataclasses.replace(spec, stop_at_waypoints=True), robot=robot)
+    assert s.duration_s < 0.9 * stop.duration_s
+    k = s.waypoint_index[:-1]
+    assert np.linalg.norm(s.vel[k, :2], axis=1).min() > 0.1
+    # The platform stays inside the rectangle widened by the tolerance (the blends cut the corners inward).
+    assert np.abs(s.pose[:, 0]).max() <= 5.0 + 1e-9 and np.abs(s.pose[:, 1]).max() <= 3.5 + 1e-9
