@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..description.robot import Robot
-from ..errors import InputError
+from ..errors import InfeasiblePlanError, InputError
 from .identify import MAX_RELATIVE_SE, Identifiability, covariance, identify
 from .measurements import Measurements
 from .parameters import GROUPS, ParameterSet, RigValues
@@ -160,9 +160,13 @@ def _calibrate(robot: Robot, meas: Measurements, fit: tuple[str, ...], per_cable
             r, _, _ = res.evaluate(full(t), derivatives=False)
             return np.full(r0.size, np.nan) if r is None else r
 
+        last_jac = [j0[:, idx]]
+
         def jac(t):
             _, j, _ = res.evaluate(full(t), derivatives=True)
-            return j[:, idx]
+            if j is not None:                # else (Newton failed where fun did not): the last one, approximate
+                last_jac[0] = j[:, idx]
+            return last_jac[0]
 
         sol = least_squares(fun, zero[idx], jac=jac, method="trf", x_scale=1.0, xtol=1e-12, ftol=1e-12,
                             gtol=1e-10, max_nfev=200)
@@ -170,6 +174,9 @@ def _calibrate(robot: Robot, meas: Measurements, fit: tuple[str, ...], per_cable
         nfev = int(sol.nfev) + 1
         message = str(sol.message)
     r1, j1, _ = res.evaluate(theta)
+    if r1 is None:
+        raise InfeasiblePlanError(f"{meas.path}: the fitted parameters leave some row without an equilibrium "
+                                  f"(a pose at the edge of the workspace?)", file=meas.path)
     idx = np.flatnonzero(free)
     se_theta = np.full(len(params), np.nan)
     sv_fit = np.zeros(0)

@@ -7,6 +7,7 @@ evaluation.
 """
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,6 +20,7 @@ from .sensitivity import Equilibria, safe_equilibria
 DEFAULT_SIGMA_POS_M = 5e-5      # a laser tracker at a few metres (about 15 um + 6 um/m, 2 sigma)
 DEFAULT_SIGMA_ROT_RAD = 1e-4    # a 6-DOF tracker probe, about 0.006 deg
 DEFAULT_SIGMA_FORCE_N = 1.0     # an ordinary load cell of a few kN, 0.05 % of full scale
+SOLVED_KEPT = 32                # equilibria kept for warm starts, by theta
 
 
 @dataclass(frozen=True)
@@ -39,6 +41,7 @@ class Residuals:
         self.t_cables = meas.tension_cables
         self._start = (meas.start_poses(), None, None)
         self._cache: tuple[bytes, bool, tuple] | None = None
+        self._solved: OrderedDict[bytes, tuple] = OrderedDict()    # the last SOLVED_KEPT thetas' equilibria
 
     @property
     def per_pose(self) -> int:
@@ -53,6 +56,11 @@ class Residuals:
         values = self.params.values(theta)
         start = self._start
         eq = safe_equilibria(self.robot, values, self.meas.length_cmd_m, *start, derivatives=derivatives)
+        if eq is not None and not eq.converged.all() and np.isfinite(eq.poses).all():
+            # Newton stopped at its iteration limit (slow near a badly conditioned pose, measured at the edge of
+            # a D-optimal design): go on from where it stopped
+            eq = safe_equilibria(self.robot, values, self.meas.length_cmd_m, eq.poses, eq.tx_N, eq.tz_N,
+                                 derivatives=derivatives)
         if eq is None or not eq.converged.all():
             # a far trial point: retry from the measured poses before giving up
             eq = safe_equilibria(self.robot, values, self.meas.length_cmd_m, self.meas.start_poses(),
@@ -69,11 +77,17 @@ class Residuals:
         key = theta.tobytes()
         if self._cache is not None and self._cache[0] == key and (self._cache[1] or not derivatives):
             return self._cache[2]
+        if key in self._solved:               # this theta was solved before: start at its equilibria (a pose
+            self._start = self._solved[key]   # near a fold has a small basin; the last start may be outside)
         eq = self.simulate(theta, derivatives)
         if eq is None:
             return None, None, None
         out = (self._residual(eq), self._jacobian(eq) if derivatives else None, eq)
         self._cache = (key, derivatives, out)
+        self._solved[key] = (eq.poses, eq.tx_N, eq.tz_N)
+        self._solved.move_to_end(key)
+        if len(self._solved) > SOLVED_KEPT:
+            self._solved.popitem(last=False)
         return out
 
     def _residual(self, eq: Equilibria) -> np.ndarray:
