@@ -108,6 +108,8 @@ def calibrate(robot: Robot, meas: Measurements, fit: tuple[str, ...] = GROUPS, *
 
     InputError when the nominal robot cannot reach a measured pose's lengths, for too few rows, a bad holdout.
     """
+    import scipy.linalg  # noqa: F401  (loaded before the limit: threadpoolctl limits only the BLAS loaded so far,
+    import scipy.optimize  # noqa: F401  and scipy's own OpenBLAS ran the trust region's SVDs on every thread)
     from threadpoolctl import threadpool_limits
 
     # every matrix here is small (hundreds x tens): BLAS threads only contend, 10x slower on a loaded machine
