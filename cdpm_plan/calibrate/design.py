@@ -15,6 +15,8 @@ within a few of their scales.
 """
 from __future__ import annotations
 
+import json
+
 import numpy as np
 
 from ..description.robot import Robot
@@ -115,3 +117,31 @@ def candidate_poses(robot: Robot, n: int, *, seed: int = 11, margin_m: float = 0
             raise InfeasiblePlanError(f"design: fewer than {n} poses with a tension margin of "
                                       f"{tension_margin_N:g} N in 20 x {n} draws")
     return np.concatenate(out)[:n]
+
+
+def tour(poses: np.ndarray, start_m: np.ndarray) -> np.ndarray:
+    """An order (n,) of ``poses`` (n, 6) for a short run: nearest neighbour by position from ``start_m`` (3,)."""
+    left = list(range(len(poses)))
+    at = np.asarray(start_m, float)
+    order = []
+    while left:
+        d = np.linalg.norm(poses[left, :3] - at, axis=1)
+        k = left.pop(int(np.argmin(d)))
+        order.append(k)
+        at = poses[k, :3]
+    return np.array(order, dtype=int)
+
+
+def trajectory_text(robot: Robot, poses: np.ndarray, start: np.ndarray, dwell_s: float, header: list[str]) -> str:
+    """A trajectory file (docs/trajectories) visiting ``poses`` (n, 6) from ``start`` (6,) with a dwell of
+    ``dwell_s`` at each, quintic moves at 0.2 m/s and 0.1 rad/s (accelerations 0.2 m/s^2, 0.1 rad/s^2);
+    ``header`` lines become comments."""
+    def vec(p: np.ndarray) -> str:
+        return "[" + ", ".join(f"{v:.4f}" for v in p) + "]"
+
+    lines = [f"# {h}" for h in header]
+    lines += [f"name: {json.dumps(robot.name + '-calibration-poses')}", "generator: quintic", "rate: 100", f"start: {vec(start)}",
+              "limits:", "  velocity: [0.2, 0.2, 0.2, 0.1, 0.1, 0.1]",
+              "  acceleration: [0.2, 0.2, 0.2, 0.1, 0.1, 0.1]", "waypoints:"]
+    lines += [f"  - {{pose: {vec(p)}, dwell: {dwell_s:g}}}" for p in poses]
+    return "\n".join(lines) + "\n"

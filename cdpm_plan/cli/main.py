@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
     "execute": ("cdpm_plan.cli.execute", "execute", "Stream a plan to the winch PLCs or to an emulated rig."),
     "emulate": ("cdpm_plan.cli.emulate", "emulate", "Run a robot's PLCs, emulated, on 127.0.0.1 until Ctrl-C."),
     "calibrate": ("cdpm_plan.cli.calibrate", "calibrate", "Identify a rig's anchors, offsets, density, EA from measurements."),
+    "calibration-poses": ("cdpm_plan.cli.calibration_poses", "calibration_poses", "Choose D-optimal static poses to measure for a calibration."),
     "workspace": ("cdpm_plan.cli.workspace", "workspace", "Map where the robot can hold its platform: margins, stiffness."),
 }
 

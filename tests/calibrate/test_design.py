@@ -79,3 +79,32 @@ def test_thirty_d_optimal_poses_halve_the_anchor_and_offset_errors(proto, candid
     np.testing.assert_allclose(cal.se[:32] * 1e3, se, rtol=0.25)
     assert np.all(np.abs(err) <= 4.0 * cal.se)
     assert np.abs(err[:32]).max() < 4.0 * se.max() * 1e-3 < 2.6e-3
+
+
+def test_calibration_poses_writes_the_chosen_poses_as_a_trajectory_that_plans(proto, tmp_path):
+    from cdpm_plan.calibrate.design import tour
+    from cdpm_plan.description import load_trajectory
+
+    from helpers import PROTO
+    from helpers.cli import invoke, one_error
+
+    out = tmp_path / "poses.yaml"
+    res = invoke("calibration-poses", PROTO, "-n", "8", "--candidates", "60", "--dwell", "1.5", "-o", out)
+    assert res.exit_code == 0, res.output
+    assert "predicted largest standard errors: anchors" in res.output and f"wrote {out}" in res.output
+    cand = candidate_poses(proto, 60, seed=11)
+    chosen = d_optimal(pose_jacobians(proto, cand), 8)
+    centre = 0.5 * (np.array(proto.frame_min_m) + np.array(proto.frame_max_m))
+    expected = cand[chosen[tour(cand[chosen], centre)]]
+    traj = load_trajectory(out)
+    got = np.array([w.pose for w in traj.waypoints])
+    np.testing.assert_allclose(got, expected, atol=5e-5)                  # written to 0.1 mm / 0.1 mrad
+    assert all(w.dwell_s == 1.5 for w in traj.waypoints)
+    steps = np.linalg.norm(np.diff(np.vstack([centre, got[:, :3]]), axis=0), axis=1)
+    assert steps[0] == pytest.approx(np.linalg.norm(cand[chosen][:, :3] - centre, axis=1).min(), abs=1e-4)
+    res = invoke("plan", PROTO, out, "-o", tmp_path / "plan", "--objective", "centroid")
+    assert res.exit_code == 0 and "FEASIBLE" in res.output, res.output
+    one_error(invoke("calibration-poses", PROTO, "-o", out), str(out), "exists")
+    one_error(invoke("calibration-poses", PROTO, "-n", "70", "--candidates", "60", "-o", tmp_path / "x.yaml"),
+              "more poses than --candidates")
+    one_error(invoke("calibration-poses", PROTO, "--dwell", "0", "-o", tmp_path / "x.yaml"), "--dwell")
