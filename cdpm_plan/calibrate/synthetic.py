@@ -40,9 +40,12 @@ def true_values(robot: Robot, perturbation: Perturbation = Perturbation(), seed:
                      ea_N=nominal.ea_N * perturbation.modulus_factor)
 
 
-def random_poses(robot: Robot, n: int, seed: int = 2, margin_m: float = 0.5, angle_rad: float = 0.0) -> np.ndarray:
+def random_poses(robot: Robot, n: int, seed: int = 2, margin_m: float = 0.5, angle_rad: float = 0.0,
+                 max_draws: int | None = None) -> np.ndarray:
     """n poses (n, 6) drawn uniformly in the frame shrunk by margin_m (z from 0.4 m to 0.85 of the height), with
-    angles up to angle_rad, where the robot file's exact plan is feasible (others are redrawn)."""
+    angles up to angle_rad, where the robot file's exact plan is feasible (others are redrawn, at most
+    ``max_draws`` draws in all, default 50 n + 100: InfeasiblePlanError beyond; InputError for an empty box)."""
+    from ..errors import InputError
     from ..statics import solve_statics
     from ..statics.wrench import required_wrench
 
@@ -51,8 +54,15 @@ def random_poses(robot: Robot, n: int, seed: int = 2, margin_m: float = 0.5, ang
     hi = np.array(robot.frame_max_m, float) - margin_m
     lo[2] = robot.frame_min_m[2] + 0.4
     hi[2] = robot.frame_min_m[2] + 0.85 * (robot.frame_max_m[2] - robot.frame_min_m[2])
+    if np.any(lo >= hi):
+        raise InputError(f"random poses: the frame shrunk by margin {margin_m:g} m is empty", key="margin_m")
     out: list[np.ndarray] = []
+    budget = 50 * n + 100 if max_draws is None else max_draws
+    draws = 0
     while len(out) < n:
+        draws += 1
+        if draws > budget:
+            raise InfeasiblePlanError(f"random poses: {len(out)} of {n} feasible poses in {budget} draws")
         p = np.zeros(6)
         p[:3] = rng.uniform(lo, hi)
         if robot.dof == 6:

@@ -108,3 +108,7 @@ def test_calibration_poses_writes_the_chosen_poses_as_a_trajectory_that_plans(pr
     one_error(invoke("calibration-poses", PROTO, "-n", "70", "--candidates", "60", "-o", tmp_path / "x.yaml"),
               "more poses than --candidates")
     one_error(invoke("calibration-poses", PROTO, "--dwell", "0", "-o", tmp_path / "x.yaml"), "--dwell")
+    one_error(invoke("calibration-poses", PROTO, "--margin", "1.6", "-o", tmp_path / "x.yaml"), "empty")
+    one_error(invoke("calibration-poses", PROTO, "--tension-margin", "1000", "--candidates", "5", "-n", "2", "-o",
+                     tmp_path / "x.yaml"), "fewer than 5 poses", code=3)
+    assert not (tmp_path / "x.yaml").exists()
