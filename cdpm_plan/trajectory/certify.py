@@ -1,26 +1,32 @@
-"""Tension limits of a sampled toppra motion certified from the zonotopes at the grid points only.
+"""Tension limits of a sampled toppra motion certified per facet and per grid cell, with a Taylor bound.
 
-Between two grid points s_i < s_{i+1} (a cell, length h) toppra's time law has a constant u = s_ddot, and
-x = s_dot^2 is affine in s; every sample in the cell needs the wrench w(s) = A(s) u + B(s) x + C(s) to lie in
-Z(s) = {c(s) + sum_j g_j(s) tau_j : |tau_j| <= 1} (centre and generators of the cables' zonotope).
+Between two grid points s_i < s_{i+1} (a cell, length h) the path q(s) is one cubic (the grid holds the spline's
+knots). Every sample in the cell needs its required wrench w (computed exactly at the sample) to lie in the
+zonotope Z(s) = {c(s) + sum_j g_j(s) tau_j : |tau_j| <= 1} at the sample's path point. Z(s) is evaluated at the
+grid points only; between them a bound derived from the path's derivatives and the structure's covers it:
 
-Certificate (per cell, from grid-point data only):
-1. Erosion. If every generator and the centre move by at most d from s_i to s (sum of the column
-   displacements), Z(s) contains Z_i eroded by the ball of radius d (support functions drop by at most d).
-   So w(s) is in Z(s) if dist(w_ref, boundary of Z_i) >= d + |w(s) - w_ref| for w_ref inside Z_i; with the
-   facets' unit normals that distance is min_r (g_r - F_r w_ref) (exact, every facet listed).
-2. w_ref = A_i u + B_i x + C_i, with the sample's own u and x: slack affine in x, so its minimum over the cell is
-   at x_a or x_b (the cell's ends) -> rho_i. Same from the right end -> rho_{i+1}.
-3. Linear interpolation of f in {centre, generators, A, B, C} between the cell ends, with the remainder
-   |f(s) - f_i - theta (f_{i+1} - f_i)| <= h^2 / 8 max|f''|, theta = (s - s_i) / h; so
-   d + |w(s) - w_ref| <= theta P + Q from the left, (1 - theta) P + Q from the right, where
-   P = sum_cols |Delta G| + max_x |Delta A u + Delta B x + Delta C| and Q = h^2/8 (M_G + M_A |u| + M_B x + M_C).
-   min over theta of max(rho_i - theta P, rho_{i+1} - (1 - theta) P) - Q >= 0 certifies every sample in the cell.
-max|f''| on a cell: SAFETY times the larger second divided difference of the two three-point spans containing
-it (a divided difference is f'' somewhere in its span). This is the one assumption: f'' on a cell at most SAFETY
-times what the neighbouring grid points show. SAFETY = 8 covers twice over a kink of f' inside the cell (a tension
-bound switching between the cable's two ends: the worst case needs 4). The cells it does not certify are checked
-exactly at every sample, so the assumption only matters on certified cells.
+1. Facets, unnormalized. For every (dof - 1)-subset S of the generators, nu_S(s) is their generalized cross
+   product (tension.subset_facets), a multilinear, hence smooth, function of the columns g_k(s), k in S. w is in
+   Z(s) iff for every S and both signs f(s) = sum_{j not in S} |nu_S . g_j| -+ nu_S . (w - c) >= 0.
+   With fixed signs sigma_j (per cell, those of the end where |nu_S . g_j| is larger), |x| >= sigma_j x gives
+   f(s) >= phi(s) - nu_S(s) . (w(s) - w_lin(s)),  phi(s) = nu_S . (V(s) -+ w_lin(s)),  V = sum sigma_j g_j +- c,
+   with w_lin the affine interpolation of the law's wrench between the cell's ends.
+2. Taylor bound. phi is C^2 on the cell, so phi(s) >= (1 - t) phi_i + t phi_{i+1} - t (1 - t) h^2 / 2 M,
+   t = (s - s_i) / h, M >= max |phi''| on the cell, and
+   |phi''| <= |nu''| (|V| + |w_lin|) + 2 |nu'| (|V'| + |w_lin'|) + |nu| |V''|.
+   |nu^(k)| from Hadamard's inequality on the multilinear nu (the volume of d - 1 vectors is at most the product
+   of their norms): |nu'| <= sum_k G1_k prod_{l != k} G0_l, |nu''| <= sum_k G2_k prod G0 + 2 sum_{k<l} G1_k G1_l
+   prod G0, with Gm_k >= max |g_k^(m)| on the cell; V's from the columns alike; |nu| <= its end values + h |nu'|/2.
+3. The wrench term: |nu_S . (w - w_lin)| <= max |nu| * delta, delta the largest |w - w_lin| over the cell's samples
+   (exact: the samples' own wrench). A row's end values use the cell's orientation of nu_S (the sign with
+   nu_i . nu_{i+1} > 0, right when h |nu'| < |nu| at an end: then nu cannot turn by 90 degrees in the cell).
+The cell is certified when the bound is positive on every row; its other samples are checked exactly.
+
+Column derivative bounds Gm (chord_column_bounds) hold for structures whose columns are [u; r x u] with u the unit
+chord direction and constant tension limits (straight cables), derived through the chain rule from bounds on
+the pose's first and second derivatives over the cell (exact for the cubic) and on the chord length. A structure
+function without that declaration (``chord_columns``) gets no certificate: every sample is checked exactly.
+Derivation, assumptions and validity limits: docs/trajectories.md.
 """
 from __future__ import annotations
 
@@ -29,20 +35,43 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InfeasiblePlanError
+from ..statics.geometry import cable_geometry
 from ..statics.wrench import path_wrench_coefficients
-from .tension import unit_facets
+from .tension import subset_cables, subset_facets
 
-SAFETY = 8.0
+_ROUND = 1e-9           # relative allowance for rounding in the bound's arithmetic
+
+
+@dataclass(frozen=True)
+class CellData:
+    """What the certificate needs between grid points (module docstring); N cells, n cables, m facet subsets.
+
+    gen (N + 1, dof, n), centre (N + 1, dof): the zonotope's generators and centre at the grid points; nu
+    (N + 1, m, dof), val (N + 1, m, n): subset normals and nu . g_j (tension.subset_facets); half_width (N + 1, m):
+    sum_{j not in S} |nu . g_j|; in_s (m, n): the subsets' cables; inradius (N + 1,): the centred zonotope's;
+    shift (N,): sum_j |Delta g_j|; shift_f (N,): sqrt(sum_j |Delta g_j|^2); erosion (N,): h^2/8 (sum_j G2_j + C2).
+    """
+
+    gen: np.ndarray
+    centre: np.ndarray
+    nu: np.ndarray
+    val: np.ndarray
+    half_width: np.ndarray
+    in_s: np.ndarray
+    inradius: np.ndarray
+    shift: np.ndarray
+    shift_f: np.ndarray
+    erosion: np.ndarray
 
 
 @dataclass(frozen=True)
 class GridTension:
-    """Tension data at a piece's grid points s (N + 1,) and per cell (N,). dof rows of the wrench (N, N m).
+    """Tension data at a piece's grid points s (N + 1,). dof rows of the wrench (N, N m).
 
-    alpha, beta, gamma (N + 1, 2 m): facet slack gamma - alpha u - beta x (unit normals, exact box; invalid rows
-    0, 0, inf); bound (N + 1, 2 m): the facet half-widths (0 on invalid rows); disp (N,): sum over centre and
-    generators of |Delta column|; curv_g (N,): SAFETY * sum of their second-difference norms; d_a, d_b, d_c
-    (N, dof): Delta A, B, C; curv_a, curv_b, curv_c (N,): their SAFETY * second-difference norms.
+    a, b, c (N + 1, dof): the wrench coefficients A, B, C (w = A s_ddot + B s_dot^2 + C); alpha, beta, gamma
+    (N + 1, 2 m): facet slack gamma - alpha u - beta x (unit normals, exact box; invalid rows 0, 0, inf); bound
+    (N + 1, 2 m): the facet half-widths (0 on invalid rows); cells: the certificate's data (None: the structure
+    declares no derivative bounds, no cell is certified).
     """
 
     s: np.ndarray
@@ -54,14 +83,7 @@ class GridTension:
     gamma: np.ndarray
     bound: np.ndarray
     valid: np.ndarray
-    disp: np.ndarray
-    curv_g: np.ndarray
-    d_a: np.ndarray
-    d_b: np.ndarray
-    d_c: np.ndarray
-    curv_a: np.ndarray
-    curv_b: np.ndarray
-    curv_c: np.ndarray
+    cells: CellData | None
 
 
 def structure_at(structure_fn, q: np.ndarray, dof: int):
@@ -77,20 +99,47 @@ def structure_at(structure_fn, q: np.ndarray, dof: int):
     return np.asarray(H, float)[:, :dof], np.asarray(offset, float)[:, :dof], lo, hi
 
 
-def _cell_curvature(f: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """SAFETY * max second divided difference norm of f (N + 1, dof, k) over the spans containing each cell -> (N,).
+def path_derivative_bounds(q1: np.ndarray, q2: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell and axis, max |q'| and max |q''| over the cell (N, 6), from q', q'' at the grid (N + 1, 6).
 
-    Norms over axis 1, summed over axis 2. inf for a cell with no three-point span (a one-cell piece)."""
-    n_cell = s.size - 1
-    if n_cell < 2:
-        return np.full(n_cell, np.inf)
-    h = np.diff(s)
-    d1 = np.diff(f, axis=0) / h[:, None, None]
-    d2 = 2.0 * np.diff(d1, axis=0) / (h[:-1] + h[1:])[:, None, None]     # at interior points 1..N-1
-    norm = np.linalg.norm(d2, axis=1).sum(axis=1)                          # (N - 1,)
-    left = np.concatenate([[0.0], norm])                                   # span centred on the cell's left end
-    right = np.concatenate([norm, [0.0]])                                  # ... on its right end
-    return SAFETY * np.maximum(left, right)
+    Exact for a path that is one cubic per cell: q'' is affine there, q' quadratic (its vertex is checked)."""
+    h = np.diff(s)[:, None]
+    q3 = np.diff(q2, axis=0) / h
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(q3 != 0.0, -q2[:-1] / q3, -1.0)
+    inside = (t > 0.0) & (t < h)
+    vertex = np.where(inside, np.abs(q1[:-1] + t * (q2[:-1] + 0.5 * q3 * t)), 0.0)
+    m1 = np.maximum(np.maximum(np.abs(q1[:-1]), np.abs(q1[1:])), vertex)
+    m2 = np.maximum(np.abs(q2[:-1]), np.abs(q2[1:]))
+    return m1, m2
+
+
+def chord_column_bounds(robot, q: np.ndarray, m1: np.ndarray, m2: np.ndarray, s: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Bounds (N, n) of |H_j|, |H_j'|, |H_j''| over each cell for straight-cable columns H_j = [u_j; r_j x u_j].
+
+    q (N + 1, 6) grid poses; m1, m2 (N, 6) path_derivative_bounds. Chain rule (docs/trajectories.md): Euler-angle
+    rates map to omega through unit axis vectors, so |omega_s| <= W1 = |theta'|_1 and |omega_s'| <= W2 =
+    |theta''|_1 + W1^2; r = R b: |r'| <= W1 |b|, |r''| <= (W2 + W1^2) |b|; the attachment B = p + r; u = (A - B) / L:
+    |u'| <= |B'| / L, |u''| <= |B''| / L + 3 |B'|^2 / L^2 with L the chord's lower bound on the cell. inf where that
+    bound is not positive."""
+    h = np.diff(s)[:, None]
+    P1 = np.linalg.norm(m1[:, :3], axis=1)[:, None]
+    P2 = np.linalg.norm(m2[:, :3], axis=1)[:, None]
+    W1 = m1[:, 3:].sum(axis=1)[:, None]
+    W2 = m2[:, 3:].sum(axis=1)[:, None] + W1 * W1
+    b = np.linalg.norm(robot.attach_platform_m, axis=1)[None, :]
+    r1, r2 = W1 * b, (W2 + W1 * W1) * b
+    d1, d2 = P1 + r1, P2 + r2
+    chord = cable_geometry(robot, q).chord_m
+    L = 0.5 * (chord[:-1] + chord[1:] - h * d1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u1 = np.where(L > 0, d1 / L, np.inf)
+        u2 = np.where(L > 0, d2 / L + 3.0 * d1 * d1 / (L * L), np.inf)
+    H0 = np.broadcast_to(np.sqrt(1.0 + b * b), u1.shape)
+    H1 = np.hypot(u1, r1 + b * u1)
+    H2 = np.hypot(u2, r2 + 2.0 * r1 * u1 + b * u2)
+    return H0, H1, H2
 
 
 def grid_tension(robot, structure_fn, q: np.ndarray, q1: np.ndarray, q2: np.ndarray, s: np.ndarray
@@ -99,7 +148,7 @@ def grid_tension(robot, structure_fn, q: np.ndarray, q1: np.ndarray, q2: np.ndar
     dof = robot.dof
     a, b, c = (x[:, :dof] for x in path_wrench_coefficients(robot, q, q1, q2))
     H, offset, lo, hi = structure_at(structure_fn, q, dof)
-    normal, bound, centre, ok = unit_facets(H, offset, lo, hi)
+    normal, bound, centre, ok, nu, val = subset_facets(H, offset, lo, hi)
     F = np.concatenate([normal, -normal], axis=1)
     valid = np.concatenate([ok, ok], axis=1)
     nc = np.einsum("prd,pd->pr", normal, centre)
@@ -107,15 +156,115 @@ def grid_tension(robot, structure_fn, q: np.ndarray, q1: np.ndarray, q2: np.ndar
     alpha = np.where(valid, np.einsum("prd,pd->pr", F, a), 0.0)
     beta = np.where(valid, np.einsum("prd,pd->pr", F, b), 0.0)
     gamma = np.where(valid, g - np.einsum("prd,pd->pr", F, c), np.inf)
-    gen = H * (0.5 * (hi - lo))[:, None, :]
-    cols = np.concatenate([centre[:, :, None], gen], axis=2)                # (N + 1, dof, n + 1)
-    return GridTension(
-        s=s, a=a, b=b, c=c, alpha=alpha, beta=beta, gamma=gamma,
-        bound=np.where(valid, np.concatenate([bound, bound], axis=1), 0.0), valid=valid,
-        disp=np.linalg.norm(np.diff(cols, axis=0), axis=1).sum(axis=1), curv_g=_cell_curvature(cols, s),
-        d_a=np.diff(a, axis=0), d_b=np.diff(b, axis=0), d_c=np.diff(c, axis=0),
-        curv_a=_cell_curvature(a[:, :, None], s), curv_b=_cell_curvature(b[:, :, None], s),
-        curv_c=_cell_curvature(c[:, :, None], s))
+    cells = None
+    if getattr(structure_fn, "chord_columns", False) and s.size > 1:
+        cells = _cell_data(robot, q, q1, q2, s, centre, nu, val, lo, hi, H * (0.5 * (hi - lo))[:, None, :], bound, ok)
+    return GridTension(s=s, a=a, b=b, c=c, alpha=alpha, beta=beta, gamma=gamma,
+                       bound=np.where(valid, np.concatenate([bound, bound], axis=1), 0.0), valid=valid, cells=cells)
+
+
+def _cell_data(robot, q, q1, q2, s, centre, nu, val, lo, hi, gen, bound, ok) -> CellData:
+    """The certificate's data (CellData) for chord columns with constant limits."""
+    h = np.diff(s)
+    m1, m2 = path_derivative_bounds(q1, q2, s)
+    _, _, H2 = chord_column_bounds(robot, q, m1, m2, s)
+    const = ((np.diff(lo, axis=0) == 0.0) & (np.diff(hi, axis=0) == 0.0)).all(axis=1)
+    g2 = 0.5 * (hi - lo)[:-1] * H2
+    c2 = np.abs(0.5 * (hi + lo))[:-1] * H2
+    erosion = np.where(const, h * h / 8.0 * (g2.sum(axis=1) + c2.sum(axis=1)), np.inf)
+    n = val.shape[2]
+    in_s = np.zeros((val.shape[1], n), dtype=bool)
+    np.put_along_axis(in_s, subset_cables(n, robot.dof), True, axis=1)
+    step = np.linalg.norm(np.diff(gen, axis=0), axis=1)                       # (N, n)
+    inradius = np.where(ok, bound, np.inf).min(axis=1)
+    return CellData(gen=gen, centre=centre, nu=nu, val=val, half_width=np.where(in_s, 0.0, np.abs(val)).sum(axis=2),
+                    in_s=in_s, inradius=inradius, shift=step.sum(axis=1),
+                    shift_f=np.sqrt((step * step).sum(axis=1)), erosion=erosion)
+
+
+def _law_wrench(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.ndarray):
+    """The law's wrench A u + B x + C at every cell's left and right end (N, dof) each."""
+    return (gt.a[:-1] * u[:, None] + gt.b[:-1] * x_a[:, None] + gt.c[:-1],
+            gt.a[1:] * u[:, None] + gt.b[1:] * x_b[:, None] + gt.c[1:])
+
+
+def wrench_deviation(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.ndarray, cell: np.ndarray,
+                     s_path: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Per cell (N,), the largest |w - w_lin| over its samples (N, N m): w (K, dof) the samples' exact wrench at
+    path points s_path (K,) in cells cell (K,); w_lin the affine interpolation of A u + B x + C between the ends."""
+    w_l, w_r = _law_wrench(gt, u, x_a, x_b)
+    h = np.diff(gt.s)
+    t = ((s_path - gt.s[cell]) / h[cell])[:, None]
+    dev = np.linalg.norm(w - (w_l[cell] + t * (w_r - w_l)[cell]), axis=1)
+    out = np.zeros(h.size)
+    np.maximum.at(out, cell, dev)
+    return out
+
+
+def _tensions_on_facet(cd: CellData, g: np.ndarray, y: np.ndarray, row: np.ndarray):
+    """Generator coefficients tau (K, n) with G tau = y at grid points g (K,), built on facet subset row (K,):
+    lambda = |nu . y| / half_width (the ray from the centre through y leaves the zonotope on that facet when it
+    attains the gauge), tau_j = lambda sigma_j off the subset, least squares on it. Returns tau and |y - G tau|."""
+    nu, val = cd.nu[g, row], cd.val[g, row]                                      # (K, dof), (K, n)
+    e = np.einsum("kd,kd->k", nu, y)
+    hw = cd.half_width[g, row]
+    lam = np.where(hw > 0.0, np.abs(e) / np.where(hw > 0.0, hw, 1.0), np.inf)
+    off = ~cd.in_s[row]
+    tau = np.where(off, lam[:, None] * np.sign(val) * np.sign(e)[:, None], 0.0)
+    G = cd.gen[g]                                                                 # (K, dof, n)
+    rest = y - np.einsum("kdn,kn->kd", G, tau)
+    subs = int(cd.in_s[0].sum())
+    S = np.nonzero(cd.in_s[row])[1].reshape(row.size, subs)
+    GS = np.take_along_axis(G, np.broadcast_to(S[:, None, :], (row.size, G.shape[1], subs)), axis=2)
+    with np.errstate(invalid="ignore", over="ignore"):
+        gram = np.einsum("kdi,kdj->kij", GS, GS)
+        rhs = np.einsum("kdi,kd->ki", GS, rest)
+        good = np.isfinite(lam) & (np.linalg.cond(gram) < 1e12)
+        gram[~good] = np.eye(subs)
+        t_s = np.linalg.solve(gram, rhs[..., None])[..., 0]
+        np.put_along_axis(tau, S, t_s, axis=1)
+        res = np.linalg.norm(y - np.einsum("kdn,kn->kd", G, tau), axis=1)
+    tau[~good] = np.inf
+    return tau, np.where(good, res, np.inf)
+
+
+def cell_margins(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.ndarray, delta: np.ndarray
+                 ) -> np.ndarray:
+    """Certified lower bound (N,) of every sample's distance inside its zonotope (N, N m) per cell, for the law
+    s_ddot = u (N,) with s_dot^2 from x_a to x_b across the cell and the samples' wrench within delta (N,) of its
+    affine interpolation (wrench_deviation). > 0: every sample of the cell keeps the tension limits; -inf where
+    the structure gives no bound.
+
+    Bound (module docstring): mu rho - E - r, with tau_l, tau_r coefficients of the end wrenches, mu = 1 -
+    max |tau|_inf, rho = (rho_l + rho_r - sum_j |Delta g_j|) / 2 the inradius's lower bound on the interpolated
+    zonotope, E the interpolation erosion and r = residuals + |Delta G|_F |Delta tau| / 4 + delta; the better of
+    the two ends' binding facets."""
+    cd = gt.cells
+    if cd is None:
+        return np.full(u.size, -np.inf)
+    n_cell = u.size
+    w_l, w_r = _law_wrench(gt, u, x_a, x_b)
+    y_l, y_r = w_l - cd.centre[:-1], w_r - cd.centre[1:]
+    left, right = np.arange(n_cell), np.arange(1, n_cell + 1)
+
+    def binding(g, y):
+        e = np.abs(np.einsum("prd,pd->pr", cd.nu[g], y))
+        hw = cd.half_width[g]
+        ratio = np.where(hw > 0.0, e / np.where(hw > 0.0, hw, 1.0), np.where(e > 0.0, np.inf, 0.0))
+        return ratio.argmax(axis=1)
+
+    rho = 0.5 * (cd.inradius[:-1] + cd.inradius[1:] - cd.shift)
+    best = np.full(n_cell, -np.inf)
+    for row in (binding(left, y_l), binding(right, y_r)):
+        tau_l, res_l = _tensions_on_facet(cd, left, y_l, row)
+        tau_r, res_r = _tensions_on_facet(cd, right, y_r, row)
+        with np.errstate(invalid="ignore"):
+            mu = 1.0 - np.maximum(np.abs(tau_l).max(axis=1), np.abs(tau_r).max(axis=1))
+            dtau = np.linalg.norm(tau_r - tau_l, axis=1)
+            margin = (mu * rho - cd.erosion - np.maximum(res_l, res_r) - 0.25 * cd.shift_f * dtau - delta) \
+                * (1.0 - _ROUND) - _ROUND * rho
+        best = np.maximum(best, np.where((mu > 0.0) & (rho > 0.0) & np.isfinite(margin), margin, -np.inf))
+    return best
 
 
 def toppra_rows(gt: GridTension, q1: np.ndarray, q2: np.ndarray, v_max: np.ndarray, a_max: np.ndarray,
@@ -139,23 +288,3 @@ def toppra_rows(gt: GridTension, q1: np.ndarray, q2: np.ndarray, v_max: np.ndarr
     score = np.where(keep, np.where(np.isnan(score), np.inf, score), -np.inf)
     idx = np.argsort(-score, axis=1, kind="stable")[:, :K]
     return tuple(np.take_along_axis(x, idx, axis=1) for x in (gt.alpha, gt.beta, c))
-
-
-def cell_margins(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.ndarray) -> np.ndarray:
-    """Certified lower bound (N,) of every sample's distance inside its zonotope (N, N m), per cell with
-    constant u and x between x_a and x_b (the cell's ends). > 0: every sample in the cell keeps the tension limits."""
-    def rho(j: slice) -> np.ndarray:
-        base = gt.gamma[j] - gt.alpha[j] * u[:, None]
-        return np.minimum(base - gt.beta[j] * x_a[:, None], base - gt.beta[j] * x_b[:, None]).min(axis=1)
-
-    r_left, r_right = rho(slice(0, -1)), rho(slice(1, None))
-    dw = np.maximum(np.linalg.norm(gt.d_a * u[:, None] + gt.d_b * x_a[:, None] + gt.d_c, axis=1),
-                    np.linalg.norm(gt.d_a * u[:, None] + gt.d_b * x_b[:, None] + gt.d_c, axis=1))
-    P = gt.disp + dw
-    h = np.diff(gt.s)
-    Q = h * h / 8.0 * (gt.curv_g + gt.curv_a * np.abs(u) + gt.curv_b * np.maximum(x_a, x_b) + gt.curv_c)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        theta = (r_left - r_right + P) / (2.0 * P)
-    worst = np.where(theta <= 0.0, r_right - P, np.where(theta >= 1.0, r_left - P, 0.5 * (r_left + r_right - P)))
-    worst = np.where(P > 0.0, worst, np.maximum(r_left, r_right))
-    return worst - Q

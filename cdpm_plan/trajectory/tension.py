@@ -89,9 +89,10 @@ def _basis(gen: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return order, np.linalg.inv(basis)
 
 
-def _facets(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray):
+def _facets(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray, full: bool = False):
     """Facets in basis coordinates: z values (N, m, width) at basis indices support (m, width), bound (N, m),
-    B^-1 (N, dof, dof), centre (N, dof), generator scale (N,).
+    B^-1 (N, dof, dof), centre (N, dof), generator scale (N,); with full, also the column order (N, n) (basis
+    first) and z . r on the non-basis columns (N, m, n - dof).
 
     w is producible iff |z . B^-1 (w - centre)| <= bound for every facet row."""
     H = np.asarray(H, dtype=float)
@@ -123,7 +124,63 @@ def _facets(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndar
             zs[:, rows, i] = (-1) ** i * _det(sub[:, :, keep, :])
     zR = _sparse_dot(zs, support, R)                                       # z . r for every non-basis column
     bound = np.abs(zs).sum(axis=2) + np.abs(zR).sum(axis=2)
+    if full:
+        return zs, support, bound, binv, centre, np.abs(gen).max(axis=(1, 2)), order, zR
     return zs, support, bound, binv, centre, np.abs(gen).max(axis=(1, 2))
+
+
+@lru_cache(maxsize=16)
+def subset_cables(n: int, dof: int) -> np.ndarray:
+    """The (dof - 1)-subsets of n cables in lexicographic order (the canonical facet order), (C(n, dof - 1), dof - 1)."""
+    return np.array(list(combinations(range(n), dof - 1)), dtype=np.intp).reshape(-1, dof - 1)
+
+
+@lru_cache(maxsize=16)
+def _row_positions(n: int, dof: int) -> np.ndarray:
+    """Per facet row of _facets, the column positions (in the per-pose order, basis first) of its subset."""
+    out = []
+    for c, sup, cols in _subsets(n, dof):
+        for k in range(sup.shape[0]):
+            out.append([i for i in range(dof) if i not in sup[k]] + [dof + j for j in cols[k]])
+    return np.array(out, dtype=np.intp).reshape(-1, dof - 1)
+
+
+def subset_facets(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray):
+    """The facets of the producible wrenches in the canonical subset order (subset_cables), unnormalized.
+
+    For the (dof - 1)-subset S of generators, nu_S is their generalized cross product (its norm is the volume they
+    span; the sign per pose is arbitrary). w is producible iff |nu_S . (w - centre)| <= sum_j |nu_S . g_j| for every
+    S. Returns unit_facets' four arrays (its row order) and nu (N, m, dof), nu . g_j (N, m, n) per cable j."""
+    zs, support, bound, binv, centre, gen_scale, order, zR = _facets(H, offset, tx_lo, tx_hi, full=True)
+    normal = _sparse_dot(zs, support, binv)                                   # rows z^T B^-1, (N, m, dof)
+    n_pose, dof, n = np.shape(H)
+    m = zs.shape[1]
+    val_pos = np.zeros((n_pose, m, n))                                        # z . B^-1 g at column positions
+    for i in range(zs.shape[2]):
+        np.add.at(val_pos, (slice(None), np.arange(m), support[:, i]), zs[:, :, i])
+    val_pos[:, :, dof:] = zR
+    det_b = 1.0 / np.linalg.det(binv)                                         # nu_S = det(B) B^-T z
+    val = np.empty_like(val_pos)
+    np.put_along_axis(val, np.broadcast_to(order[:, None, :], val.shape), val_pos, axis=2)
+    cables = order[:, _row_positions(n, dof)]                                 # (N, m, dof - 1)
+    key = (np.int64(1) << cables.astype(np.int64)).sum(axis=2)
+    canon_key = (np.int64(1) << subset_cables(n, dof).astype(np.int64)).sum(axis=1)
+    sorter = np.argsort(canon_key)
+    idx = sorter[np.searchsorted(canon_key, key, sorter=sorter)]              # canonical index of every row
+    perm = np.empty_like(idx)
+    np.put_along_axis(perm, idx, np.broadcast_to(np.arange(m), idx.shape), axis=1)
+    nu = np.take_along_axis(normal, perm[:, :, None], axis=1) * det_b[:, None, None]
+    val = np.take_along_axis(val, perm[:, :, None], axis=1) * det_b[:, None, None]
+    unit, scaled, ok = _unit(normal, bound, gen_scale)
+    return unit, scaled, centre, ok, nu, val
+
+
+def _unit(normal: np.ndarray, bound: np.ndarray, gen_scale: np.ndarray):
+    """Unit normals, bounds scaled alike, and the valid rows (False: a degenerate subset, its row is zero)."""
+    length = np.linalg.norm(normal, axis=2)
+    ok = length > 1e-12 * np.maximum(bound, 1e-300) / np.maximum(gen_scale, 1e-300)[:, None]
+    scale = np.where(ok, 1.0 / np.where(ok, length, 1.0), 0.0)
+    return normal * scale[..., None], bound * scale, ok
 
 
 def unit_facets(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray
@@ -136,10 +193,8 @@ def unit_facets(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.
     """
     zs, support, bound, binv, centre, gen_scale = _facets(H, offset, tx_lo, tx_hi)
     normal = _sparse_dot(zs, support, binv)                                                     # rows z^T B^-1, (N, m, dof)
-    length = np.linalg.norm(normal, axis=2)
-    ok = length > 1e-12 * np.maximum(bound, 1e-300) / np.maximum(gen_scale, 1e-300)[:, None]
-    scale = np.where(ok, 1.0 / np.where(ok, length, 1.0), 0.0)
-    return normal * scale[..., None], bound * scale, centre, ok
+    unit, scaled, ok = _unit(normal, bound, gen_scale)
+    return unit, scaled, centre, ok
 
 
 def zonotope_halfspaces(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray
@@ -197,4 +252,5 @@ def straight_structure(robot: Robot):
         hi = np.broadcast_to(robot.tension_max_N, (n_pose, robot.n_cables)).copy()
         return H, np.zeros((n_pose, dof)), lo, hi
 
+    structure.chord_columns = True      # columns [u; r x u] of unit chords, constant limits (certify.py)
     return structure

@@ -36,7 +36,7 @@ from ..errors import InfeasiblePlanError, InputError, TrajectoryFileError
 from ..statics.wrench import required_wrench
 from .checks import where
 from .samples import Samples, build_samples, steps
-from .certify import GridTension, cell_margins, grid_tension, structure_at, toppra_rows
+from .certify import GridTension, cell_margins, grid_tension, structure_at, toppra_rows, wrench_deviation
 from .tension import straight_structure, time_scale_needed
 
 MARGIN = 0.005          # relative margin on limits and tension half-widths at toppra's grid points
@@ -228,10 +228,10 @@ def _sample_piece(spec, piece: _Piece, rate_hz: float, limits, robot, structure_
     for _ in range(MAX_REFINE):
         n_steps = steps(k * T, rate_hz)
         k = n_steps / (rate_hz * T)
-        p, v, a, cell = _evaluate(piece, np.arange(n_steps + 1) / (rate_hz * k))
+        p, v, a, cell, s_path = _evaluate(piece, np.arange(n_steps + 1) / (rate_hz * k))
         v /= k
         a /= k * k
-        need = _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k, cell)
+        need = _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k, cell, s_path)
         if need <= 1.0 + _TOL:
             return p, v, a, k
         k *= need * (1.0 + 1e-6)
@@ -239,9 +239,10 @@ def _sample_piece(spec, piece: _Piece, rate_hz: float, limits, robot, structure_
                               f"limits between grid points after {MAX_REFINE} slow-downs")
 
 
-def _evaluate(piece: _Piece, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _evaluate(piece: _Piece, tau: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Pose and its first two time derivatives at toppra times tau, with constant s_ddot between grid points,
-    and each sample's cell (grid interval index)."""
+    each sample's cell (grid interval index) and path parameter s."""
     grid, sd, tg = piece.grid, piece.sd, piece.t_grid
     ds = np.diff(grid)
     sdd = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * ds)          # consistent with the grid's s_dot
@@ -256,24 +257,27 @@ def _evaluate(piece: _Piece, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
     q2 = piece.spline(s, 2)
     vel = q1 * sdot[:, None]
     acc = q2 * (sdot * sdot)[:, None] + q1 * sdd[i][:, None]
-    return q, vel, acc, i
+    return q, vel, acc, i, s
 
 
-def _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k, cell=None) -> float:
+def _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k, cell=None,
+                     s_path=None) -> float:
     """Smallest uniform slow-down making every sample keep the limits (1 when they already do).
 
-    Velocity and acceleration: every sample. Tensions: the cells certify.cell_margins certifies need nothing
-    more; the samples of the other cells are checked exactly (their own zonotope)."""
+    Velocity and acceleration: every sample. Tensions: the cells certify.cell_margins certifies (from the
+    samples' exact wrench and a bound on the zonotope between grid points) need nothing more; the samples of the
+    other cells are checked exactly (their own zonotope)."""
     need = max(1.0, float((np.abs(v) / limits["velocity"]).max()),
                float(np.sqrt((np.abs(a) / limits["acceleration"]).max())))
     if structure_fn is None:
         return need
     todo = np.ones(p.shape[0], dtype=bool)
     gt = piece.tension
-    if gt is not None and cell is not None:
+    if gt is not None and gt.cells is not None and cell is not None and s_path is not None:
         x = piece.sd ** 2 / (k * k)
         u = np.diff(x) / (2.0 * np.diff(piece.grid))
-        margin = cell_margins(gt, u, x[:-1], x[1:])
+        w = required_wrench(robot, p, v, a, dynamic=True)[:, :robot.dof]
+        margin = cell_margins(gt, u, x[:-1], x[1:], wrench_deviation(gt, u, x[:-1], x[1:], cell, s_path, w))
         tol = 1e-9 * (1.0 + float(gt.bound.max()))
         todo = margin[cell] <= tol
     idx = np.flatnonzero(todo)
