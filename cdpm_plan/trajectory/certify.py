@@ -40,6 +40,7 @@ from ..statics.wrench import path_wrench_coefficients
 from .tension import subset_cables, subset_facets
 
 _ROUND = 1e-9           # relative allowance for rounding in the bound's arithmetic
+SAFETY = 8.0            # structures without derivative bounds: max |g''| taken as 8 x the grid's second differences
 
 
 @dataclass(frozen=True)
@@ -62,6 +63,7 @@ class CellData:
     shift: np.ndarray
     shift_f: np.ndarray
     erosion: np.ndarray
+    proven: bool
 
 
 @dataclass(frozen=True)
@@ -142,6 +144,18 @@ def chord_column_bounds(robot, q: np.ndarray, m1: np.ndarray, m2: np.ndarray, s:
     return H0, H1, H2
 
 
+def chord_curvature(robot, q: np.ndarray, q1: np.ndarray, q2: np.ndarray, s: np.ndarray, lo: np.ndarray,
+                    hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell, bounds of max |g_j''| (N, n) and max |c''| (N,) for straight cables (columns [u; r x u], offset 0):
+    g_j = (hi - lo)_j / 2 H_j and c = sum_j (hi + lo)_j / 2 H_j with constant limits (inf where they change)."""
+    m1, m2 = path_derivative_bounds(q1, q2, s)
+    _, _, H2 = chord_column_bounds(robot, q, m1, m2, s)
+    const = ((np.diff(lo, axis=0) == 0.0) & (np.diff(hi, axis=0) == 0.0)).all(axis=1)
+    g2 = np.where(const[:, None], 0.5 * (hi - lo)[:-1] * H2, np.inf)
+    c2 = np.where(const, (np.abs(0.5 * (hi + lo))[:-1] * H2).sum(axis=1), np.inf)
+    return g2, c2
+
+
 def grid_tension(robot, structure_fn, q: np.ndarray, q1: np.ndarray, q2: np.ndarray, s: np.ndarray
                  ) -> GridTension:
     """Tension data along a path at grid points s (N + 1,): q, q1 = dq/ds, q2 = d2q/ds2 (N + 1, 6)."""
@@ -157,21 +171,30 @@ def grid_tension(robot, structure_fn, q: np.ndarray, q1: np.ndarray, q2: np.ndar
     beta = np.where(valid, np.einsum("prd,pd->pr", F, b), 0.0)
     gamma = np.where(valid, g - np.einsum("prd,pd->pr", F, c), np.inf)
     cells = None
-    if getattr(structure_fn, "chord_columns", False) and s.size > 1:
-        cells = _cell_data(robot, q, q1, q2, s, centre, nu, val, lo, hi, H * (0.5 * (hi - lo))[:, None, :], bound, ok)
+    if s.size > 1:
+        cells = _cell_data(robot, q, q1, q2, s, centre, nu, val, lo, hi, H * (0.5 * (hi - lo))[:, None, :], bound, ok,
+                           getattr(structure_fn, "column_curvature", None))
     return GridTension(s=s, a=a, b=b, c=c, alpha=alpha, beta=beta, gamma=gamma,
                        bound=np.where(valid, np.concatenate([bound, bound], axis=1), 0.0), valid=valid, cells=cells)
 
 
-def _cell_data(robot, q, q1, q2, s, centre, nu, val, lo, hi, gen, bound, ok) -> CellData:
-    """The certificate's data (CellData) for chord columns with constant limits."""
+def _cell_data(robot, q, q1, q2, s, centre, nu, val, lo, hi, gen, bound, ok, curvature) -> CellData:
+    """The certificate's data (CellData). curvature: the structure's column_curvature (a bound), or None: the
+    columns' second derivatives are then estimated (the larger of the straight chords' bound scaled to the
+    column and SAFETY times the grid's second differences), an assumption, not a bound (proven False)."""
     h = np.diff(s)
-    m1, m2 = path_derivative_bounds(q1, q2, s)
-    _, _, H2 = chord_column_bounds(robot, q, m1, m2, s)
-    const = ((np.diff(lo, axis=0) == 0.0) & (np.diff(hi, axis=0) == 0.0)).all(axis=1)
-    g2 = 0.5 * (hi - lo)[:-1] * H2
-    c2 = np.abs(0.5 * (hi + lo))[:-1] * H2
-    erosion = np.where(const, h * h / 8.0 * (g2.sum(axis=1) + c2.sum(axis=1)), np.inf)
+    if curvature is not None:
+        g2, c2 = curvature(q, q1, q2, s, lo, hi)
+        erosion = h * h / 8.0 * (np.asarray(g2, float).sum(axis=1) + np.asarray(c2, float))
+    else:
+        m1, m2 = path_derivative_bounds(q1, q2, s)
+        _, _, H2 = chord_column_bounds(robot, q, m1, m2, s)
+        size = np.linalg.norm(gen, axis=1)                                       # (N + 1, n): |g_j|
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(hi > lo, np.abs(hi + lo) / (hi - lo), 0.0)          # |mid_j| / half_j
+        geo = ((1.0 + np.maximum(ratio[:-1], ratio[1:])) * np.maximum(size[:-1], size[1:]) * H2).sum(axis=1)
+        cols = np.concatenate([centre[:, :, None], gen], axis=2)
+        erosion = h * h / 8.0 * np.maximum(geo, SAFETY * _second_differences(cols, s))
     n = val.shape[2]
     in_s = np.zeros((val.shape[1], n), dtype=bool)
     np.put_along_axis(in_s, subset_cables(n, robot.dof), True, axis=1)
@@ -179,7 +202,19 @@ def _cell_data(robot, q, q1, q2, s, centre, nu, val, lo, hi, gen, bound, ok) -> 
     inradius = np.where(ok, bound, np.inf).min(axis=1)
     return CellData(gen=gen, centre=centre, nu=nu, val=val, half_width=np.where(in_s, 0.0, np.abs(val)).sum(axis=2),
                     in_s=in_s, inradius=inradius, shift=step.sum(axis=1),
-                    shift_f=np.sqrt((step * step).sum(axis=1)), erosion=erosion)
+                    shift_f=np.sqrt((step * step).sum(axis=1)), erosion=erosion, proven=curvature is not None)
+
+
+def _second_differences(f: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Per cell (N,), the larger second divided difference norm of f (N + 1, dof, k) over the two three-point
+    spans containing the cell, summed over the k columns; inf for a one-cell piece (no span)."""
+    n_cell = s.size - 1
+    if n_cell < 2:
+        return np.full(n_cell, np.inf)
+    h = np.diff(s)
+    d1 = np.diff(f, axis=0) / h[:, None, None]
+    d2 = np.linalg.norm(2.0 * np.diff(d1, axis=0) / (h[:-1] + h[1:])[:, None, None], axis=1).sum(axis=1)
+    return np.maximum(np.concatenate([[0.0], d2]), np.concatenate([d2, [0.0]]))
 
 
 def _law_wrench(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.ndarray):
@@ -219,8 +254,11 @@ def _tensions_on_facet(cd: CellData, g: np.ndarray, y: np.ndarray, row: np.ndarr
     with np.errstate(invalid="ignore", over="ignore"):
         gram = np.einsum("kdi,kdj->kij", GS, GS)
         rhs = np.einsum("kdi,kd->ki", GS, rest)
-        good = np.isfinite(lam) & (np.linalg.cond(gram) < 1e12)
+        good = np.isfinite(lam) & np.isfinite(rhs).all(axis=1)
         gram[~good] = np.eye(subs)
+        rhs[~good] = 0.0
+        # A tiny ridge keeps singular subsets solvable; the residual below accounts for what it changes.
+        gram += (1e-13 * np.trace(gram, axis1=1, axis2=2) + 1e-300)[:, None, None] * np.eye(subs)
         t_s = np.linalg.solve(gram, rhs[..., None])[..., 0]
         np.put_along_axis(tau, S, t_s, axis=1)
         res = np.linalg.norm(y - np.einsum("kdn,kn->kd", G, tau), axis=1)

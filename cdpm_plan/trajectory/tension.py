@@ -48,10 +48,12 @@ def _subsets(n: int, dof: int) -> list[tuple[int, np.ndarray, np.ndarray]]:
 
 def _sparse_dot(zs: np.ndarray, support: np.ndarray, x: np.ndarray) -> np.ndarray:
     """sum_i zs[p, s, i] x[p, support[s, i], :]: rows of z (sparse) times x (N, dof, k) -> (N, m, k)."""
-    out = zs[:, :, 0, None] * x[:, support[:, 0], :]
-    for i in range(1, zs.shape[2]):
-        out += zs[:, :, i, None] * x[:, support[:, i], :]
-    return out
+    n_pose, m, width = zs.shape
+    dense = np.zeros((n_pose, m, x.shape[1]))
+    rows = np.arange(m)
+    for i in range(width):                  # (row, support[row, i]) pairs are distinct for one i; padding adds 0
+        dense[:, rows, support[:, i]] += zs[:, :, i]
+    return dense @ x
 
 
 def _det(m: np.ndarray) -> np.ndarray:
@@ -151,26 +153,23 @@ def subset_facets(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: n
     For the (dof - 1)-subset S of generators, nu_S is their generalized cross product (its norm is the volume they
     span; the sign per pose is arbitrary). w is producible iff |nu_S . (w - centre)| <= sum_j |nu_S . g_j| for every
     S. Returns unit_facets' four arrays (its row order) and nu (N, m, dof), nu . g_j (N, m, n) per cable j."""
-    zs, support, bound, binv, centre, gen_scale, order, zR = _facets(H, offset, tx_lo, tx_hi, full=True)
+    zs, support, bound, binv, centre, gen_scale, order, _ = _facets(H, offset, tx_lo, tx_hi, full=True)
     normal = _sparse_dot(zs, support, binv)                                   # rows z^T B^-1, (N, m, dof)
     n_pose, dof, n = np.shape(H)
     m = zs.shape[1]
-    val_pos = np.zeros((n_pose, m, n))                                        # z . B^-1 g at column positions
-    for i in range(zs.shape[2]):
-        np.add.at(val_pos, (slice(None), np.arange(m), support[:, i]), zs[:, :, i])
-    val_pos[:, :, dof:] = zR
-    det_b = 1.0 / np.linalg.det(binv)                                         # nu_S = det(B) B^-T z
-    val = np.empty_like(val_pos)
-    np.put_along_axis(val, np.broadcast_to(order[:, None, :], val.shape), val_pos, axis=2)
-    cables = order[:, _row_positions(n, dof)]                                 # (N, m, dof - 1)
+    orders, which = np.unique(order, axis=0, return_inverse=True)            # few distinct column orders
+    cables = orders[:, _row_positions(n, dof)]                                # (U, m, dof - 1)
     key = (np.int64(1) << cables.astype(np.int64)).sum(axis=2)
     canon_key = (np.int64(1) << subset_cables(n, dof).astype(np.int64)).sum(axis=1)
     sorter = np.argsort(canon_key)
     idx = sorter[np.searchsorted(canon_key, key, sorter=sorter)]              # canonical index of every row
     perm = np.empty_like(idx)
     np.put_along_axis(perm, idx, np.broadcast_to(np.arange(m), idx.shape), axis=1)
+    perm = perm[np.ravel(which)]
+    det_b = 1.0 / np.linalg.det(binv)                                         # nu_S = det(B) B^-T z
     nu = np.take_along_axis(normal, perm[:, :, None], axis=1) * det_b[:, None, None]
-    val = np.take_along_axis(val, perm[:, :, None], axis=1) * det_b[:, None, None]
+    gen = np.asarray(H, float) * (0.5 * (np.asarray(tx_hi, float) - np.asarray(tx_lo, float)))[:, None, :]
+    val = nu @ gen
     unit, scaled, ok = _unit(normal, bound, gen_scale)
     return unit, scaled, centre, ok, nu, val
 
@@ -252,5 +251,9 @@ def straight_structure(robot: Robot):
         hi = np.broadcast_to(robot.tension_max_N, (n_pose, robot.n_cables)).copy()
         return H, np.zeros((n_pose, dof)), lo, hi
 
-    structure.chord_columns = True      # columns [u; r x u] of unit chords, constant limits (certify.py)
+    def column_curvature(q, q1, q2, s, lo, hi):
+        from .certify import chord_curvature  # certify imports this module
+        return chord_curvature(robot, q, q1, q2, s, lo, hi)
+
+    structure.column_curvature = column_curvature     # bounds of the columns' second derivatives (certify.py)
     return structure
