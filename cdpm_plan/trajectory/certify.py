@@ -40,6 +40,7 @@ from ..statics.wrench import path_wrench_coefficients
 from .tension import subset_cables, subset_facets
 
 _ROUND = 1e-9           # relative allowance for rounding in the bound's arithmetic
+TIE = 1e-6              # facets whose gauge ratio is within this fraction of the largest share its face
 SAFETY = 8.0            # structures without derivative bounds: max |g''| taken as 8 x the grid's second differences
 
 
@@ -236,31 +237,42 @@ def wrench_deviation(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.nd
     return out
 
 
-def _tensions_on_facet(cd: CellData, g: np.ndarray, y: np.ndarray, row: np.ndarray):
-    """Generator coefficients tau (K, n) with G tau = y at grid points g (K,), built on facet subset row (K,):
-    lambda = |nu . y| / half_width (the ray from the centre through y leaves the zonotope on that facet when it
-    attains the gauge), tau_j = lambda sigma_j off the subset, least squares on it. Returns tau and |y - G tau|."""
-    nu, val = cd.nu[g, row], cd.val[g, row]                                      # (K, dof), (K, n)
-    e = np.einsum("kd,kd->k", nu, y)
-    hw = cd.half_width[g, row]
-    lam = np.where(hw > 0.0, np.abs(e) / np.where(hw > 0.0, hw, 1.0), np.inf)
-    off = ~cd.in_s[row]
-    tau = np.where(off, lam[:, None] * np.sign(val) * np.sign(e)[:, None], 0.0)
+def _gauge(cd: CellData, g: np.ndarray, y: np.ndarray):
+    """At grid points g (K,) and wrenches y (K, dof) about the centre: the gauge lambda = max_S |nu_S . y| /
+    half_width_S (y is in lambda Z) and the face it lies on: the cables a facet of (nearly) largest ratio fixes at
+    +-lambda (off the facet's subset, nu . g_j not zero), fixed (K, n) bool, and their signs (K, n)."""
+    e = np.einsum("prd,pd->pr", cd.nu[g], y)
+    hw = cd.half_width[g]
+    ratio = np.where(hw > 0.0, np.abs(e) / np.where(hw > 0.0, hw, 1.0), np.where(e != 0.0, np.inf, 0.0))
+    lam = ratio.max(axis=1)
+    tied = ratio >= lam[:, None] * (1.0 - TIE)                                    # (K, m)
+    val = cd.val[g]
+    clear = (np.abs(val) > 1e-9 * np.abs(val).max(axis=(1, 2), keepdims=True)) & ~cd.in_s[None]
+    vote = (np.where(tied[:, :, None] & clear, np.sign(val) * np.sign(e)[:, :, None], 0.0)).sum(axis=1)
+    count = (tied[:, :, None] & clear).sum(axis=1)
+    fixed = (count > 0) & (np.abs(vote) == count)                                 # agreeing facets only
+    return lam, fixed, np.sign(vote)
+
+
+def _tensions_on_face(cd: CellData, g: np.ndarray, y: np.ndarray, lam: np.ndarray, fixed: np.ndarray,
+                      signs: np.ndarray):
+    """Generator coefficients tau (K, n): lambda * signs on the fixed cables, least squares (minimum norm) on the
+    others so that G tau = y; and the residual |y - G tau| (K,) (any tau serves: its bound and residual count)."""
     G = cd.gen[g]                                                                 # (K, dof, n)
-    rest = y - np.einsum("kdn,kn->kd", G, tau)
-    subs = int(cd.in_s[0].sum())
-    S = np.nonzero(cd.in_s[row])[1].reshape(row.size, subs)
-    GS = np.take_along_axis(G, np.broadcast_to(S[:, None, :], (row.size, G.shape[1], subs)), axis=2)
+    tau = np.where(fixed, lam[:, None] * signs, 0.0)
     with np.errstate(invalid="ignore", over="ignore"):
-        gram = np.einsum("kdi,kdj->kij", GS, GS)
-        rhs = np.einsum("kdi,kd->ki", GS, rest)
-        good = np.isfinite(lam) & np.isfinite(rhs).all(axis=1)
-        gram[~good] = np.eye(subs)
+        rest = y - np.einsum("kdn,kn->kd", G, tau)
+        free = (~fixed).astype(float)
+        Gf = G * free[:, None, :]
+        gram = np.einsum("kdi,kdj->kij", Gf, Gf)
+        scale = np.trace(gram, axis1=1, axis2=2) + 1e-300
+        # Fixed columns: identity rows (t = 0); a tiny ridge on the free ones selects the minimum-norm solution.
+        gram += (1e-12 * scale)[:, None, None] * np.eye(G.shape[2]) + (1.0 - free)[:, :, None] * np.eye(G.shape[2])
+        rhs = np.einsum("kdi,kd->ki", Gf, rest)
+        good = np.isfinite(lam) & np.isfinite(gram).all(axis=(1, 2)) & np.isfinite(rhs).all(axis=1)
+        gram[~good] = np.eye(G.shape[2])
         rhs[~good] = 0.0
-        # A tiny ridge keeps singular subsets solvable; the residual below accounts for what it changes.
-        gram += (1e-13 * np.trace(gram, axis1=1, axis2=2) + 1e-300)[:, None, None] * np.eye(subs)
-        t_s = np.linalg.solve(gram, rhs[..., None])[..., 0]
-        np.put_along_axis(tau, S, t_s, axis=1)
+        tau = tau + free * np.linalg.solve(gram, rhs[..., None])[..., 0]
         res = np.linalg.norm(y - np.einsum("kdn,kn->kd", G, tau), axis=1)
     tau[~good] = np.inf
     return tau, np.where(good, res, np.inf)
@@ -275,8 +287,8 @@ def cell_margins(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.ndarra
 
     Bound (module docstring): mu rho - E - r, with tau_l, tau_r coefficients of the end wrenches, mu = 1 -
     max |tau|_inf, rho = (rho_l + rho_r - sum_j |Delta g_j|) / 2 the inradius's lower bound on the interpolated
-    zonotope, E the interpolation erosion and r = residuals + |Delta G|_F |Delta tau| / 4 + delta; the better of
-    the two ends' binding facets."""
+    zonotope, E the interpolation erosion and r = residuals + |Delta G|_F |Delta tau| / 4 + delta; the best of
+    the coefficients built on the left end's face, the right end's, and each end's own."""
     cd = gt.cells
     if cd is None:
         return np.full(u.size, -np.inf)
@@ -284,18 +296,14 @@ def cell_margins(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.ndarra
     w_l, w_r = _law_wrench(gt, u, x_a, x_b)
     y_l, y_r = w_l - cd.centre[:-1], w_r - cd.centre[1:]
     left, right = np.arange(n_cell), np.arange(1, n_cell + 1)
-
-    def binding(g, y):
-        e = np.abs(np.einsum("prd,pd->pr", cd.nu[g], y))
-        hw = cd.half_width[g]
-        ratio = np.where(hw > 0.0, e / np.where(hw > 0.0, hw, 1.0), np.where(e > 0.0, np.inf, 0.0))
-        return ratio.argmax(axis=1)
-
+    lam_l, fix_l, sgn_l = _gauge(cd, left, y_l)
+    lam_r, fix_r, sgn_r = _gauge(cd, right, y_r)
     rho = 0.5 * (cd.inradius[:-1] + cd.inradius[1:] - cd.shift)
     best = np.full(n_cell, -np.inf)
-    for row in (binding(left, y_l), binding(right, y_r)):
-        tau_l, res_l = _tensions_on_facet(cd, left, y_l, row)
-        tau_r, res_r = _tensions_on_facet(cd, right, y_r, row)
+    for (fl, sl), (fr, sr) in (((fix_l, sgn_l), (fix_l, sgn_l)), ((fix_r, sgn_r), (fix_r, sgn_r)),
+                               ((fix_l, sgn_l), (fix_r, sgn_r))):
+        tau_l, res_l = _tensions_on_face(cd, left, y_l, lam_l, fl, sl)
+        tau_r, res_r = _tensions_on_face(cd, right, y_r, lam_r, fr, sr)
         with np.errstate(invalid="ignore"):
             mu = 1.0 - np.maximum(np.abs(tau_l).max(axis=1), np.abs(tau_r).max(axis=1))
             dtau = np.linalg.norm(tau_r - tau_l, axis=1)
