@@ -1,10 +1,13 @@
 """Trajectory generators: durations on the bundled paths and generation time of a 10-minute path at 1 kHz.
 
-Run: .venv/bin/python benchmarks/bench_trajectory.py   (prints two tables; numbers go to docs/performance.md)
+Run: .venv/bin/python benchmarks/bench_trajectory.py   (prints the tables; numbers go to docs/performance.md)
+     --timing: only the 10-minute tables; --fast: only the fast-limits one (wall and CPU time, samples checked
+     exactly by the tension certificate's fallback, the load average before and after).
 """
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
 from pathlib import Path
 
@@ -103,22 +106,25 @@ def timing_table(minutes: float = 10.0, repeat: int = 3, fast: bool = False) -> 
     print(f"\n{minutes:g}-minute paths at 1 kHz: random waypoints in cogiro_sim's workspace (best of {repeat})")
     print("'tension': straight cables; 'sag': the planner's linear_structure with the exact catenary model; "
           "exact: samples checked exactly (not certified per grid cell)")
-    print(f"{'generator':<28} {'waypoints':>9} {'samples':>9} {'duration_s':>10} {'gen_s':>7} {'Msamples/s':>10} "
-          f"{'exact':>7}")
+    print(f"load average before: {os.getloadavg()[0]:.1f} ({os.cpu_count()} CPUs)")
+    print(f"{'generator':<28} {'waypoints':>9} {'samples':>9} {'duration_s':>10} {'gen_s':>7} {'cpu_s':>7} "
+          f"{'Msamples/s':>10} {'exact':>7} {'exact %':>7}")
     for label, sp, rb in cases:
-        best, s = np.inf, None
+        best, cpu, s = np.inf, np.inf, None
         fn = None
         if isinstance(rb, str):
             model, rb = rb, robot
             fn = lambda poses, model=model: linear_structure(robot, poses, model)  # noqa: E731
         for _ in range(repeat):
             exact = _count_exact()
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             s = generate(sp, robot=rb, structure_fn=fn)
             best = min(best, time.perf_counter() - t0)
+            cpu = min(cpu, time.process_time() - c0)
             n_exact = exact.stop()
-        print(f"{label:<28} {len(sp.waypoints):>9} {s.n_samples:>9} {s.duration_s:>10.1f} {best:>7.2f} "
-              f"{s.n_samples / best / 1e6:>10.2f} {n_exact:>7}")
+        print(f"{label:<28} {len(sp.waypoints):>9} {s.n_samples:>9} {s.duration_s:>10.1f} {best:>7.2f} {cpu:>7.2f} "
+              f"{s.n_samples / best / 1e6:>10.2f} {n_exact:>7} {100.0 * n_exact / s.n_samples:>7.2f}")
+    print(f"load average after: {os.getloadavg()[0]:.1f}")
 
 
 class _count_exact:
@@ -141,6 +147,9 @@ class _count_exact:
 
 if __name__ == "__main__":
     import sys
+    if "--fast" in sys.argv:              # only the fast-limits table (tension limits binding on much of the path)
+        timing_table(repeat=1, fast=True)
+        raise SystemExit
     if "--timing" not in sys.argv:
         durations_table()
     timing_table()

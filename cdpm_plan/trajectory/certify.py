@@ -51,7 +51,9 @@ class CellData:
     gen (N + 1, dof, n), centre (N + 1, dof): the zonotope's generators and centre at the grid points; nu
     (N + 1, m, dof), val (N + 1, m, n): subset normals and nu . g_j (tension.subset_facets); half_width (N + 1, m):
     sum_{j not in S} |nu . g_j|; in_s (m, n): the subsets' cables; inradius (N + 1,): the centred zonotope's;
-    shift (N,): sum_j |Delta g_j|; shift_f (N,): sqrt(sum_j |Delta g_j|^2); erosion (N,): h^2/8 (sum_j G2_j + C2).
+    shift (N,): sum_j |Delta g_j|; shift_f (N,): sqrt(sum_j |Delta g_j|^2); erosion (N,): h^2/8 (sum_j G2_j + C2);
+    proven: erosion is a bound (the structure declared column_curvature); gram (N + 1, n, n): G^T G; fixes
+    (N + 1, m, n): sign(nu . g_j) where a facet fixes cable j's coefficient (off its subset, nu . g_j not zero), else 0.
     """
 
     gen: np.ndarray
@@ -65,6 +67,8 @@ class CellData:
     shift_f: np.ndarray
     erosion: np.ndarray
     proven: bool
+    gram: np.ndarray
+    fixes: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -201,9 +205,11 @@ def _cell_data(robot, q, q1, q2, s, centre, nu, val, lo, hi, gen, bound, ok, cur
     np.put_along_axis(in_s, subset_cables(n, robot.dof), True, axis=1)
     step = np.linalg.norm(np.diff(gen, axis=0), axis=1)                       # (N, n)
     inradius = np.where(ok, bound, np.inf).min(axis=1)
+    clear = (np.abs(val) > 1e-9 * np.abs(val).max(axis=(1, 2), keepdims=True)) & ~in_s[None]
     return CellData(gen=gen, centre=centre, nu=nu, val=val, half_width=np.where(in_s, 0.0, np.abs(val)).sum(axis=2),
                     in_s=in_s, inradius=inradius, shift=step.sum(axis=1),
-                    shift_f=np.sqrt((step * step).sum(axis=1)), erosion=erosion, proven=curvature is not None)
+                    shift_f=np.sqrt((step * step).sum(axis=1)), erosion=erosion, proven=curvature is not None,
+                    gram=np.einsum("pdi,pdj->pij", gen, gen), fixes=np.where(clear, np.sign(val), 0.0))
 
 
 def _second_differences(f: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -245,11 +251,10 @@ def _gauge(cd: CellData, g: np.ndarray, y: np.ndarray):
     hw = cd.half_width[g]
     ratio = np.where(hw > 0.0, np.abs(e) / np.where(hw > 0.0, hw, 1.0), np.where(e != 0.0, np.inf, 0.0))
     lam = ratio.max(axis=1)
-    tied = ratio >= lam[:, None] * (1.0 - TIE)                                    # (K, m)
-    val = cd.val[g]
-    clear = (np.abs(val) > 1e-9 * np.abs(val).max(axis=(1, 2), keepdims=True)) & ~cd.in_s[None]
-    vote = (np.where(tied[:, :, None] & clear, np.sign(val) * np.sign(e)[:, :, None], 0.0)).sum(axis=1)
-    count = (tied[:, :, None] & clear).sum(axis=1)
+    tied = (ratio >= lam[:, None] * (1.0 - TIE)).astype(float)                    # (K, m)
+    fixes = cd.fixes[g]
+    vote = np.einsum("pr,prn->pn", tied * np.sign(e), fixes)
+    count = np.einsum("pr,prn->pn", tied, np.abs(fixes))
     fixed = (count > 0) & (np.abs(vote) == count)                                 # agreeing facets only
     return lam, fixed, np.sign(vote)
 
@@ -258,19 +263,18 @@ def _tensions_on_face(cd: CellData, g: np.ndarray, y: np.ndarray, lam: np.ndarra
                       signs: np.ndarray):
     """Generator coefficients tau (K, n): lambda * signs on the fixed cables, least squares (minimum norm) on the
     others so that G tau = y; and the residual |y - G tau| (K,) (any tau serves: its bound and residual count)."""
-    G = cd.gen[g]                                                                 # (K, dof, n)
+    G, gram_all = cd.gen[g], cd.gram[g]                                           # (K, dof, n), (K, n, n)
+    n = G.shape[2]
     tau = np.where(fixed, lam[:, None] * signs, 0.0)
+    free = (~fixed).astype(float)
     with np.errstate(invalid="ignore", over="ignore"):
-        rest = y - np.einsum("kdn,kn->kd", G, tau)
-        free = (~fixed).astype(float)
-        Gf = G * free[:, None, :]
-        gram = np.einsum("kdi,kdj->kij", Gf, Gf)
+        rhs = free * (np.einsum("kdi,kd->ki", G, y) - np.einsum("kij,kj->ki", gram_all, tau))
+        gram = gram_all * free[:, :, None] * free[:, None, :]
         scale = np.trace(gram, axis1=1, axis2=2) + 1e-300
         # Fixed columns: identity rows (t = 0); a tiny ridge on the free ones selects the minimum-norm solution.
-        gram += (1e-12 * scale)[:, None, None] * np.eye(G.shape[2]) + (1.0 - free)[:, :, None] * np.eye(G.shape[2])
-        rhs = np.einsum("kdi,kd->ki", Gf, rest)
+        gram += (1e-12 * scale)[:, None, None] * np.eye(n) + (1.0 - free)[:, :, None] * np.eye(n)
         good = np.isfinite(lam) & np.isfinite(gram).all(axis=(1, 2)) & np.isfinite(rhs).all(axis=1)
-        gram[~good] = np.eye(G.shape[2])
+        gram[~good] = np.eye(n)
         rhs[~good] = 0.0
         tau = tau + free * np.linalg.solve(gram, rhs[..., None])[..., 0]
         res = np.linalg.norm(y - np.einsum("kdn,kn->kd", G, tau), axis=1)
@@ -298,12 +302,12 @@ def cell_margins(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.ndarra
     left, right = np.arange(n_cell), np.arange(1, n_cell + 1)
     lam_l, fix_l, sgn_l = _gauge(cd, left, y_l)
     lam_r, fix_r, sgn_r = _gauge(cd, right, y_r)
+    on_l = [_tensions_on_face(cd, left, y_l, lam_l, fix_l, sgn_l), _tensions_on_face(cd, left, y_l, lam_l, fix_r, sgn_r)]
+    on_r = [_tensions_on_face(cd, right, y_r, lam_r, fix_l, sgn_l),
+            _tensions_on_face(cd, right, y_r, lam_r, fix_r, sgn_r)]
     rho = 0.5 * (cd.inradius[:-1] + cd.inradius[1:] - cd.shift)
     best = np.full(n_cell, -np.inf)
-    for (fl, sl), (fr, sr) in (((fix_l, sgn_l), (fix_l, sgn_l)), ((fix_r, sgn_r), (fix_r, sgn_r)),
-                               ((fix_l, sgn_l), (fix_r, sgn_r))):
-        tau_l, res_l = _tensions_on_face(cd, left, y_l, lam_l, fl, sl)
-        tau_r, res_r = _tensions_on_face(cd, right, y_r, lam_r, fr, sr)
+    for (tau_l, res_l), (tau_r, res_r) in ((on_l[0], on_r[0]), (on_l[1], on_r[1]), (on_l[0], on_r[1])):
         with np.errstate(invalid="ignore"):
             mu = 1.0 - np.maximum(np.abs(tau_l).max(axis=1), np.abs(tau_r).max(axis=1))
             dtau = np.linalg.norm(tau_r - tau_l, axis=1)
