@@ -239,7 +239,11 @@ def wrench_deviation(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.nd
     t = ((s_path - gt.s[cell]) / h[cell])[:, None]
     dev = np.linalg.norm(w - (w_l[cell] + t * (w_r - w_l)[cell]), axis=1)
     out = np.zeros(h.size)
-    np.maximum.at(out, cell, dev)
+    if cell.size and (np.diff(cell) >= 0).all():                  # samples in time order: one run per cell
+        starts = np.concatenate([[0], np.flatnonzero(np.diff(cell)) + 1])
+        out[cell[starts]] = np.maximum.reduceat(dev, starts)
+    else:
+        np.maximum.at(out, cell, dev)
     return out
 
 
