@@ -296,7 +296,7 @@ def cell_margins(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.ndarra
     Bound (module docstring): mu rho - E - r, with tau_l, tau_r coefficients of the end wrenches, mu = 1 -
     max |tau|_inf, rho = (rho_l + rho_r - sum_j |Delta g_j|) / 2 the inradius's lower bound on the interpolated
     zonotope, E the interpolation erosion and r = residuals + |Delta G|_F |Delta tau| / 4 + delta; the best of
-    the coefficients built on the left end's face, the right end's, and each end's own."""
+    the coefficients built on each end's own face, both on the left end's, both on the right end's."""
     cd = gt.cells
     if cd is None:
         return np.full(u.size, -np.inf)
@@ -306,18 +306,28 @@ def cell_margins(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.ndarra
     left, right = np.arange(n_cell), np.arange(1, n_cell + 1)
     lam_l, fix_l, sgn_l = _gauge(cd, left, y_l)
     lam_r, fix_r, sgn_r = _gauge(cd, right, y_r)
-    on_l = [_tensions_on_face(cd, left, y_l, lam_l, fix_l, sgn_l), _tensions_on_face(cd, left, y_l, lam_l, fix_r, sgn_r)]
-    on_r = [_tensions_on_face(cd, right, y_r, lam_r, fix_l, sgn_l),
-            _tensions_on_face(cd, right, y_r, lam_r, fix_r, sgn_r)]
     rho = 0.5 * (cd.inradius[:-1] + cd.inradius[1:] - cd.shift)
-    best = np.full(n_cell, -np.inf)
-    for (tau_l, res_l), (tau_r, res_r) in ((on_l[0], on_r[0]), (on_l[1], on_r[1]), (on_l[0], on_r[1])):
+
+    def margin(tl, tr, k):
+        (tau_l, res_l), (tau_r, res_r) = tl, tr
         with np.errstate(invalid="ignore"):
             mu = 1.0 - np.maximum(np.abs(tau_l).max(axis=1), np.abs(tau_r).max(axis=1))
             dtau = np.linalg.norm(tau_r - tau_l, axis=1)
-            margin = (mu * rho - cd.erosion - np.maximum(res_l, res_r) - 0.25 * cd.shift_f * dtau - delta) \
-                * (1.0 - _ROUND) - _ROUND * rho
-        best = np.maximum(best, np.where((mu > 0.0) & (rho > 0.0) & np.isfinite(margin), margin, -np.inf))
+            m = (mu * rho[k] - cd.erosion[k] - np.maximum(res_l, res_r) - 0.25 * cd.shift_f[k] * dtau - delta[k]) \
+                * (1.0 - _ROUND) - _ROUND * rho[k]
+        return np.where((mu > 0.0) & (rho[k] > 0.0) & np.isfinite(m), m, -np.inf)
+
+    # Each end on its own face; where the faces differ and that fails, both ends on the left face, then the right.
+    own_l = _tensions_on_face(cd, left, y_l, lam_l, fix_l, sgn_l)
+    own_r = _tensions_on_face(cd, right, y_r, lam_r, fix_r, sgn_r)
+    best = margin(own_l, own_r, left)
+    k = np.flatnonzero(~(best > 0.0) & ((fix_l != fix_r) | (sgn_l != sgn_r)).any(axis=1))
+    if k.size:
+        right_on_left_face = _tensions_on_face(cd, right[k], y_r[k], lam_r[k], fix_l[k], sgn_l[k])
+        left_on_right_face = _tensions_on_face(cd, left[k], y_l[k], lam_l[k], fix_r[k], sgn_r[k])
+        pick = lambda t: (t[0][k], t[1][k])                                          # noqa: E731
+        best[k] = np.maximum(best[k], np.maximum(margin(pick(own_l), right_on_left_face, k),
+                                                 margin(left_on_right_face, pick(own_r), k)))
     return best
 
 
