@@ -10,8 +10,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from cdpm_plan.statics.wrench import path_wrench_coefficients
-from cdpm_plan.trajectory.certify import structure_at
+from cdpm_plan.trajectory.certify import _second_differences, grid_tension, structure_at
 from cdpm_plan.trajectory.tension import unit_facets
 
 SAFETY = 8.0
@@ -19,30 +18,18 @@ SAFETY = 8.0
 
 def _cell_curvature(f: np.ndarray, s: np.ndarray) -> np.ndarray:
     """SAFETY * max second divided difference norm of f (N + 1, dof, k) over the spans containing each cell."""
-    n_cell = s.size - 1
-    if n_cell < 2:
-        return np.full(n_cell, np.inf)
-    h = np.diff(s)
-    d1 = np.diff(f, axis=0) / h[:, None, None]
-    d2 = 2.0 * np.diff(d1, axis=0) / (h[:-1] + h[1:])[:, None, None]
-    norm = np.linalg.norm(d2, axis=1).sum(axis=1)
-    return SAFETY * np.maximum(np.concatenate([[0.0], norm]), np.concatenate([norm, [0.0]]))
+    return SAFETY * _second_differences(f, s)
 
 
 def old_grid_tension(robot, structure_fn, q, q1, q2, s):
-    dof = robot.dof
-    a, b, c = (x[:, :dof] for x in path_wrench_coefficients(robot, q, q1, q2))
-    H, offset, lo, hi = structure_at(structure_fn, q, dof)
-    normal, bound, centre, ok = unit_facets(H, offset, lo, hi)
-    F = np.concatenate([normal, -normal], axis=1)
-    valid = np.concatenate([ok, ok], axis=1)
-    nc = np.einsum("prd,pd->pr", normal, centre)
-    g = np.concatenate([bound + nc, bound - nc], axis=1)
+    """The old per-cell data: the facet slacks at the grid (as today) and the displacements and curvatures."""
+    now = grid_tension(robot, structure_fn, q, q1, q2, s)
+    H, offset, lo, hi = structure_at(structure_fn, q, robot.dof)
+    centre = unit_facets(H, offset, lo, hi)[2]
     cols = np.concatenate([centre[:, :, None], H * (0.5 * (hi - lo))[:, None, :]], axis=2)
+    a, b, c = now.a, now.b, now.c
     return SimpleNamespace(
-        s=s, alpha=np.where(valid, np.einsum("prd,pd->pr", F, a), 0.0),
-        beta=np.where(valid, np.einsum("prd,pd->pr", F, b), 0.0),
-        gamma=np.where(valid, g - np.einsum("prd,pd->pr", F, c), np.inf),
+        s=s, alpha=now.alpha, beta=now.beta, gamma=now.gamma,
         disp=np.linalg.norm(np.diff(cols, axis=0), axis=1).sum(axis=1), curv_g=_cell_curvature(cols, s),
         d_a=np.diff(a, axis=0), d_b=np.diff(b, axis=0), d_c=np.diff(c, axis=0),
         curv_a=_cell_curvature(a[:, :, None], s), curv_b=_cell_curvature(b[:, :, None], s),
