@@ -1,35 +1,28 @@
-"""Tension limits of a sampled toppra motion certified per facet and per grid cell, with a Taylor bound.
+"""Tension limits of a sampled toppra motion certified per grid cell, with a bound (docs/trajectories.md).
 
-Between two grid points s_i < s_{i+1} (a cell, length h) the path q(s) is one cubic (the grid holds the spline's
-knots). Every sample in the cell needs its required wrench w (computed exactly at the sample) to lie in the
-zonotope Z(s) = {c(s) + sum_j g_j(s) tau_j : |tau_j| <= 1} at the sample's path point. Z(s) is evaluated at the
-grid points only; between them a bound derived from the path's derivatives and the structure's covers it:
+Cell [s_i, s_{i+1}], length h, t = (s - s_i) / h; the path is one polynomial on the cell (the grid holds its
+breaks; the caller passes its derivatives up to that degree). Every sample k of the cell needs its required wrench
+w_k (computed exactly, no structure) to lie in Z(s_k) = {c + G tau : |tau|_inf <= 1}; the structure is evaluated at
+the grid points only.
 
-1. Facets, unnormalized. For every (dof - 1)-subset S of the generators, nu_S(s) is their generalized cross
-   product (tension.subset_facets), a multilinear, hence smooth, function of the columns g_k(s), k in S. w is in
-   Z(s) iff for every S and both signs f(s) = sum_{j not in S} |nu_S . g_j| -+ nu_S . (w - c) >= 0.
-   With fixed signs sigma_j (per cell, those of the end where |nu_S . g_j| is larger), |x| >= sigma_j x gives
-   f(s) >= phi(s) - nu_S(s) . (w(s) - w_lin(s)),  phi(s) = nu_S . (V(s) -+ w_lin(s)),  V = sum sigma_j g_j +- c,
-   with w_lin the affine interpolation of the law's wrench between the cell's ends.
-2. Taylor bound. phi is C^2 on the cell, so phi(s) >= (1 - t) phi_i + t phi_{i+1} - t (1 - t) h^2 / 2 M,
-   t = (s - s_i) / h, M >= max |phi''| on the cell, and
-   |phi''| <= |nu''| (|V| + |w_lin|) + 2 |nu'| (|V'| + |w_lin'|) + |nu| |V''|.
-   |nu^(k)| from Hadamard's inequality on the multilinear nu (the volume of d - 1 vectors is at most the product
-   of their norms): |nu'| <= sum_k G1_k prod_{l != k} G0_l, |nu''| <= sum_k G2_k prod G0 + 2 sum_{k<l} G1_k G1_l
-   prod G0, with Gm_k >= max |g_k^(m)| on the cell; V's from the columns alike; |nu| <= its end values + h |nu'|/2.
-3. The wrench term: |nu_S . (w - w_lin)| <= max |nu| * delta, delta the largest |w - w_lin| over the cell's samples
-   (exact: the samples' own wrench). A row's end values use the cell's orientation of nu_S (the sign with
-   nu_i . nu_{i+1} > 0, right when h |nu'| < |nu| at an end: then nu cannot turn by 90 degrees in the cell).
-The cell is certified when the bound is positive on every row; its other samples are checked exactly.
+1. Z(s) contains the zonotope interpolated linearly between the ends (centre and generators), eroded by
+   E = h^2/8 (sum_j G2_j + C2), G2_j >= max |g_j''| and C2 >= max |c''| on the cell (support functions are
+   1-Lipschitz in c and every g_j; the linear interpolation's error of a C^2 function is <= h^2/8 max |f''|).
+2. At the ends, coefficients tau_l, tau_r of the time law's wrench (G tau = w - c up to a measured residual),
+   built on the face the ray from the centre leaves the zonotope through; mu = 1 - max |tau|_inf.
+3. Along the cell tau(t) = (1 - t) tau_l + t tau_r gives a point P(t) of the interpolated zonotope with the ball
+   of radius mu rho inside it, rho = (rho_l + rho_r - sum_j |Delta g_j|) / 2 (rho_i the smallest facet half-width),
+   and w_lin(t) - P(t) = residuals + t (1 - t) Delta G Delta tau exactly.
+4. So every sample keeps the tension limits when mu rho - E - max residual - |Delta G|_F |Delta tau| / 4 - delta > 0,
+   delta = max_k |w_k - w_lin(t_k)|; the other cells' samples are checked exactly.
 
-Column derivative bounds Gm (chord_column_bounds) hold for structures whose columns are [u; r x u] with u the unit
-chord direction and constant tension limits (straight cables), derived through the chain rule from bounds on
-the pose's first and second derivatives over the cell (exact for the cubic) and on the chord length. A structure
-function without that declaration (``chord_columns``) gets no certificate: every sample is checked exactly.
-Derivation, assumptions and validity limits: docs/trajectories.md.
+G2, C2: from the structure function's ``column_curvature(derivs, s, lo, hi)`` (straight cables: chord_curvature,
+the chain rule from the path's derivative bounds and the chord length). A structure without it (the planner's
+sag-aware one today) gets E estimated from the grid (SAFETY x second differences): no proof (cells.proven False).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,19 +99,22 @@ def structure_at(structure_fn, q: np.ndarray, dof: int):
     return np.asarray(H, float)[:, :dof], np.asarray(offset, float)[:, :dof], lo, hi
 
 
-def path_derivative_bounds(q1: np.ndarray, q2: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per cell and axis, max |q'| and max |q''| over the cell (N, 6), from q', q'' at the grid (N + 1, 6).
+def path_derivative_bounds(derivs: list[np.ndarray], s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell and axis, bounds (N, 6) of max |q'| and max |q''| over the cell.
 
-    Exact for a path that is one cubic per cell: q'' is affine there, q' quadratic (its vertex is checked)."""
+    derivs: q and its derivatives at the grid points s (N + 1,), [q, q', q'', ..., q^(d)] each (N + 1, 6), for a
+    path that is one polynomial of degree d on each cell: its Taylor expansion from either end is exact, so
+    |q^(m)(s)| <= sum_{k >= m} |q^(k)(end)| h^(k - m) / (k - m)! (the smaller of the two ends' sums)."""
     h = np.diff(s)[:, None]
-    q3 = np.diff(q2, axis=0) / h
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(q3 != 0.0, -q2[:-1] / q3, -1.0)
-    inside = (t > 0.0) & (t < h)
-    vertex = np.where(inside, np.abs(q1[:-1] + t * (q2[:-1] + 0.5 * q3 * t)), 0.0)
-    m1 = np.maximum(np.maximum(np.abs(q1[:-1]), np.abs(q1[1:])), vertex)
-    m2 = np.maximum(np.abs(q2[:-1]), np.abs(q2[1:]))
-    return m1, m2
+    d = len(derivs) - 1
+    if d < 2:
+        raise ValueError("path_derivative_bounds needs q, q' and q'' at least")
+    out = []
+    for m in (1, 2):
+        left = sum(np.abs(derivs[k][:-1]) * h ** (k - m) / math.factorial(k - m) for k in range(m, d + 1))
+        right = sum(np.abs(derivs[k][1:]) * h ** (k - m) / math.factorial(k - m) for k in range(m, d + 1))
+        out.append(np.minimum(left, right))
+    return out[0], out[1]
 
 
 def chord_column_bounds(robot, q: np.ndarray, m1: np.ndarray, m2: np.ndarray, s: np.ndarray
@@ -149,21 +145,24 @@ def chord_column_bounds(robot, q: np.ndarray, m1: np.ndarray, m2: np.ndarray, s:
     return H0, H1, H2
 
 
-def chord_curvature(robot, q: np.ndarray, q1: np.ndarray, q2: np.ndarray, s: np.ndarray, lo: np.ndarray,
-                    hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def chord_curvature(robot, derivs: list[np.ndarray], s: np.ndarray, lo: np.ndarray, hi: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
     """Per cell, bounds of max |g_j''| (N, n) and max |c''| (N,) for straight cables (columns [u; r x u], offset 0):
-    g_j = (hi - lo)_j / 2 H_j and c = sum_j (hi + lo)_j / 2 H_j with constant limits (inf where they change)."""
-    m1, m2 = path_derivative_bounds(q1, q2, s)
-    _, _, H2 = chord_column_bounds(robot, q, m1, m2, s)
+    g_j = (hi - lo)_j / 2 H_j and c = sum_j (hi + lo)_j / 2 H_j with constant limits (inf where they change).
+    derivs: the path's derivatives at the grid points (path_derivative_bounds)."""
+    m1, m2 = path_derivative_bounds(derivs, s)
+    _, _, H2 = chord_column_bounds(robot, derivs[0], m1, m2, s)
     const = ((np.diff(lo, axis=0) == 0.0) & (np.diff(hi, axis=0) == 0.0)).all(axis=1)
     g2 = np.where(const[:, None], 0.5 * (hi - lo)[:-1] * H2, np.inf)
     c2 = np.where(const, (np.abs(0.5 * (hi + lo))[:-1] * H2).sum(axis=1), np.inf)
     return g2, c2
 
 
-def grid_tension(robot, structure_fn, q: np.ndarray, q1: np.ndarray, q2: np.ndarray, s: np.ndarray
-                 ) -> GridTension:
-    """Tension data along a path at grid points s (N + 1,): q, q1 = dq/ds, q2 = d2q/ds2 (N + 1, 6)."""
+def grid_tension(robot, structure_fn, derivs: list[np.ndarray], s: np.ndarray) -> GridTension:
+    """Tension data along a path at grid points s (N + 1,). derivs: [q, dq/ds, d2q/ds2, ..., q^(d)] at the grid
+    points, each (N + 1, 6), with d the degree of the path's polynomial on each cell (the grid holds its breaks):
+    the certificate's derivative bounds rest on it (path_derivative_bounds)."""
+    q, q1, q2 = derivs[:3]
     dof = robot.dof
     a, b, c = (x[:, :dof] for x in path_wrench_coefficients(robot, q, q1, q2))
     H, offset, lo, hi = structure_at(structure_fn, q, dof)
@@ -177,23 +176,23 @@ def grid_tension(robot, structure_fn, q: np.ndarray, q1: np.ndarray, q2: np.ndar
     gamma = np.where(valid, g - np.einsum("prd,pd->pr", F, c), np.inf)
     cells = None
     if s.size > 1:
-        cells = _cell_data(robot, q, q1, q2, s, centre, nu, val, lo, hi, H * (0.5 * (hi - lo))[:, None, :], bound, ok,
+        cells = _cell_data(robot, derivs, s, centre, nu, val, lo, hi, H * (0.5 * (hi - lo))[:, None, :], bound, ok,
                            getattr(structure_fn, "column_curvature", None))
     return GridTension(s=s, a=a, b=b, c=c, alpha=alpha, beta=beta, gamma=gamma,
                        bound=np.where(valid, np.concatenate([bound, bound], axis=1), 0.0), valid=valid, cells=cells)
 
 
-def _cell_data(robot, q, q1, q2, s, centre, nu, val, lo, hi, gen, bound, ok, curvature) -> CellData:
+def _cell_data(robot, derivs, s, centre, nu, val, lo, hi, gen, bound, ok, curvature) -> CellData:
     """The certificate's data (CellData). curvature: the structure's column_curvature (a bound), or None: the
     columns' second derivatives are then estimated (the larger of the straight chords' bound scaled to the
     column and SAFETY times the grid's second differences), an assumption, not a bound (proven False)."""
     h = np.diff(s)
     if curvature is not None:
-        g2, c2 = curvature(q, q1, q2, s, lo, hi)
+        g2, c2 = curvature(derivs, s, lo, hi)
         erosion = h * h / 8.0 * (np.asarray(g2, float).sum(axis=1) + np.asarray(c2, float))
     else:
-        m1, m2 = path_derivative_bounds(q1, q2, s)
-        _, _, H2 = chord_column_bounds(robot, q, m1, m2, s)
+        m1, m2 = path_derivative_bounds(derivs, s)
+        _, _, H2 = chord_column_bounds(robot, derivs[0], m1, m2, s)
         size = np.linalg.norm(gen, axis=1)                                       # (N + 1, n): |g_j|
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = np.where(hi > lo, np.abs(hi + lo) / (hi - lo), 0.0)          # |mid_j| / half_j

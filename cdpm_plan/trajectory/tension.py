@@ -251,9 +251,9 @@ def straight_structure(robot: Robot):
         hi = np.broadcast_to(robot.tension_max_N, (n_pose, robot.n_cables)).copy()
         return H, np.zeros((n_pose, dof)), lo, hi
 
-    def column_curvature(q, q1, q2, s, lo, hi):
+    def column_curvature(derivs, s, lo, hi):
         from .certify import chord_curvature  # certify imports this module
-        return chord_curvature(robot, q, q1, q2, s, lo, hi)
+        return chord_curvature(robot, derivs, s, lo, hi)
 
     structure.column_curvature = column_curvature     # bounds of the columns' second derivatives (certify.py)
     return structure

@@ -166,9 +166,10 @@ def _solve_piece(spec, poses, first, last, limits, robot, structure_fn) -> _Piec
                 discretization_scheme=constraint.DiscretizationType.Interpolation)]
     tension = None
     if structure_fn is not None:
-        q1, q2 = spline(grid, 1), spline(grid, 2)
+        derivs = [spline(grid, k) for k in range(4)]            # the spline is one cubic per cell
+        q1, q2 = derivs[1], derivs[2]
         try:
-            tension = grid_tension(robot, structure_fn, spline(grid), q1, q2, grid)
+            tension = grid_tension(robot, structure_fn, derivs, grid)
         except InfeasiblePlanError as err:
             raise InfeasiblePlanError(f"{where(spec)}: on the way to waypoints[{last - 1}], {err}") from None
         rows = toppra_rows(tension, q1, q2, limits["velocity"], limits["acceleration"], shrink)

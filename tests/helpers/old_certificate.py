@@ -21,10 +21,10 @@ def _cell_curvature(f: np.ndarray, s: np.ndarray) -> np.ndarray:
     return SAFETY * _second_differences(f, s)
 
 
-def old_grid_tension(robot, structure_fn, q, q1, q2, s):
+def old_grid_tension(robot, structure_fn, derivs, s):
     """The old per-cell data: the facet slacks at the grid (as today) and the displacements and curvatures."""
-    now = grid_tension(robot, structure_fn, q, q1, q2, s)
-    H, offset, lo, hi = structure_at(structure_fn, q, robot.dof)
+    now = grid_tension(robot, structure_fn, derivs, s)
+    H, offset, lo, hi = structure_at(structure_fn, derivs[0], robot.dof)
     centre = unit_facets(H, offset, lo, hi)[2]
     cols = np.concatenate([centre[:, :, None], H * (0.5 * (hi - lo))[:, None, :]], axis=2)
     a, b, c = now.a, now.b, now.c

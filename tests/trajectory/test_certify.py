@@ -5,6 +5,7 @@ but not this one; the rows dropped from toppra are implied; the planner's sag-aw
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -39,7 +40,8 @@ def _cubic_path(seed: int, tilt: float = 0.05):
     q = lambda s: q0 + s[:, None] * d + s[:, None] ** 2 * e + s[:, None] ** 3 * f                 # noqa: E731
     q1 = lambda s: d + 2.0 * s[:, None] * e + 3.0 * s[:, None] ** 2 * f                           # noqa: E731
     q2 = lambda s: 2.0 * e + 6.0 * s[:, None] * f                                                  # noqa: E731
-    return q, q1, q2
+    q3 = lambda s: np.broadcast_to(6.0 * f, (s.size, 6))                                          # noqa: E731
+    return q, q1, q2, q3
 
 
 def _near_active_law(robot, fn, s, q, q1, q2, seed: int, lo: float = 0.3, hi: float = 1.03):
@@ -77,9 +79,9 @@ def _exact_distance(robot, fn, q, q1, q2, s_d, u_d, x_d):
     return np.where(ok, slack, np.inf).min(axis=1), w
 
 
-def _check(robot, fn, s, q, q1, q2, u, x_a, x_b):
+def _check(robot, fn, s, q, q1, q2, q3, u, x_a, x_b):
     """Margins of the certificate and the exact distance at every dense point; asserts the bound."""
-    gt = certify.grid_tension(robot, fn, q(s), q1(s), q2(s), s)
+    gt = certify.grid_tension(robot, fn, [q(s), q1(s), q2(s), q3(s)], s)
     cells, s_d, u_d, x_d = _dense(s, u, x_a, x_b)
     dist, w = _exact_distance(robot, fn, q, q1, q2, s_d, u_d, x_d)
     delta = certify.wrench_deviation(gt, u, x_a, x_b, cells, s_d, w)
@@ -115,9 +117,9 @@ def test_subset_facets_are_the_cofactor_normals(robot):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_path_and_chord_derivative_bounds_hold(robot, seed):
     """Dense finite differences of the straight cables' columns stay within chord_column_bounds per cell."""
-    q, q1, q2 = _cubic_path(seed, tilt=0.3)
+    q, q1, q2, q3 = _cubic_path(seed, tilt=0.3)
     s = np.linspace(0.0, 1.0, 21)
-    m1, m2 = certify.path_derivative_bounds(q1(s), q2(s), s)
+    m1, m2 = certify.path_derivative_bounds([q(s), q1(s), q2(s), q3(s)], s)
     H0, H1, H2 = certify.chord_column_bounds(robot, q(s), m1, m2, s)
     fn = straight_structure(robot)
     k = 400
@@ -134,6 +136,22 @@ def test_path_and_chord_derivative_bounds_hold(robot, seed):
     assert (d2H > 0.05 * H2[cell[1:-1]]).any()                                   # the bound is not vacuous
 
 
+def test_path_derivative_bounds_hold_for_quintic_pieces():
+    """Any polynomial degree per cell (a quintic here): the bounds of |q'| and |q''| hold at dense points."""
+    rng = np.random.default_rng(7)
+    c = rng.normal(size=(6, 6))                                                  # coefficients of s^0..s^5 per axis
+    deriv = lambda s, m: sum(c[k] * (math.factorial(k) / math.factorial(k - m)) * s[:, None] ** (k - m)  # noqa
+                             for k in range(m, 6))
+    s = np.linspace(0.0, 2.0, 9)
+    m1, m2 = certify.path_derivative_bounds([deriv(s, m) for m in range(6)], s)
+    fine = np.linspace(0.0, 2.0, 8001)
+    cell = np.minimum(np.searchsorted(s, fine, side="right") - 1, 7)
+    assert (np.abs(deriv(fine, 1)) <= m1[cell] * (1 + 1e-12)).all()
+    assert (np.abs(deriv(fine, 2)) <= m2[cell] * (1 + 1e-12)).all()
+    with pytest.raises(ValueError):
+        certify.path_derivative_bounds([deriv(s, 0), deriv(s, 1)], s)
+
+
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 10 ** 6), h=st.sampled_from([0.004, 0.01, 0.02, 0.04]),
        tilt=st.sampled_from([0.0, 0.05, 0.2]))
@@ -141,21 +159,21 @@ def test_certified_cells_keep_the_limits_at_every_dense_point(cogiro, seed, h, t
     """Straight cables, random cubic paths and laws near the boundary on both sides: wherever the certificate
     certifies a cell, the exact check accepts all its dense points, and the margin bounds their distance."""
     fn = straight_structure(cogiro)
-    q, q1, q2 = _cubic_path(seed, tilt)
+    q, q1, q2, q3 = _cubic_path(seed, tilt)
     s = np.linspace(0.0, 30 * h, 31)
     law = _near_active_law(cogiro, fn, s, q, q1, q2, seed)
     assume(law is not None)
-    _check(cogiro, fn, s, q, q1, q2, *law)
+    _check(cogiro, fn, s, q, q1, q2, q3, *law)
 
 
 @pytest.mark.parametrize("seed,h", [(0, 0.01), (3, 0.02), (5, 0.005)])
 def test_the_certificate_is_useful_near_the_boundary(robot, seed, h):
     # Laws near the boundary on both sides: some cells leave the zonotope (never certified), most others are.
     fn = straight_structure(robot)
-    q, q1, q2 = _cubic_path(seed)
+    q, q1, q2, q3 = _cubic_path(seed)
     s = np.linspace(0.0, 60 * h, 61)
     u, x_a, x_b = _near_active_law(robot, fn, s, q, q1, q2, seed, lo=0.5, hi=1.02)
-    gt, margin, true_min, w, cells, s_d = _check(robot, fn, s, q, q1, q2, u, x_a, x_b)
+    gt, margin, true_min, w, cells, s_d = _check(robot, fn, s, q, q1, q2, q3, u, x_a, x_b)
     assert (true_min < 0).any()
     inside = true_min > 0
     assert (margin[inside] > 0).mean() > 0.7
@@ -181,8 +199,9 @@ def _dip_structure(robot, z0: float, sigma: float, depth: float, declare: bool):
         hi = tmax[None, :] * (1.0 - depth * dip)[:, None]
         return np.broadcast_to(H0, (n,) + H0.shape).copy(), np.zeros((n, 6)), np.broadcast_to(tmin, hi.shape).copy(), hi
 
-    def column_curvature(q, q1, q2, s, lo, hi):
-        m1, m2 = certify.path_derivative_bounds(q1, q2, s)
+    def column_curvature(derivs, s, lo, hi):
+        q = derivs[0]
+        m1, m2 = certify.path_derivative_bounds(derivs, s)
         # |dip'| and |dip''| on the cell: their values at the cell's nearest height to z0 where both decrease
         # with the distance (x = distance / sigma > sqrt 3), else their maxima e^-1/2 / sigma and 1 / sigma^2.
         z_lo = np.minimum(q[:-1, 2], q[1:, 2]) - np.diff(s) * m1[:, 2]
@@ -204,7 +223,7 @@ def _vertical_line(z_start: float, rate: float):
     q = lambda s: np.column_stack([np.zeros((s.size, 2)), z_start + rate * s, np.zeros((s.size, 3))])  # noqa: E731
     q1 = lambda s: np.broadcast_to([0, 0, rate, 0, 0, 0.0], (s.size, 6)).astype(float)               # noqa: E731
     q2 = lambda s: np.zeros((s.size, 6))                                                              # noqa: E731
-    return q, q1, q2
+    return q, q1, q2, q2
 
 
 def test_old_certificate_passes_a_violation_the_new_one_refuses(robot):
@@ -212,7 +231,7 @@ def test_old_certificate_passes_a_violation_the_new_one_refuses(robot):
     factor-of-8 certificate certifies the cell while its middle violates the limits; the bound refuses it."""
     h, n_cell = 0.02, 20
     s = np.linspace(0.0, n_cell * h, n_cell + 1)
-    q, q1, q2 = _vertical_line(2.0, 1.0)
+    q, q1, q2, q3 = _vertical_line(2.0, 1.0)
     z0 = 2.0 + 10.5 * h                                       # the middle of cell 10
     u = np.zeros(n_cell)
     x = np.full(n_cell, 0.05)
@@ -221,10 +240,10 @@ def test_old_certificate_passes_a_violation_the_new_one_refuses(robot):
     dist, w = _exact_distance(robot, fn_old, q, q1, q2, s_d, u_d, x_d)
     violating = np.unique(cells[dist < 0])
     assert violating.tolist() == [10]
-    old = old_cell_margins(old_grid_tension(robot, fn_old, q(s), q1(s), q2(s), s), u, x, x)
+    old = old_cell_margins(old_grid_tension(robot, fn_old, [q(s), q1(s), q2(s), q3(s)], s), u, x, x)
     assert old[10] > 0                                        # the old certificate passes the violating cell
     fn = _dip_structure(robot, z0, 0.1 * h, 0.98, declare=True)
-    gt, margin, true_min, *_ = _check(robot, fn, s, q, q1, q2, u, x, x)
+    gt, margin, true_min, *_ = _check(robot, fn, s, q, q1, q2, q3, u, x, x)
     assert not margin[10] > 0 and gt.cells.proven
     assert (margin[np.abs(np.arange(n_cell) - 10) > 2] > 0).all()       # far from the dip, certified
 
@@ -235,26 +254,27 @@ def test_old_certificate_passes_a_violation_the_new_one_refuses(robot):
 def test_dips_between_grid_points_are_never_certified_when_they_violate(robot, where, width, depth, speed, load):
     h, n_cell = 0.02, 12
     s = np.linspace(0.0, n_cell * h, n_cell + 1)
-    q, q1, q2 = _vertical_line(2.0, speed)
+    q, q1, q2, q3 = _vertical_line(2.0, speed)
     fn = _dip_structure(robot, 2.0 + speed * (5 + where) * h, width * speed * h, depth, declare=True)
     u = np.full(n_cell, -load * 4.0)
     x_a = 1.0 + np.concatenate([[0.0], np.cumsum(2.0 * u * h)])[:-1]
-    _check(robot, fn, s, q, q1, q2, u, x_a, x_a + 2.0 * u * h)
+    _check(robot, fn, s, q, q1, q2, q3, u, x_a, x_a + 2.0 * u * h)
 
 
 def test_a_structure_without_derivative_bounds_is_marked_unproven(robot):
     fn = _dip_structure(robot, 2.0, 0.01, 0.5, declare=False)
-    q, q1, q2 = _vertical_line(2.0, 1.0)
+    q, q1, q2, q3 = _vertical_line(2.0, 1.0)
     s = np.linspace(0.0, 0.2, 11)
-    assert not certify.grid_tension(robot, fn, q(s), q1(s), q2(s), s).cells.proven
-    assert certify.grid_tension(robot, straight_structure(robot), q(s), q1(s), q2(s), s).cells.proven
+    derivs = [q(s), q1(s), q2(s), q3(s)]
+    assert not certify.grid_tension(robot, fn, derivs, s).cells.proven
+    assert certify.grid_tension(robot, straight_structure(robot), derivs, s).cells.proven
 
 
 def test_dropped_toppra_rows_are_implied(robot):
     fn = straight_structure(robot)
-    q, q1, q2 = _cubic_path(4)
+    q, q1, q2, q3 = _cubic_path(4)
     s = np.linspace(0.0, 0.8, 41)
-    gt = certify.grid_tension(robot, fn, q(s), q1(s), q2(s), s)
+    gt = certify.grid_tension(robot, fn, [q(s), q1(s), q2(s), q3(s)], s)
     v, acc = np.array([3.0, 3.0, 3.0, 1.0, 1.0, 1.0]), np.array([30.0, 30.0, 30.0, 5.0, 5.0, 5.0])
     shrink = 0.995
     rows = certify.toppra_rows(gt, q1(s), q2(s), v, acc, shrink)
