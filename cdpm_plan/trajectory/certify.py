@@ -208,7 +208,7 @@ def _cell_data(robot, derivs, s, centre, nu, val, lo, hi, gen, bound, ok, curvat
     return CellData(gen=gen, centre=centre, nu=nu, val=val, half_width=np.where(in_s, 0.0, np.abs(val)).sum(axis=2),
                     in_s=in_s, inradius=inradius, shift=step.sum(axis=1),
                     shift_f=np.sqrt((step * step).sum(axis=1)), erosion=erosion, proven=curvature is not None,
-                    gram=np.einsum("pdi,pdj->pij", gen, gen), fixes=np.where(clear, np.sign(val), 0.0))
+                    gram=np.swapaxes(gen, 1, 2) @ gen, fixes=np.where(clear, np.sign(val), 0.0))
 
 
 def _second_differences(f: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -295,7 +295,8 @@ def cell_margins(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.ndarra
     Bound (module docstring): mu rho - E - r, with tau_l, tau_r coefficients of the end wrenches, mu = 1 -
     max |tau|_inf, rho = (rho_l + rho_r - sum_j |Delta g_j|) / 2 the inradius's lower bound on the interpolated
     zonotope, E the interpolation erosion and r = residuals + |Delta G|_F |Delta tau| / 4 + delta; the best of
-    the coefficients built on each end's own face, both on the left end's, both on the right end's."""
+    the coefficients built on each end's own face, both on the left end's, both on the right end's. Cells deep
+    inside need no coefficients: the first-order bound from the ends' gauges suffices there."""
     cd = gt.cells
     if cd is None:
         return np.full(u.size, -np.inf)
@@ -316,17 +317,31 @@ def cell_margins(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.ndarra
                 * (1.0 - _ROUND) - _ROUND * rho[k]
         return np.where((mu > 0.0) & (rho[k] > 0.0) & np.isfinite(m), m, -np.inf)
 
-    # Each end on its own face; where the faces differ and that fails, both ends on the left face, then the right.
-    own_l = _tensions_on_face(cd, left, y_l, lam_l, fix_l, sgn_l)
-    own_r = _tensions_on_face(cd, right, y_r, lam_r, fix_r, sgn_r)
-    best = margin(own_l, own_r, left)
-    k = np.flatnonzero(~(best > 0.0) & ((fix_l != fix_r) | (sgn_l != sgn_r)).any(axis=1))
-    if k.size:
-        right_on_left_face = _tensions_on_face(cd, right[k], y_r[k], lam_r[k], fix_l[k], sgn_l[k])
-        left_on_right_face = _tensions_on_face(cd, left[k], y_l[k], lam_l[k], fix_r[k], sgn_r[k])
-        pick = lambda t: (t[0][k], t[1][k])                                          # noqa: E731
-        best[k] = np.maximum(best[k], np.maximum(margin(pick(own_l), right_on_left_face, k),
-                                                 margin(left_on_right_face, pick(own_r), k)))
+    # Deep inside: the ball of radius (1 - lambda) rho_i around each end's wrench lies in Z_i, and the interpolated
+    # zonotope contains Z_i eroded by t (|Delta c| + sum_j |Delta g_j|) (support functions), w_lin moving by
+    # t |Delta w|: no coefficients needed.
+    a_l, a_r = (1.0 - lam_l) * cd.inradius[:-1], (1.0 - lam_r) * cd.inradius[1:]
+    slope = cd.shift + np.linalg.norm(np.diff(cd.centre, axis=0), axis=1) + np.linalg.norm(w_r - w_l, axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.clip(np.where(slope > 0.0, (a_l - a_r + slope) / (2.0 * slope), 0.0), 0.0, 1.0)
+        deep = np.maximum(a_l - t * slope, a_r - (1.0 - t) * slope) - cd.erosion - delta
+    best = np.where(np.isfinite(deep), deep * (1.0 - _ROUND) - _ROUND * (a_l + a_r), -np.inf)
+    # Near the boundary, each end on its own face; where the faces differ and that fails, both ends on the left
+    # face, then both on the right.
+    k = np.flatnonzero(~(best > 0.0))
+    if not k.size:
+        return best
+    own_l = _tensions_on_face(cd, left[k], y_l[k], lam_l[k], fix_l[k], sgn_l[k])
+    own_r = _tensions_on_face(cd, right[k], y_r[k], lam_r[k], fix_r[k], sgn_r[k])
+    best[k] = np.maximum(best[k], margin(own_l, own_r, k))
+    sub = ~(best[k] > 0.0) & ((fix_l[k] != fix_r[k]) | (sgn_l[k] != sgn_r[k])).any(axis=1)
+    if sub.any():
+        kk = k[sub]
+        pick = lambda t: (t[0][sub], t[1][sub])                                      # noqa: E731
+        right_on_left_face = _tensions_on_face(cd, right[kk], y_r[kk], lam_r[kk], fix_l[kk], sgn_l[kk])
+        left_on_right_face = _tensions_on_face(cd, left[kk], y_l[kk], lam_l[kk], fix_r[kk], sgn_r[kk])
+        best[kk] = np.maximum(best[kk], np.maximum(margin(pick(own_l), right_on_left_face, kk),
+                                                   margin(left_on_right_face, pick(own_r), kk)))
     return best
 
 
