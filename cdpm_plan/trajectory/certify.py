@@ -203,7 +203,7 @@ def _cell_data(robot, derivs, s, centre, nu, val, lo, hi, gen, bound, ok, curvat
     in_s = np.zeros((val.shape[1], n), dtype=bool)
     np.put_along_axis(in_s, subset_cables(n, robot.dof), True, axis=1)
     step = np.linalg.norm(np.diff(gen, axis=0), axis=1)                       # (N, n)
-    inradius = np.where(ok, bound, np.inf).min(axis=1)
+    inradius = np.where(ok.any(axis=1), np.where(ok, bound, np.inf).min(axis=1), 0.0)      # no facet: nothing
     clear = (np.abs(val) > 1e-9 * np.abs(val).max(axis=(1, 2), keepdims=True)) & ~in_s[None]
     return CellData(gen=gen, centre=centre, nu=nu, val=val, half_width=np.where(in_s, 0.0, np.abs(val)).sum(axis=2),
                     in_s=in_s, inradius=inradius, shift=step.sum(axis=1),
