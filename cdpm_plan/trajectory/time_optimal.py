@@ -166,7 +166,10 @@ def _solve_piece(spec, poses, first, last, limits, robot, structure_fn) -> _Piec
                 discretization_scheme=constraint.DiscretizationType.Interpolation)]
     tension = None
     if structure_fn is not None:
-        derivs = [spline(grid, k) for k in range(4)]            # the spline is one cubic per cell
+        # The certificate's bounds need every derivative of the path's polynomial on each cell (the grid holds the
+        # breaks): up to its degree.
+        poly = getattr(spline, "poly", spline)                  # a scipy PPoly (CubicSpline is one)
+        derivs = [poly(grid, k) for k in range(poly.c.shape[0])]
         q1, q2 = derivs[1], derivs[2]
         try:
             tension = grid_tension(robot, structure_fn, derivs, grid)
