@@ -103,18 +103,16 @@ def path_derivative_bounds(derivs: list[np.ndarray], s: np.ndarray) -> tuple[np.
     """Per cell and axis, bounds (N, 6) of max |q'| and max |q''| over the cell.
 
     derivs: q and its derivatives at the grid points s (N + 1,), [q, q', q'', ..., q^(d)] each (N + 1, 6), for a
-    path that is one polynomial of degree d on each cell: its Taylor expansion from either end is exact, so
-    |q^(m)(s)| <= sum_{k >= m} |q^(k)(end)| h^(k - m) / (k - m)! (the smaller of the two ends' sums)."""
+    path that is one polynomial of degree d on each cell, evaluated at a cell's left end on that cell's polynomial
+    (scipy's PPoly does: a break belongs to the piece on its right): the Taylor expansion from the left end is
+    exact, so |q^(m)(s)| <= sum_{k >= m} |q^(k)(s_i)| h^(k - m) / (k - m)!. (The right end's higher derivatives
+    may belong to the next piece: not used.)"""
     h = np.diff(s)[:, None]
     d = len(derivs) - 1
     if d < 2:
         raise ValueError("path_derivative_bounds needs q, q' and q'' at least")
-    out = []
-    for m in (1, 2):
-        left = sum(np.abs(derivs[k][:-1]) * h ** (k - m) / math.factorial(k - m) for k in range(m, d + 1))
-        right = sum(np.abs(derivs[k][1:]) * h ** (k - m) / math.factorial(k - m) for k in range(m, d + 1))
-        out.append(np.minimum(left, right))
-    return out[0], out[1]
+    return tuple(sum(np.abs(derivs[k][:-1]) * h ** (k - m) / math.factorial(k - m) for k in range(m, d + 1))
+                 for m in (1, 2))
 
 
 def chord_column_bounds(robot, q: np.ndarray, m1: np.ndarray, m2: np.ndarray, s: np.ndarray
