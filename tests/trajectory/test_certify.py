@@ -150,6 +150,12 @@ def test_path_derivative_bounds_hold_for_quintic_pieces():
     assert (np.abs(deriv(fine, 2)) <= m2[cell] * (1 + 1e-12)).all()
     with pytest.raises(ValueError):
         certify.path_derivative_bounds([deriv(s, 0), deriv(s, 1)], s)
+    # Piecewise (scipy PPoly, as toppra's path): the higher derivatives jump at the breaks, which are grid points.
+    from scipy.interpolate import PPoly
+    pp = PPoly(rng.normal(size=(6, 8, 6)), s)
+    m1, m2 = certify.path_derivative_bounds([pp(s, m) for m in range(6)], s)
+    assert (np.abs(pp(fine, 1)) <= m1[cell] * (1 + 1e-12)).all()
+    assert (np.abs(pp(fine, 2)) <= m2[cell] * (1 + 1e-12)).all()
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
