@@ -38,7 +38,7 @@ from ..statics.wrench import required_wrench
 from .checks import where
 from .samples import Samples, build_samples, steps
 from .path import Path, build_path, chord_knots, geometric_stops, waypoint_tolerances
-from .certify import GridTension, cell_margins, grid_tension, structure_at, toppra_rows
+from .certify import GridTension, cell_margins, grid_tension, structure_at, toppra_rows, wrench_deviation
 from .tension import straight_structure, time_scale_needed
 
 MARGIN = 0.005          # relative margin on limits and tension half-widths at toppra's grid points
@@ -173,9 +173,13 @@ def _solve_piece(spec, poses, first, last, limits, robot, structure_fn) -> _Piec
                 discretization_scheme=constraint.DiscretizationType.Interpolation)]
     tension = None
     if structure_fn is not None:
-        q1, q2 = spline(grid, 1), spline(grid, 2)
+        # The certificate's bounds need every derivative of the path's polynomial on each cell (the grid holds the
+        # breaks): up to its degree.
+        poly = getattr(spline, "poly", spline)                  # a scipy PPoly (CubicSpline is one)
+        derivs = [poly(grid, k) for k in range(poly.c.shape[0])]
+        q1, q2 = derivs[1], derivs[2]
         try:
-            tension = grid_tension(robot, structure_fn, spline(grid), q1, q2, grid)
+            tension = grid_tension(robot, structure_fn, derivs, grid)
         except InfeasiblePlanError as err:
             raise InfeasiblePlanError(f"{where(spec)}: on the way to waypoints[{last - 1}], {err}") from None
         rows = toppra_rows(tension, q1, q2, limits["velocity"], limits["acceleration"], shrink)
@@ -256,10 +260,10 @@ def _sample_piece(spec, piece: _Piece, rate_hz: float, limits, robot, structure_
     for _ in range(MAX_REFINE):
         n_steps = steps(k * T, rate_hz)
         k = n_steps / (rate_hz * T)
-        p, v, a, cell = _evaluate(piece, np.arange(n_steps + 1) / (rate_hz * k))
+        p, v, a, cell, s_path = _evaluate(piece, np.arange(n_steps + 1) / (rate_hz * k))
         v /= k
         a /= k * k
-        need = _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k, cell)
+        need = _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k, cell, s_path)
         if need <= 1.0 + _TOL:
             return p, v, a, k
         k *= need * (1.0 + 1e-3)    # a little more: resampled, the peaks between samples move
@@ -267,9 +271,10 @@ def _sample_piece(spec, piece: _Piece, rate_hz: float, limits, robot, structure_
                               f"limits between grid points after {MAX_REFINE} slow-downs")
 
 
-def _evaluate(piece: _Piece, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _evaluate(piece: _Piece, tau: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Pose and its first two time derivatives at toppra times tau, with constant s_ddot between grid points,
-    and each sample's cell (grid interval index)."""
+    each sample's cell (grid interval index) and path parameter s."""
     grid, sd, tg = piece.grid, piece.sd, piece.t_grid
     ds = np.diff(grid)
     sdd = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * ds)          # consistent with the grid's s_dot
@@ -284,14 +289,16 @@ def _evaluate(piece: _Piece, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
     q2 = piece.spline(s, 2)
     vel = q1 * sdot[:, None]
     acc = q2 * (sdot * sdot)[:, None] + q1 * sdd[i][:, None]
-    return q, vel, acc, i
+    return q, vel, acc, i, s
 
 
-def _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k, cell=None) -> float:
+def _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k, cell=None,
+                     s_path=None) -> float:
     """Smallest uniform slow-down making every sample keep the limits (1 when they already do).
 
-    Velocity and acceleration: every sample. Tensions: the cells certify.cell_margins certifies need nothing
-    more; the samples of the other cells are checked exactly (their own zonotope)."""
+    Velocity and acceleration: every sample. Tensions: the cells certify.cell_margins certifies (from the
+    samples' exact wrench and a bound on the zonotope between grid points) need nothing more; the samples of the
+    other cells are checked exactly (their own zonotope)."""
     need = max(1.0, float((np.abs(v) / limits["velocity"]).max()),
                float(np.sqrt((np.abs(a) / limits["acceleration"]).max())))
     # Between samples too: the mean velocity and acceleration over each sample period (finite differences of the
@@ -304,10 +311,11 @@ def _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz,
         return need
     todo = np.ones(p.shape[0], dtype=bool)
     gt = piece.tension
-    if gt is not None and cell is not None:
+    if gt is not None and gt.cells is not None and cell is not None and s_path is not None:
         x = piece.sd ** 2 / (k * k)
         u = np.diff(x) / (2.0 * np.diff(piece.grid))
-        margin = cell_margins(gt, u, x[:-1], x[1:])
+        w = required_wrench(robot, p, v, a, dynamic=True)[:, :robot.dof]
+        margin = cell_margins(gt, u, x[:-1], x[1:], wrench_deviation(gt, u, x[:-1], x[1:], cell, s_path, w))
         tol = 1e-9 * (1.0 + float(gt.bound.max()))
         todo = margin[cell] <= tol
     idx = np.flatnonzero(todo)
