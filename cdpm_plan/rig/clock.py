@@ -7,6 +7,14 @@ time stands still while any of them works (socket requests included, whatever th
 earliest wake-up once all of them sleep. A run on a SteppedClock therefore sees the same timing on an idle machine
 and under load: the rig tests that assert timing run on it. Time that only real waiting can show (a request that
 never returns, a killed process) needs the RealClock.
+
+The emulated PLCs take part as *followers* (``participant(follower=True)``): they never advance time on their own.
+Without a driver (a participant that is not a follower, or any other thread sleeping on the clock) virtual time
+stands still and the followers wait. Otherwise a PLC program alone on the clock would jump from scan to scan as fast
+as the CPU allows, holding its DB lock and the interpreter lock nearly all the time, and a request from a thread
+outside virtual time (the PC's last control write after a run, a test reading a DB) would wait on it for up to a
+second of real time on a loaded machine (measured: p99 159 ms, max 368 ms for a control write, against 4 / 10 ms
+while the writer takes part).
 """
 from __future__ import annotations
 
@@ -24,8 +32,9 @@ class Clock(Protocol):
     def sleep_until(self, t: float, wake: threading.Event | None = None) -> None:
         """Return at time ``t`` or, on a RealClock, as soon as ``wake`` is set."""
 
-    def participant(self) -> "contextmanager[None]":
-        """Context in which the calling thread takes part in advancing time (no-op on a RealClock)."""
+    def participant(self, follower: bool = False) -> "contextmanager[None]":
+        """Context in which the calling thread takes part in advancing time (no-op on a RealClock); a follower
+        never advances it on its own (the emulated PLCs)."""
 
 
 class RealClock:
@@ -44,15 +53,15 @@ class RealClock:
             wake.wait(pause)
 
     @contextmanager
-    def participant(self) -> Iterator[None]:
+    def participant(self, follower: bool = False) -> Iterator[None]:
         yield
 
 
 class SteppedClock:
     """Virtual time (s from ``start``) that advances when every participant sleeps (see the module docstring).
 
-    A thread that is not a participant takes part only while it sleeps. A ``wake`` event is polled every
-    ``poll_s`` of real time, so that a run can be stopped even while virtual time stands still.
+    A thread that is not a participant takes part only while it sleeps (as a driver). A ``wake`` event is polled
+    every ``poll_s`` of real time, so that a run can be stopped even while virtual time stands still.
     """
 
     def __init__(self, start: float = 0.0, poll_s: float = 0.05) -> None:
@@ -61,15 +70,18 @@ class SteppedClock:
         self._cond = threading.Condition()
         self._running: dict[int, int] = {}        # participant thread -> nesting depth
         self._sleeping: dict[int, tuple[float, int]] = {}   # sleeping thread -> (wake-up time, its depth)
+        self._followers: dict[int, int] = {}      # follower thread -> nesting depth of its follower contexts
 
     def now(self) -> float:
         return self._t
 
     @contextmanager
-    def participant(self) -> Iterator[None]:
+    def participant(self, follower: bool = False) -> Iterator[None]:
         me = threading.get_ident()
         with self._cond:
             self._running[me] = self._running.get(me, 0) + 1
+            if follower:
+                self._followers[me] = self._followers.get(me, 0) + 1
         try:
             yield
         finally:
@@ -77,6 +89,10 @@ class SteppedClock:
                 depth = self._running.pop(me) - 1
                 if depth:
                     self._running[me] = depth
+                if follower:
+                    left = self._followers.pop(me) - 1
+                    if left:
+                        self._followers[me] = left
                 self._advance()
 
     def sleep_until(self, t: float, wake: threading.Event | None = None) -> None:
@@ -98,9 +114,10 @@ class SteppedClock:
                 self._advance()
 
     def _advance(self) -> None:
-        """With every participant asleep: jump to the earliest wake-up and wake whoever is due (lock held). A woken
-        participant counts as running from here on, so time cannot jump again before it has run."""
-        if self._running or not self._sleeping:
+        """With every participant asleep and a driver among the sleepers: jump to the earliest wake-up and wake
+        whoever is due (lock held). A woken participant counts as running from here on, so time cannot jump again
+        before it has run. Followers alone leave time where it is."""
+        if self._running or not self._sleeping or all(ident in self._followers for ident in self._sleeping):
             return
         self._t = max(self._t, min(t for t, _ in self._sleeping.values()))
         for ident, (t, depth) in list(self._sleeping.items()):

@@ -335,7 +335,7 @@ class EmulatedRig:
     def _run(self) -> None:
         clock = self._clock
         try:
-            with clock.participant():
+            with clock.participant(follower=True):    # a PLC never drives virtual time on its own (rig.clock)
                 last = next_t = clock.now()
                 while not self._stop.is_set():
                     next_t += self._tick_s

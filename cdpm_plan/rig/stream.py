@@ -439,11 +439,11 @@ class Streamer:
                     self.log_cycle(self.take_latency(), 0.0, self.clock.now(),
                                    [f.buffer for f in self.feeds], check_skew=False)
                 self.join_workers()
-        if self.fault is not None:
-            raise self.fault
-        self.command = p.Command.NONE           # v2: what the PC leaves in the DB after a run that ended in DONE
-        for feed in self.feeds:
-            self.control(feed, p.Command.NONE)
+            if self.fault is not None:
+                raise self.fault
+            self.command = p.Command.NONE       # v2: what the PC leaves in the DB after a run that ended in DONE
+            for feed in self.feeds:             # still taking part in the clock: no virtual time passes meanwhile
+                self.control(feed, p.Command.NONE)
         self.event("all PLCs DONE")
 
     def monitor(self) -> None:

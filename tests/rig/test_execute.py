@@ -431,6 +431,36 @@ def test_the_stepped_clock():
     assert clock.now() == pytest.approx(0.1)
 
 
+def test_followers_alone_leave_virtual_time_where_it_is():
+    """An emulated PLC (a follower) never advances virtual time on its own: alone on the clock it waits, however
+    long in real time; a driver sleeping on the clock moves time on, and the follower wakes at its own time."""
+    clock = SteppedClock()
+    woke: list[float] = []
+    stop = threading.Event()
+
+    def plc() -> None:
+        with clock.participant(follower=True):
+            clock.sleep_until(1.0, stop)
+            woke.append(clock.now())
+            clock.sleep_until(5.0, stop)             # until stopped: nobody drives time that far
+
+    t = threading.Thread(target=plc)
+    t.start()
+    try:
+        time.sleep(0.2)                              # real time passes, no driver: virtual time stands still
+        assert clock.now() == 0.0 and woke == []
+        clock.sleep_until(0.5)                       # this thread drives (it sleeps on the clock)
+        assert clock.now() == 0.5 and woke == []
+        clock.sleep_until(2.0)
+        assert woke == [1.0] and clock.now() == 2.0
+        time.sleep(0.1)
+        assert clock.now() == 2.0                    # the follower alone again
+    finally:
+        stop.set()
+        t.join(5)
+    assert not t.is_alive()
+
+
 def test_the_pc_leaves_command_none_after_a_run(robot, static_1s, tmp_path, fast):
     from cdpm_plan.rig import emulator as em
     from cdpm_plan.rig import protocol as p
@@ -444,6 +474,9 @@ def test_the_pc_leaves_command_none_after_a_run(robot, static_1s, tmp_path, fast
         assert set(rig.states().values()) == {p.PlcState.DONE}
         for q in rig.plcs:
             assert p.decode_control(rig.db_image(q.name)).command == p.Command.NONE
+        t_end = clock.now()        # nobody drives the clock any more: the PLC programs do not race ahead alone
+        time.sleep(0.2)            # (they used to, holding their DB locks, and stalled the PC's last writes)
+        assert clock.now() == t_end
 
 
 def test_a_run_that_moved_nothing_replaces_no_log(robot, plan_1s, tmp_path, fast, free_port):
