@@ -55,14 +55,14 @@ def check_tensions_at_rest(log_path: Path, plan_path: Path) -> None:
 
 
 def test_execute_streams_the_plan_to_the_emulated_rig(planned):
-    t0 = time.monotonic()
     res = invoke("execute", planned, "--virtual-time", *TIMEOUTS)       # timing independent of the machine's load
     assert res.exit_code == 0, res.output
-    assert time.monotonic() - t0 < 15
     logs = sorted(planned.parent.glob("execute-*.mcap"))   # a new name per run, beside the plan
     assert len(logs) == 1 and "nothing-moved" not in logs[0].name
     log_path = logs[0]
     check_normal_log(log_path, planned)
+    plan = read_plan_mcap(planned)     # bounded on virtual time: the plan, the 0.5 s buffer and a few cycles
+    assert plan.t_s[-1] <= read_execution_log(log_path).summary["duration_s"] <= plan.t_s[-1] + 0.5 + 0.3
     check_tensions_at_rest(log_path, planned)
     out = res.output
     assert "underruns 0;" in out and "p50" in out and "p99" in out and f"wrote {log_path}" in out
