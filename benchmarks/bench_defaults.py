@@ -6,6 +6,7 @@ CPU-bound processes; then kill -9 of the executor and the time until every PLC h
 
 Every run is the user's command line, `cdpm execute PLAN.mcap --buffer-s B --watchdog-ms W` (the emulated PLCs in
 their own processes, truth-simulator load cells). ``--buffer-s`` / ``--watchdog-ms`` left out: the CLI's defaults.
+``--nice -10`` runs the executor and its emulated PLCs ahead of the burners and the machine's other jobs (nice 0).
 Kill test: `cdpm emulate` in its own process group, `cdpm execute --target plc` against it, SIGKILL of the
 executor 2 s into the run; this script then reads every PLC's status (its own S7 connection, every ~1 ms) until it
 reports FAULT with PC_WATCHDOG, and prints the time from the kill. The burners are started and stopped here; the
@@ -34,8 +35,10 @@ def load() -> float:
     return os.getloadavg()[0]
 
 
-def burners(n: int) -> list[subprocess.Popen]:
-    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+def burners(n: int, nice: int = 0) -> list[subprocess.Popen]:
+    """n CPU-bound processes at the nice value this script started with (its own ``--nice`` undone)."""
+    return [subprocess.Popen([sys.executable, "-c", "while True: pass"], preexec_fn=lambda: os.nice(-nice))
+            for _ in range(n)]
 
 
 def stop(procs: list[subprocess.Popen]) -> None:
@@ -104,7 +107,8 @@ def kill_test(plan: Path, work: Path, targs: list[str], watchdog_ms: int) -> dic
     from cdpm_plan.rig import protocol as p
     from cdpm_plan.rig.transports import S7Settings, link_for
 
-    emu = subprocess.Popen(CDPM + ["emulate", str(ROBOT), "--plan", str(plan)], stdout=subprocess.PIPE,
+    emu = subprocess.Popen(CDPM + ["emulate", str(ROBOT), "--plan", str(plan), "--ports", "0,0,0,0"],
+                           stdout=subprocess.PIPE,
                            stderr=subprocess.DEVNULL, text=True, start_new_session=True)
     execu = None
     links = []
@@ -178,19 +182,26 @@ def main() -> None:
     ap.add_argument("--burners", type=int, default=2, help="CPU-bound processes beside the executor (default 2)")
     ap.add_argument("--plans", default="static,1k60", help="comma-separated: static, 1k60")
     ap.add_argument("--kills", type=int, default=3, help="kill -9 trials (0: none)")
+    ap.add_argument("--nice", type=int, default=0,
+                    help="run the executor and its emulated PLCs at this nice increment, the burners and every other "
+                         "job of the machine not (e.g. -10: the executor at the priority a rig PC gives it; needs "
+                         "privilege)")
     args = ap.parse_args()
+    if args.nice:
+        os.nice(args.nice)
     from cdpm_plan.cli.execute import execute as cli_execute
 
     wd_default = next(p.default for p in cli_execute.params if p.name == "watchdog_ms")
     watchdog = args.watchdog_ms if args.watchdog_ms is not None else wd_default
     targs = timing_args(args.buffer_s, args.watchdog_ms)
     print(f"# bench_defaults: {cpu_model()}, {os.cpu_count()} cores, Python {sys.version.split()[0]}, "
-          f"load average {load():.1f} at start; {args.burners} burners; execute {' '.join(targs) or '(defaults)'}",
+          f"load average {load():.1f} at start; {args.burners} burners; nice {os.nice(0)}; execute "
+          f"{' '.join(targs) or '(defaults)'}",
           flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         plans = make_plans(work, args.plans.split(","))
-        burn = burners(args.burners)
+        burn = burners(args.burners, args.nice)
         try:
             for name, plan in plans.items():
                 ok = 0

@@ -333,9 +333,11 @@ def _stiffness_section(run: PlanRun, figs: _Figures, min_frequency_hz: float | N
 def _execution_section(trace: ExecutionTrace, figs: _Figures) -> str:
     st = tracking_stats(trace)
     body = figs.add("execution_tensions", figures.execution_tensions(trace),
-                    "Planned anchor tension against the load cells' readings (the paper's Fig. 25).")
+                    "Load cells' reading minus the planned anchor tension, per cable (the paper's Fig. 25 as a "
+                    "tracking error); only what was recorded while every PLC executed the plan.")
     body += figs.add("execution_lengths", figures.execution_lengths(trace),
-                     "Planned change of unstrained length against the encoders' (the paper's Fig. 26).")
+                     "Encoders' unstrained length minus the planned one, per cable (the paper's Fig. 26 as a "
+                     "tracking error); only what was recorded while every PLC executed the plan.")
     rows = [[H.swatch(figures.cable_color(i)) + H.esc(c), f"{st['length_mm'][c]:.3f}", f"{st['tension_N'][c]:.3f}"]
             for i, c in enumerate(trace.cable_names)]
     body += H.table(["cable", "max |measured − planned| length (mm)", "max |measured − planned| tension (N)"],

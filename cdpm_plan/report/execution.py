@@ -22,7 +22,8 @@ class ExecutionTrace:
     planned_length_m / measured_length_m unstrained length sent and read back from the encoders (m),
     planned_tension_N / measured_tension_N anchor tension planned and read by the load cells (N);
     latency_s (M,) per-cycle streaming latency (s); events: one line each ("level plc: text");
-    underruns: buffer underruns (None if unknown); outcome, message: how the run ended (None for a cut-short log).
+    underruns: buffer underruns (None if unknown); outcome, message: how the run ended (None for a cut-short log);
+    end_t_s: the last plan time recorded with every PLC executing (None: none), where a failed run's plots end.
     """
 
     cable_names: tuple[str, ...]
@@ -36,6 +37,7 @@ class ExecutionTrace:
     underruns: int | None = None
     outcome: str | None = None
     message: str = ""
+    end_t_s: float | None = None
 
     @property
     def cycle_t_s(self) -> np.ndarray:
@@ -43,15 +45,22 @@ class ExecutionTrace:
         return np.median(self.t_s, axis=1) if self.t_s.size else np.zeros(0)
 
 
+EXECUTING = ("RUNNING", "DONE")   # PLC states in which the measured values follow the plan (after a fault: HOLD)
+
+
 def trace_from_log(log, plan: Plan, path: Path) -> ExecutionTrace:
-    """An ExecutionTrace from cdpm_plan.rig.log.ExecutionLog: the cycles at which every cable's PLC was executing
-    a plan sample. InputError when the log is of other cables than the plan's."""
+    """An ExecutionTrace from cdpm_plan.rig.log.ExecutionLog: the cycles at which every PLC was RUNNING or DONE
+    and every cable's PLC executing a plan sample, so a failed run ends at its fault. InputError when the log is of
+    other cables than the plan's."""
     names = tuple(log.cable_names)
     if names != plan.robot.cable_names:
         raise InputError(f"{path}: the log's cables ({', '.join(names) or 'none'}) are not the plan's "
                          f"({', '.join(plan.robot.cable_names)})")
     t = np.asarray(log.t_s, dtype=float)
     running = np.all(np.isfinite(t), axis=1) if t.size else np.zeros(0, dtype=bool)
+    states = np.asarray(log.plc_state, dtype=object)
+    if states.size:
+        running &= np.isin(states, EXECUTING).all(axis=1)
     for name in ("length_planned_m", "length_measured_m", "tension_planned_N", "tension_measured_N"):
         a = np.asarray(getattr(log, name), dtype=float)
         running &= np.all(np.isfinite(a), axis=1) if a.size else np.zeros(0, dtype=bool)
@@ -70,7 +79,8 @@ def trace_from_log(log, plan: Plan, path: Path) -> ExecutionTrace:
                           measured_tension_N=rows("tension_measured_N"),
                           latency_s=np.asarray(log.latency_s, dtype=float)[running], events=events,
                           underruns=None if underruns is None else int(underruns),
-                          outcome=summary.get("outcome"), message=str(summary.get("message", "") or ""))
+                          outcome=summary.get("outcome"), message=str(summary.get("message", "") or ""),
+                          end_t_s=float(np.nanmax(t[running])) if running.any() else None)
 
 
 def load_execution(path: Path, plan: Plan) -> ExecutionTrace:

@@ -512,31 +512,36 @@ def cable_sag(plan: Plan, sample: int):
 
 
 def execution_tensions(trace: ExecutionTrace):
-    """Planned against measured load-cell tension per cable (the paper's Fig. 25)."""
-    return _execution_pairs(trace, trace.planned_tension_N, trace.measured_tension_N, "tension at the anchor (N)",
-                            "Load cells: planned (dashed) and measured (solid) tension")
+    """Load-cell tracking error per cable: measured − planned anchor tension (N) (the paper's Fig. 25 as an
+    error)."""
+    return _execution_errors(trace, trace.measured_tension_N - trace.planned_tension_N, "measured − planned (N)",
+                             "Load cells: tension error, measured − planned")
 
 
 def execution_lengths(trace: ExecutionTrace):
-    """Planned against measured unstrained cable length change per cable (the paper's Fig. 26)."""
-    planned = trace.planned_length_m - trace.planned_length_m[:1]
-    measured = trace.measured_length_m - trace.planned_length_m[:1]
-    return _execution_pairs(trace, planned * 1e3, measured * 1e3, "L − L(0) (mm)",
-                            "Encoders: planned (dashed) and measured (solid) change of unstrained length")
+    """Encoder tracking error per cable: measured − planned unstrained length (mm) (the paper's Fig. 26 as an
+    error)."""
+    return _execution_errors(trace, (trace.measured_length_m - trace.planned_length_m) * 1e3,
+                             "measured − planned (mm)", "Encoders: length error, measured − planned")
 
 
-def _execution_pairs(trace: ExecutionTrace, planned: np.ndarray, measured: np.ndarray, ylabel: str, title: str):
+def _execution_errors(trace: ExecutionTrace, error: np.ndarray, ylabel: str, title: str):
+    """Small multiples of a per-cable error (M, n) against plan time, what was recorded only; a failed run's end
+    marked."""
     n = len(trace.cable_names)
     rows = (n + 1) // 2
+    failed = trace.outcome != "done" and trace.end_t_s is not None
     with _style():
         fig = _figure(1.9 * rows + 1.0)
         axes = np.atleast_2d(fig.subplots(rows, 2, sharex=True, squeeze=False))
         for i, name in enumerate(trace.cable_names):
             ax = axes[i // 2, i % 2]
-            tp, yp = envelope(trace.t_s[:, i], planned[:, i])
-            tm, ym = envelope(trace.t_s[:, i], measured[:, i])
-            ax.plot(tm, ym, color=cable_color(i), lw=1.2, label=f"{name} measured")
-            ax.plot(tp, yp, color="k", ls="--", lw=0.9, label=f"{name} planned")
+            t, y = envelope(trace.t_s[:, i], error[:, i])
+            ax.axhline(0.0, color="0.6", lw=0.8)
+            ax.plot(t, y, color=cable_color(i), lw=1.2, label=name)
+            if failed:
+                ax.axvline(trace.end_t_s, color="#c0392b", ls="--", lw=0.9,
+                           label=f"{(trace.outcome or 'cut short')}: last recorded {trace.end_t_s:.2f} s")
             ax.set_ylabel(ylabel)
             ax.legend(loc="upper right", ncols=2, fontsize=8)
         for j in range(n, rows * 2):

@@ -7,6 +7,9 @@ Topics:
 * ``/rig/setpoints``: every batch of setpoints written to a PLC's ring (first sample, counts, tensions).
 * ``/rig/event``: connections, state changes, faults, stops, in words.
 * ``/rig/summary``: once, at the end: the outcome and the latency statistics.
+* ``/scene/static``, ``/scene``, ``/tf``, ``/scene/planned`` (foxglove): the platform where the measured lengths
+  put it and the planned one beside it, 10 Hz, plan times from the run's start on plan.mcap's epoch (rig.scene);
+  written when the run ends.
 
 Metadata ``cdpm.execute`` holds the robot, the cable and PLC names, the rate and the options. The writer closes
 the current chunk every ``flush_every_s`` (``maybe_flush``) so that a crash loses at most that much; ``read_execution_log`` reads a
@@ -99,7 +102,10 @@ class ExecutionLogWriter:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as err:
             raise InputError(f"{self.path}: cannot write the execution log: {err.strerror or err}") from err
+        from .scene import scene_topics
+
         self._types = {topic: JsonMessage(name, schema) for topic, (name, schema) in SCHEMAS.items()}
+        self._types.update({topic: JsonMessage(name, schema) for topic, (name, schema) in scene_topics().items()})
         self._mcap = McapWriter(self.path, self._types, chunk_size=4 * 1024 * 1024)
         self._mcap.metadata("cdpm.execute", {k: json.dumps(_clean(v)) for k, v in metadata.items()})
         self._flush_every_s = float(flush_every_s)
@@ -108,6 +114,10 @@ class ExecutionLogWriter:
     def write(self, topic: str, message: dict[str, Any]) -> None:
         """Append one message on ``topic`` (log time: now)."""
         self._mcap.add(topic, self._types[topic].encode(_clean(message)), time.time_ns())
+
+    def write_encoded(self, topic: str, messages: list[bytes], log_times_ns) -> None:
+        """Append messages already encoded (the scene's) at their own log times (ns)."""
+        self._mcap.add_many(topic, messages, [int(t) for t in log_times_ns])
 
     def maybe_flush(self, now: float | None = None) -> None:
         """Flush if the last flush is ``flush_every_s`` old, on the caller's clock ``now`` (s; default monotonic
@@ -177,15 +187,14 @@ def read_execution_log(path: str | Path) -> ExecutionLog:
                 if record.name == "cdpm.execute":
                     metadata = {k: json.loads(v) for k, v in record.metadata.items()}
                 continue
-            msg = json.loads(record.data)
             if topic == "/rig/cycle":
-                cycles.append(msg)
+                cycles.append(json.loads(record.data))
             elif topic == "/rig/event":
-                events.append(msg)
+                events.append(json.loads(record.data))
             elif topic == "/rig/setpoints":
                 batches += 1
             elif topic == "/rig/summary":
-                summary = msg
+                summary = json.loads(record.data)
     except (ValueError, UnicodeDecodeError) as err:
         raise InputError(f"{path}: corrupt execution log: {err}", file=str(path)) from err
     except InputError as err:

@@ -39,6 +39,17 @@ class SimOptions:
     #                               for a SteppedClock, or a load cell that cannot be pickled)
 
 
+def _write_scene(streamer: Streamer, log) -> None:
+    """The log's scene (rig.scene), after the run; a scene that cannot be drawn is an event, never the outcome."""
+    from ..errors import CdpmError
+
+    try:
+        for topic, (log_ns, messages) in streamer.scene().items():
+            log.write_encoded(topic, messages, log_ns)
+    except CdpmError as err:
+        streamer.event(f"no scene: {err}", level="warning")
+
+
 def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: str | Path = "execute.mcap", *,
             options: StreamOptions = StreamOptions(), sim: SimOptions = SimOptions(),
             clock: Clock | None = None, status: Callable[[dict], None] | None = None) -> ExecutionResult:
@@ -102,6 +113,8 @@ def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: s
                            "latency_p50_s": 0.0, "latency_p99_s": 0.0, "latency_max_s": 0.0, "min_buffer_s": None,
                            "skew_p50_s": None}
             moved = streamer is not None and streamer.started
+            if moved:
+                _write_scene(streamer, log)
             log.write("/rig/summary", {"outcome": outcome, "message": message, "moved": moved, **summary})
         finally:
             log.close()

@@ -28,7 +28,9 @@ class Setpoints:
 
     ``t_s`` (N,) s; ``length_m`` (N, n) unstrained lengths, m; ``tension_N`` (N, n) planned anchor tensions
     (feed-forward and the expected load-cell reading), N; ``counts`` (N, n) int64 encoder counts;
-    ``robot_sha256`` the hash of the robot file the plan was made for.
+    ``robot_sha256`` the hash of the robot file the plan was made for. Optional, for the execution log's scene:
+    ``pose`` (N, 6) the planned platform poses (m, rad) and ``epoch_ns`` the plan's log epoch (plan.mcap's log
+    times are epoch_ns + t; 0 when unknown).
     """
 
     rate_hz: float
@@ -38,6 +40,8 @@ class Setpoints:
     tension_N: np.ndarray
     counts: np.ndarray
     robot_sha256: str
+    pose: np.ndarray | None = None
+    epoch_ns: int = 0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "t_s", _frozen(self.t_s, float))
@@ -54,7 +58,11 @@ class Setpoints:
             a = getattr(self, name)
             if a.shape != (n_samples, n_cables):
                 raise InputError(f"setpoints: {name} has shape {a.shape}, expected ({n_samples}, {n_cables})")
-        for name in ("t_s", "length_m", "tension_N"):
+        if self.pose is not None:
+            object.__setattr__(self, "pose", _frozen(self.pose, float))
+            if self.pose.shape != (n_samples, 6):
+                raise InputError(f"setpoints: pose has shape {self.pose.shape}, expected ({n_samples}, 6)")
+        for name in ("t_s", "length_m", "tension_N") + (("pose",) if self.pose is not None else ()):
             bad = np.argwhere(~np.isfinite(getattr(self, name)))
             if bad.size:
                 raise InputError(f"setpoints: {name} is not finite at sample {int(bad[0][0])}")

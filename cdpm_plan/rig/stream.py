@@ -155,6 +155,9 @@ class Streamer:
         self.halt = threading.Event()             # set on the first fault or at the end: the workers stop
         self.stopped = False                      # STOP was written by the workers: stop_all has nothing to do
         self.stop_times: dict[str, float] = {}    # PLC -> clock time its STOP was written
+        self.start_t: float | None = None         # now() when START was written: plan time 0
+        self.tracked: list[tuple[float, np.ndarray, np.ndarray]] = []   # (now(), sample, measured length) of the
+        #                                           cycles where every PLC executed the plan: the log's scene
 
     # helpers -----------------------------------------------------------------------------------------------------
     def now(self) -> float:
@@ -235,11 +238,12 @@ class Streamer:
                            f"slack or broken cable", plc=feed.name, cable=name, sample=int(k),
                            t_s=float(self.sp.t_s[k]))
 
-    def fill(self, feed: _Feed, executing: int) -> None:
-        """Top the ring up to ``lookahead`` samples ahead of the sample the PLC executes."""
+    def fill(self, feed: _Feed, executing: int, limit: int | None = None) -> None:
+        """Top the ring up to ``lookahead`` samples ahead of the sample the PLC executes (and below sample
+        ``limit``, if given)."""
         ring = feed.link.layout.ring_slots
         ahead = max(int(math.ceil(self.opt.lookahead_s * self.sp.rate_hz)), 1)
-        upto = min(executing + 1 + min(ahead, ring - 2), self.end)
+        upto = min(executing + 1 + min(ahead, ring - 2), self.end, self.end if limit is None else limit)
         if upto <= feed.written:
             return
         rows = np.arange(feed.written, upto)
@@ -301,8 +305,21 @@ class Streamer:
                                f"{self.opt.start_tolerance_m * 1e3:g} mm): move the rig to the start pose first")
         self.wait_state(p.PlcState.ARMED, p.Command.ARM, (p.PlcState.IDLE, p.PlcState.ARMED))
         self.event(f"all PLCs armed (run {self.run_id})")
-        for feed in self.feeds:
-            self.fill(feed, -1)
+        self.prefill()
+
+    def prefill(self, slice_s: float = 0.05) -> None:
+        """Fill every ring before START, ``slice_s`` of samples per PLC at a time with a fresh heartbeat (ARM) to
+        every PLC after each slice: the PLCs' watchdogs run from ARM, and a long buffer takes many requests to fill
+        (a 1 s buffer at 1 kHz: ~50 per PLC), longer than the watchdog on a loaded PC."""
+        step = max(int(math.ceil(slice_s * self.sp.rate_hz)), 1)
+        while True:
+            before = [f.written for f in self.feeds]
+            for feed in self.feeds:
+                self.fill(feed, -1, limit=feed.written + step)
+            if [f.written for f in self.feeds] == before:
+                return
+            for feed in self.feeds:
+                self.control(feed, p.Command.ARM)     # ignored in ARMED; its new heartbeat holds the watchdog off
 
     def check_ownership(self) -> None:
         """Refuse (RigError, nothing written to any PLC) when a PLC is ARMED or RUNNING under another run id:
@@ -320,6 +337,7 @@ class Streamer:
         """START on every PLC back to back: they begin at the common sample 0 within a few requests' time."""
         self.command = p.Command.START
         self.started = True                  # from here a PLC may move: the log is a run's log
+        self.start_t = self.now()
         t0 = time.perf_counter()
         for feed in self.feeds:
             self.control(feed, p.Command.START)
@@ -527,6 +545,20 @@ class Streamer:
         for feed in self.feeds:
             feed.link.close()
 
+    def scene(self) -> dict:
+        """The log's scene (rig.scene.execution_scene) of the cycles where every PLC executed the plan: topic ->
+        (log times ns, messages); empty without planned poses or without such cycles."""
+        if self.sp.pose is None or not self.tracked:
+            return {}
+        from .scene import execution_scene
+
+        t = np.array([r[0] for r in self.tracked])
+        sample = np.array([r[1] for r in self.tracked])
+        length = np.array([r[2] for r in self.tracked])
+        now_k = np.clip(np.floor(t * self.sp.rate_hz + 1e-6).astype(np.int64), 0, self.end - 1)   # due at time t
+        return execution_scene(self.robot, t, length, self.sp.pose[sample.min(axis=1)], self.sp.pose[now_k],
+                               self.sp.epoch_ns)
+
     def result(self, log_path: str) -> ExecutionResult:
         lat = np.array(self.latencies) if self.latencies else np.zeros(1)
         return ExecutionResult(
@@ -581,6 +613,8 @@ class Streamer:
             echoes.append(st.heartbeat_echo)
             under.append(st.underruns)
         skew, spread = self.skews(t_ref)
+        if self.start_t is not None and all(s in ("RUNNING", "DONE") for s in states) and (sample >= 0).all():
+            self.tracked.append((self.now() - self.start_t, sample, counts_meas / self.cpm))
         rows = np.clip(sample, 0, self.end - 1)
         cols = np.arange(n)
         t_s = np.where(sample >= 0, self.sp.t_s[rows], np.nan)

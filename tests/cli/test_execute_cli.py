@@ -54,6 +54,30 @@ def check_tensions_at_rest(log_path: Path, plan_path: Path) -> None:
     np.testing.assert_allclose(last.mean(axis=0), plan.tension_anchor_N[-1], atol=4 * 0.5 / np.sqrt(10) + 0.05)
 
 
+def check_scene(log_path: Path, plan_path: Path) -> None:
+    """The log's /scene at 10 Hz on plan.mcap's time base (epoch + time since START), the planned pose beside the
+    estimated one; at rest at the end the forward statics of the measured lengths put the platform on the plan's
+    last pose (planned by inverse statics: an independent check), within the encoders' quantization."""
+    from cdpm_plan.rig.scene import read_scene
+
+    plan = read_plan_mcap(plan_path)
+    scene = read_scene(log_path)
+    t_planned, xyz_planned = scene["planned"]
+    t_est, xyz_est = scene["estimated"]
+    epoch = int(getattr(plan, "created_ns", 0))
+    t = (t_planned - epoch) * 1e-9
+    assert 0 <= t[0] <= 0.03 and np.all(np.diff(t)[:-1] >= 0.1 - 0.011)     # 10 Hz from START (+ 2 cycles), and
+    assert t[-1] - t[-2] > 0                                                  # the last cycle recorded
+    assert t.size >= int(plan.t_s[-1] * 10) and t[-1] >= plan.t_s[-1]
+    k = np.clip(np.floor(t * 100 + 1e-6).astype(int), 0, plan.n_samples - 1)      # the sample due at time t
+    np.testing.assert_allclose(xyz_planned, plan.pose[k, :3], atol=1e-9)
+    assert t_est.size >= 0.9 * t_planned.size and np.isin(t_est, t_planned).all()
+    assert np.linalg.norm(xyz_est[-1] - plan.pose[-1, :3]) < 2e-4                            # m
+    moving = np.linalg.norm(xyz_est - plan.pose[np.clip(np.rint((t_est - epoch) * 1e-7).astype(int), 0,
+                                                         plan.n_samples - 1), :3], axis=1)
+    assert moving.max() < 0.01                     # tracking within the winches' lag (20 ms at <= 0.2 m/s)
+
+
 def test_execute_streams_the_plan_to_the_emulated_rig(planned):
     res = invoke("execute", planned, "--virtual-time", *TIMEOUTS)       # timing independent of the machine's load
     assert res.exit_code == 0, res.output
@@ -61,6 +85,7 @@ def test_execute_streams_the_plan_to_the_emulated_rig(planned):
     assert len(logs) == 1 and "nothing-moved" not in logs[0].name
     log_path = logs[0]
     check_normal_log(log_path, planned)
+    check_scene(log_path, planned)
     plan = read_plan_mcap(planned)     # bounded on virtual time: the plan, the 0.5 s buffer and a few cycles
     assert plan.t_s[-1] <= read_execution_log(log_path).summary["duration_s"] <= plan.t_s[-1] + 0.5 + 0.3
     check_tensions_at_rest(log_path, planned)

@@ -247,14 +247,15 @@ def test_execution_trace_from_a_written_log(tmp_path, static_plan):
     dl = np.linspace(-2e-3, 2e-3, n)
     dT = np.linspace(-4.0, 4.0, n)
     latency = np.linspace(1e-3, 3e-3, 40)
-    for c in range(42):
-        k = c - 2                                        # two cycles before the start: no sample yet
+    for c in range(45):
+        k = min(c - 2, 39)                               # two cycles before the start: no sample yet; ...
         started = k >= 0
+        state = "RUNNING" if c < 42 else "FAULT"         # ... and three after a fault (sample 39 held)
         L = static_plan.length_m[max(k, 0)]
         T = static_plan.tension_anchor_N[max(k, 0)]
         w.write("/rig/cycle", {
             "cycle": c, "wall_s": 0.01 * c, "latency_s": latency[k] if started else 0.5, "lateness_s": 0.0,
-            "heartbeat": c, "plc_state": ["RUN"] * 4, "plc_fault": [0] * 4, "plc_sample": [k] * 4,
+            "heartbeat": c, "plc_state": [state] * 4, "plc_fault": [0] * 4, "plc_sample": [k] * 4,
             "plc_latency_s": [1e-3] * 4, "buffer_samples": [50] * 4, "heartbeat_echo": [c] * 4,
             "underruns": [0] * 4, "skew_s": [0.0] * 4, "sample": [k] * n,
             "t_s": [static_plan.t_s[k] if started else None] * n,
@@ -265,7 +266,8 @@ def test_execution_trace_from_a_written_log(tmp_path, static_plan):
                              "underruns": 0, "latency_p50_s": 2e-3, "latency_p99_s": 3e-3, "latency_max_s": 3e-3})
     w.close()
     trace = trace_from_log(read_execution_log(path), static_plan, path)
-    assert trace.t_s.shape == (40, 8) and trace.outcome == "done" and trace.underruns == 0
+    assert trace.t_s.shape == (40, 8) and trace.outcome == "done" and trace.underruns == 0   # up to the fault
+    assert trace.end_t_s == pytest.approx(static_plan.t_s[39])
     np.testing.assert_allclose(trace.cycle_t_s, static_plan.t_s[:40])
     st = tracking_stats(trace)
     np.testing.assert_allclose(list(st["length_mm"].values()), np.abs(dl) * 1e3, atol=1e-9)

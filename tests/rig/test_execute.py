@@ -431,6 +431,40 @@ def test_the_stepped_clock():
     assert clock.now() == pytest.approx(0.1)
 
 
+class SlowRingLink:
+    """Wraps a RigLink; every ring write takes ``s_per_sample`` of virtual time per sample it carries (a PC slowed
+    down by other jobs: its requests take time)."""
+
+    def __init__(self, link, clock, s_per_sample: float) -> None:
+        self._link, self._clock, self._s = link, clock, s_per_sample
+        self.plc_name, self.where = link.plc_name, link.where
+
+    def __getattr__(self, name):
+        return getattr(self._link, name)
+
+    def write_slots(self, first_sample, counts, tension_ff_N):
+        self._clock.sleep_until(self._clock.now() + self._s * counts.shape[0])
+        return self._link.write_slots(first_sample, counts, tension_ff_N)
+
+
+def test_a_long_buffer_is_filled_without_tripping_the_plc_watchdog(robot, tmp_path, fast):
+    """A 1 s buffer at 1 kHz, ring writes at 0.2 ms per sample (virtual time): filling the four rings before START
+    takes 0.8 s, beyond the 250 ms watchdog that runs from ARM. The PC fills a slice of every ring at a time with a
+    fresh heartbeat to every PLC in between, so the run completes."""
+    from cdpm_plan.rig.fromplan import ring_slots_for
+    from cdpm_plan.rig.setpoints import synthetic_setpoints
+
+    clock = SteppedClock()
+    sp = synthetic_setpoints(robot, 1.5, 1000.0, amplitude_m=0.01)
+    opts = dataclasses.replace(fast, lookahead_s=1.0, watchdog_ms=250)
+    sim = SimOptions(processes=False, ring_slots=ring_slots_for(1.0, 1000.0),
+                     wrap_link=lambda lk: SlowRingLink(lk, clock, 2e-4))
+    res = execute(robot, sp, "sim", tmp_path / "x.mcap", options=opts, sim=sim, clock=clock)
+    assert res.underruns == 0
+    log = read_execution_log(tmp_path / "x.mcap")
+    assert log.summary["outcome"] == "done" and (log.plc_state[-1] == "DONE").all()
+
+
 def test_followers_alone_leave_virtual_time_where_it_is():
     """An emulated PLC (a follower) never advances virtual time on its own: alone on the clock it waits, however
     long in real time; a driver sleeping on the clock moves time on, and the follower wakes at its own time."""
