@@ -187,6 +187,7 @@ def main() -> None:
                          "job of the machine not (e.g. -10: the executor at the priority a rig PC gives it; needs "
                          "privilege)")
     args = ap.parse_args()
+    signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))   # finally: stop the burners
     if args.nice:
         os.nice(args.nice)
     from cdpm_plan.cli.execute import execute as cli_execute
