@@ -150,13 +150,26 @@ def test_a_plc_that_disconnects_ends_in_exit_4_and_a_complete_log(planned, tmp_p
 
 
 @pytest.mark.slow
-def test_ctrl_c_ends_in_exit_4_and_a_complete_log(planned, tmp_path):
-    timer = threading.Timer(0.8, _thread.interrupt_main)
-    timer.start()
+def test_ctrl_c_ends_in_exit_4_and_a_complete_log(planned, tmp_path, monkeypatch):
+    """Ctrl-C 0.3 s of real time after START was written (the 2.4 s plan then runs for seconds of real time on
+    virtual time): exit 4, the log complete and named as a run's. A timer from the start of the command instead
+    lands before START or after it depending on the machine's load."""
+    from cdpm_plan.rig.stream import Streamer
+
+    timers: list[threading.Timer] = []
+    start = Streamer.start
+
+    def start_then_interrupt(self) -> None:
+        start(self)
+        timers.append(threading.Timer(0.3, _thread.interrupt_main))
+        timers[-1].start()
+
+    monkeypatch.setattr(Streamer, "start", start_then_interrupt)
     try:
         res = invoke("execute", planned, "-o", tmp_path / "c.mcap", "--virtual-time", *TIMEOUTS)
     finally:
-        timer.cancel()
+        for t in timers:
+            t.cancel()
     check_fault(res, tmp_path / "c.mcap", "aborted by Ctrl-C")
     assert read_execution_log(tmp_path / "c.mcap").summary["outcome"] == "aborted"
 
