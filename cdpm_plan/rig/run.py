@@ -7,6 +7,8 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
+
 from ..description.robot import Robot
 from ..errors import RigError
 from .checks import check_setpoints
@@ -44,10 +46,12 @@ def _write_scene(streamer: Streamer, log) -> None:
     from ..errors import CdpmError
 
     try:
-        for topic, (log_ns, messages) in streamer.scene().items():
-            log.write_encoded(topic, messages, log_ns)
-    except CdpmError as err:
-        streamer.event(f"no scene: {err}", level="warning")
+        scene = streamer.scene()
+    except (CdpmError, ArithmeticError, ValueError, np.linalg.LinAlgError) as err:   # e.g. a singular simulator step
+        streamer.event(f"no scene: {type(err).__name__}: {err}", level="warning")
+        return
+    for topic, (log_ns, messages) in scene.items():
+        log.write_encoded(topic, messages, log_ns)
 
 
 def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: str | Path = "execute.mcap", *,
