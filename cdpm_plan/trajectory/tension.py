@@ -48,10 +48,12 @@ def _subsets(n: int, dof: int) -> list[tuple[int, np.ndarray, np.ndarray]]:
 
 def _sparse_dot(zs: np.ndarray, support: np.ndarray, x: np.ndarray) -> np.ndarray:
     """sum_i zs[p, s, i] x[p, support[s, i], :]: rows of z (sparse) times x (N, dof, k) -> (N, m, k)."""
-    out = zs[:, :, 0, None] * x[:, support[:, 0], :]
-    for i in range(1, zs.shape[2]):
-        out += zs[:, :, i, None] * x[:, support[:, i], :]
-    return out
+    n_pose, m, width = zs.shape
+    dense = np.zeros((n_pose, m, x.shape[1]))
+    rows = np.arange(m)
+    for i in range(width):                  # (row, support[row, i]) pairs are distinct for one i; padding adds 0
+        dense[:, rows, support[:, i]] += zs[:, :, i]
+    return dense @ x
 
 
 def _det(m: np.ndarray) -> np.ndarray:
@@ -89,9 +91,10 @@ def _basis(gen: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return order, np.linalg.inv(basis)
 
 
-def _facets(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray):
+def _facets(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray, full: bool = False):
     """Facets in basis coordinates: z values (N, m, width) at basis indices support (m, width), bound (N, m),
-    B^-1 (N, dof, dof), centre (N, dof), generator scale (N,).
+    B^-1 (N, dof, dof), centre (N, dof), generator scale (N,); with full, also the column order (N, n) (basis
+    first) and z . r on the non-basis columns (N, m, n - dof).
 
     w is producible iff |z . B^-1 (w - centre)| <= bound for every facet row."""
     H = np.asarray(H, dtype=float)
@@ -123,7 +126,60 @@ def _facets(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndar
             zs[:, rows, i] = (-1) ** i * _det(sub[:, :, keep, :])
     zR = _sparse_dot(zs, support, R)                                       # z . r for every non-basis column
     bound = np.abs(zs).sum(axis=2) + np.abs(zR).sum(axis=2)
+    if full:
+        return zs, support, bound, binv, centre, np.abs(gen).max(axis=(1, 2)), order, zR
     return zs, support, bound, binv, centre, np.abs(gen).max(axis=(1, 2))
+
+
+@lru_cache(maxsize=16)
+def subset_cables(n: int, dof: int) -> np.ndarray:
+    """The (dof - 1)-subsets of n cables in lexicographic order (the canonical facet order), (C(n, dof - 1), dof - 1)."""
+    return np.array(list(combinations(range(n), dof - 1)), dtype=np.intp).reshape(-1, dof - 1)
+
+
+@lru_cache(maxsize=16)
+def _row_positions(n: int, dof: int) -> np.ndarray:
+    """Per facet row of _facets, the column positions (in the per-pose order, basis first) of its subset."""
+    out = []
+    for c, sup, cols in _subsets(n, dof):
+        for k in range(sup.shape[0]):
+            out.append([i for i in range(dof) if i not in sup[k]] + [dof + j for j in cols[k]])
+    return np.array(out, dtype=np.intp).reshape(-1, dof - 1)
+
+
+def subset_facets(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray):
+    """The facets of the producible wrenches in the canonical subset order (subset_cables), unnormalized.
+
+    For the (dof - 1)-subset S of generators, nu_S is their generalized cross product (its norm is the volume they
+    span; the sign per pose is arbitrary). w is producible iff |nu_S . (w - centre)| <= sum_j |nu_S . g_j| for every
+    S. Returns unit_facets' four arrays (its row order) and nu (N, m, dof), nu . g_j (N, m, n) per cable j."""
+    zs, support, bound, binv, centre, gen_scale, order, _ = _facets(H, offset, tx_lo, tx_hi, full=True)
+    normal = _sparse_dot(zs, support, binv)                                   # rows z^T B^-1, (N, m, dof)
+    n_pose, dof, n = np.shape(H)
+    m = zs.shape[1]
+    orders, which = np.unique(order, axis=0, return_inverse=True)            # few distinct column orders
+    cables = orders[:, _row_positions(n, dof)]                                # (U, m, dof - 1)
+    key = (np.int64(1) << cables.astype(np.int64)).sum(axis=2)
+    canon_key = (np.int64(1) << subset_cables(n, dof).astype(np.int64)).sum(axis=1)
+    sorter = np.argsort(canon_key)
+    idx = sorter[np.searchsorted(canon_key, key, sorter=sorter)]              # canonical index of every row
+    perm = np.empty_like(idx)
+    np.put_along_axis(perm, idx, np.broadcast_to(np.arange(m), idx.shape), axis=1)
+    perm = perm[np.ravel(which)]
+    det_b = 1.0 / np.linalg.det(binv)                                         # nu_S = det(B) B^-T z
+    nu = np.take_along_axis(normal, perm[:, :, None], axis=1) * det_b[:, None, None]
+    gen = np.asarray(H, float) * (0.5 * (np.asarray(tx_hi, float) - np.asarray(tx_lo, float)))[:, None, :]
+    val = nu @ gen
+    unit, scaled, ok = _unit(normal, bound, gen_scale)
+    return unit, scaled, centre, ok, nu, val
+
+
+def _unit(normal: np.ndarray, bound: np.ndarray, gen_scale: np.ndarray):
+    """Unit normals, bounds scaled alike, and the valid rows (False: a degenerate subset, its row is zero)."""
+    length = np.linalg.norm(normal, axis=2)
+    ok = length > 1e-12 * np.maximum(bound, 1e-300) / np.maximum(gen_scale, 1e-300)[:, None]
+    scale = np.where(ok, 1.0 / np.where(ok, length, 1.0), 0.0)
+    return normal * scale[..., None], bound * scale, ok
 
 
 def unit_facets(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray
@@ -136,10 +192,8 @@ def unit_facets(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.
     """
     zs, support, bound, binv, centre, gen_scale = _facets(H, offset, tx_lo, tx_hi)
     normal = _sparse_dot(zs, support, binv)                                                     # rows z^T B^-1, (N, m, dof)
-    length = np.linalg.norm(normal, axis=2)
-    ok = length > 1e-12 * np.maximum(bound, 1e-300) / np.maximum(gen_scale, 1e-300)[:, None]
-    scale = np.where(ok, 1.0 / np.where(ok, length, 1.0), 0.0)
-    return normal * scale[..., None], bound * scale, centre, ok
+    unit, scaled, ok = _unit(normal, bound, gen_scale)
+    return unit, scaled, centre, ok
 
 
 def zonotope_halfspaces(H: np.ndarray, offset: np.ndarray, tx_lo: np.ndarray, tx_hi: np.ndarray
@@ -197,4 +251,9 @@ def straight_structure(robot: Robot):
         hi = np.broadcast_to(robot.tension_max_N, (n_pose, robot.n_cables)).copy()
         return H, np.zeros((n_pose, dof)), lo, hi
 
+    def column_curvature(derivs, s, lo, hi):
+        from .certify import chord_curvature  # certify imports this module
+        return chord_curvature(robot, derivs, s, lo, hi)
+
+    structure.column_curvature = column_curvature     # bounds of the columns' second derivatives (certify.py)
     return structure
