@@ -153,9 +153,11 @@ def _data_line_numbers(raw_path: Path, n_rows: int) -> np.ndarray:
     return out if out.size == n_rows else np.arange(2, n_rows + 2)
 
 
-def read_cases(path: Path) -> tuple[dict[str, np.ndarray], dict[int, str]]:
-    """Read a cases CSV into float columns (NaN where L_m or Tx_N is empty) and {row: message} for the rows with
-    a cell that is not a number. InputError (file and line) for a file that is not such a table."""
+def read_cases(path: Path) -> tuple[dict[str, np.ndarray], dict[int, str], dict[str, object], list]:
+    """Read a cases CSV into float columns (NaN where L_m or Tx_N is empty), {row: message} for the rows with
+    a cell that is not a number, the numeric columns' text as written (pyarrow string arrays) and those of them
+    with a cell that is not a number.
+    InputError (file and line) for a file that is not such a table."""
     from .description.load import check_regular_file
 
     pa, pacsv = _pa()
@@ -180,43 +182,59 @@ def read_cases(path: Path) -> tuple[dict[str, np.ndarray], dict[int, str]]:
                          f"{','.join(PULLEY_COLUMNS)}) (missing: {', '.join(missing) or '-'};"
                          f" unknown: {', '.join(extra) or '-'})", **where, line=1)
     read = pacsv.ReadOptions(block_size=1 << 24, column_names=names, skip_rows=1)
-    types = {c: pa.string() if c == "inlet" else pa.float64() for c in names}
-    fast = pacsv.ConvertOptions(column_types=types, strings_can_be_null=True)
+    # every cell read as text once: the numbers are parsed by one vectorized cast per column, and the input
+    # columns are written back as given (no float formatting of what the user wrote)
+    as_text = pacsv.ConvertOptions(column_types={c: pa.string() for c in names}, strings_can_be_null=False)
     try:
-        table = pacsv.read_csv(path, read_options=read, parse_options=parse, convert_options=fast)
-        cols = {c: _floats(table.column(c)) for c in INPUT_COLUMNS + (("R_m",) if pulleys else ())}
-        msg: dict[int, str] = {}
-        if pulleys:
-            cols["inlet"] = np.asarray(table.column("inlet").fill_null("").to_pylist(), dtype=object)
-        return cols, msg
-    except pa.ArrowInvalid as err:
-        if "CSV conversion error" not in str(err):
-            raise _table_error(path, str(err)) from err
-    # some cell is not a number: read text, convert cell by cell only where the vectorized cast fails
-    slow = pacsv.ConvertOptions(column_types={c: pa.string() for c in names}, strings_can_be_null=False)
-    try:
-        table = pacsv.read_csv(path, read_options=read, parse_options=parse, convert_options=slow)
+        table = pacsv.read_csv(path, read_options=read, parse_options=parse, convert_options=as_text)
     except pa.ArrowInvalid as err:
         raise _table_error(path, str(err)) from err
+    except (OSError, UnicodeDecodeError) as err:
+        raise InputError(f"{path}: cannot read: {err}", **where) from err
     msg: dict[int, str] = {}
-    cols = {}
-    if "inlet" in names:
-        cols["inlet"] = np.asarray([x.strip() for x in table.column("inlet").to_pylist()], dtype=object)
-    for c in INPUT_COLUMNS + (("R_m",) if "R_m" in names else ()):
-        text = np.asarray(table.column(c).to_pylist(), dtype=object)
-        values = np.full(text.size, np.nan)
-        for k, cell in enumerate(text):
-            cell = cell.strip()
+    cols: dict[str, np.ndarray] = {}
+    text: dict[str, object] = {}
+    free_text: list = []        # the columns with a cell that is not a number (it may need quotes in CSV)
+    for c in INPUT_COLUMNS + (("R_m",) if pulleys else ()):
+        cols[c], text[c], numbers_only = _parse_numbers(c, table.column(c), msg)
+        if not numbers_only:
+            free_text.append(text[c])
+    if pulleys:
+        cols["inlet"] = np.asarray(pa.compute.utf8_trim_whitespace(table.column("inlet")).to_pylist(), dtype=object)
+    return cols, msg, text, free_text
+
+
+def _parse_numbers(name: str, column, msg: dict[int, str]) -> tuple[np.ndarray, object, bool]:
+    """Float values (NaN where empty), the text of one column (stripped if some cell is not a number as written)
+    and whether every cell is a number or empty; adds {row: message} for the cells that are not numbers (and for
+    empty cells of a column that must be given)."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
+    empty = pc.equal(column, "")
+    try:
+        values = pc.cast(pc.if_else(empty, pa.scalar(None, pa.string()), column), pa.float64())
+        plain = True
+    except pa.ArrowInvalid:          # some cell is not a number as written: strip, then look cell by cell
+        plain = False
+        column = pc.utf8_trim_whitespace(column)
+        empty = pc.equal(column, "")
+        cells = column.to_pylist()
+        out = np.full(len(cells), np.nan)
+        for k, cell in enumerate(cells):
             if cell == "":
-                if c not in ("L_m", "Tx_N", "R_m"):
-                    msg.setdefault(k, f"{c} is empty")
                 continue
             try:
-                values[k] = float(cell)
+                out[k] = float(cell)
             except ValueError:
-                msg.setdefault(k, f"{c} = {cell!r} is not a number")
-        cols[c] = values
-    return cols, msg
+                msg.setdefault(k, f"{name} = {cell!r} is not a number")
+    else:
+        out = _floats(values)
+    if name not in ("L_m", "Tx_N", "R_m"):
+        if pc.any(empty).as_py():
+            for k in np.flatnonzero(empty.to_numpy(zero_copy_only=False)).tolist():
+                msg.setdefault(k, f"{name} is empty")
+    return out, column, plain
 
 
 def _floats(col) -> np.ndarray:
@@ -255,7 +273,7 @@ def run_batch(cases: Path, output: Path | None, model: str = "exact",
     """Solve every row of ``cases`` and write every row to ``output`` (atomically; None: standard output) with
     the columns OUTPUT_COLUMNS. Returns the counts; never raises for a row, only for a file that is not a table."""
     pa, _ = _pa()
-    cols, msg = read_cases(cases)
+    cols, msg, given_text, free_text = read_cases(cases)
     n = len(cols["span_m"])
     for k, text in check_values(cols).items():
         msg.setdefault(k, text)
@@ -285,39 +303,81 @@ def run_batch(cases: Path, output: Path | None, model: str = "exact",
             elif k in PULLEY_OUTPUTS:          # no row of this batch has a pulley
                 res[k][i] = np.where(solved, 0.0, np.nan)
         code[i] = np.where(solved & (got["strain"] > ELASTIC_STRAIN_LIMIT), beyond_code, got["status"])
-        for j in np.flatnonzero(~solved).tolist():
-            msg[int(i[j])] = texts[got["status"][j]]
-        for j in np.flatnonzero(code[i] == beyond_code).tolist():
-            msg[int(i[j])] = (f"strain {got['strain'][j]:.3g} beyond the linear-elastic model's limit of "
-                              f"{ELASTIC_STRAIN_LIMIT:g}")
-    columns = {c: cols[c] for c in INPUT_COLUMNS[:5]}
-    columns["L_m"] = np.where(np.isnan(cols["L_m"]), res["L_m"], cols["L_m"])
-    columns["Tx_N"] = np.where(np.isnan(cols["Tx_N"]), res["Tx_N"], cols["Tx_N"])
-    columns.update({k: res[k] for k in RESULT_COLUMNS})
-    if pulleys:
-        columns["R_m"] = cols["R_m"]
-        columns.update({k: res[k] for k in PULLEY_OUTPUTS})
-    # empty cells for what is not known; inf stays for an inextensible E_Pa; never a negative zero
-    arrays = [pa.array(v + 0.0, mask=np.isnan(v) if k == "E_Pa" else ~np.isfinite(v)) for k, v in columns.items()]
-    names = list(columns)
-    if pulleys:
-        arrays.insert(names.index("R_m") + 1, pa.array(cols["inlet"].astype(str)))
-        names.insert(names.index("R_m") + 1, "inlet")
+    # the input columns as the user wrote them; the solved L_m or Tx_N where it was not given; the results as
+    # numbers (empty where not known); never a negative zero
+    arrays, names = [], []
+    for c in INPUT_COLUMNS + RESULT_COLUMNS + (("R_m", "inlet") + PULLEY_OUTPUTS if pulleys else ()):
+        if c == "inlet":
+            arrays.append(pa.array(cols["inlet"].astype(str)))
+        elif c in given_text:
+            arrays.append(_echo(given_text[c], cols[c], res.get(c) if c in ("L_m", "Tx_N") else None))
+        else:
+            v = res[c] + 0.0
+            arrays.append(pa.array(v, mask=~np.isfinite(v)))
+        names.append(c)
     arrays.append(pa.DictionaryArray.from_arrays(pa.array(code), pa.array(tokens)).cast(pa.string()))
-    message = np.full(n, None, dtype=object)
-    if msg:
-        rows = np.fromiter(msg.keys(), dtype=np.int64, count=len(msg))
-        message[rows] = list(msg.values())
-    arrays.append(pa.array(message, type=pa.string()))
-    _write_table(pa.Table.from_arrays(arrays, names=names + ["status", "message"]), output)
+    arrays.append(_messages(code, [None] + texts[1:] + [None, None], beyond_code, res["strain"], msg))
+    quote = _needs_quotes(free_text + ([arrays[names.index("inlet")]] if pulleys else []),
+                          list(msg.values()) + [t for t in texts if t])
+    _write_table(pa.Table.from_arrays(arrays, names=names + ["status", "message"]), output, quote)
     counts = np.bincount(code, minlength=len(tokens))
     failed = n - int(counts[0]) - int(counts[beyond_code])
     first = None
     if failed:
         k = int(np.flatnonzero((code != 0) & (code != beyond_code))[0])
-        first = (k, int(_data_line_numbers(cases, n)[k]), tokens[code[k]], msg[k])
+        first = (k, int(_data_line_numbers(cases, n)[k]), tokens[code[k]], msg.get(k) or texts[code[k]])
     return BatchResult(rows=n, solved=n - failed, beyond_elastic=int(counts[beyond_code]), failed=failed,
                        first_failure=first)
+
+
+def _echo(text, values: np.ndarray, solved: np.ndarray | None):
+    """One input column for the output: the text as given ("0" for a negative zero); where the value is not
+    given (NaN) and ``solved`` is, the solved number."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
+    negative_zero = (values == 0) & np.signbit(values)
+    if negative_zero.any():
+        text = pc.if_else(pa.array(negative_zero), "0", text)
+    if solved is None:
+        return text
+    missing = np.isnan(values)
+    if not missing.any():
+        return text
+    filled = pc.cast(pa.array(solved + 0.0, mask=~np.isfinite(solved)), pa.string())
+    return pc.if_else(pa.array(missing), filled, text)
+
+
+def _messages(code: np.ndarray, by_code: list, beyond_code: int, strain: np.ndarray, msg: dict[int, str]):
+    """The message column: the solver's text by status code, the strain (3 significant digits) of the rows
+    beyond the elastic limit, the check's message of each invalid row; empty for a solved row."""
+    import pyarrow as pa
+    import pyarrow.compute as pc
+
+    out = pa.DictionaryArray.from_arrays(pa.array(code), pa.array(by_code, type=pa.string())).cast(pa.string())
+    beyond = code == beyond_code
+    if beyond.any():
+        rounded = pc.cast(pa.array(_three_digits(strain[beyond])), pa.string())
+        text = pc.binary_join_element_wise("strain ", rounded, f" beyond the linear-elastic model's limit of "
+                                           f"{ELASTIC_STRAIN_LIMIT:g}", "")
+        out = pc.replace_with_mask(out, pa.array(beyond), text)
+    if msg:
+        given = np.full(len(code), None, dtype=object)
+        given[np.fromiter(msg.keys(), dtype=np.int64, count=len(msg))] = list(msg.values())
+        out = pc.coalesce(pa.array(given, type=pa.string()), out)
+    return pc.if_else(pc.is_null(out), "", out)
+
+
+def _three_digits(v: np.ndarray) -> np.ndarray:
+    """``v`` (finite, > 0) rounded to 3 significant digits, as the double nearest that decimal (so that the
+    shortest repr prints it: an integer divided or multiplied by an exact power of ten)."""
+    exp = 2 - np.floor(np.log10(v)).astype(int)
+    out = np.empty_like(v)
+    pos = exp >= 0
+    scale = 10.0 ** np.abs(exp)
+    out[pos] = np.round(v[pos] * scale[pos]) / scale[pos]
+    out[~pos] = np.round(v[~pos] / scale[~pos]) * scale[~pos]
+    return out
 
 
 def _pulley_columns(r: np.ndarray, inlet: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[int, str]]:
@@ -338,14 +398,49 @@ def _pulley_columns(r: np.ndarray, inlet: np.ndarray) -> tuple[np.ndarray, np.nd
     return radius, sign, problems
 
 
-def _write_table(table, output: Path | None) -> None:
-    """CSV of ``table`` to ``output`` (written to a temporary file beside it, then renamed) or to stdout."""
+def _needs_quotes(columns: list, messages: list[str]) -> bool:
+    """Whether a cell of the text ``columns`` (pyarrow) or one of ``messages`` holds a comma, quote or line break
+    (then the CSV needs quotes; the echoed numbers, status tokens and most messages do not)."""
+    import pyarrow.compute as pc
+
+    special = (",", '"', "\r", "\n")
+    return any(pc.any(pc.match_substring_regex(col, r'[,"\r\n]')).as_py() for col in columns) or \
+        any(ch in m for m in messages for ch in special)
+
+
+def _write_csv(table, fh, quote: bool) -> None:
+    """``table`` as CSV to the binary file ``fh``; a large table in row slices formatted on threads (pyarrow's
+    writer releases the GIL; formatting the floats is most of the time), written in order."""
     pa, pacsv = _pa()
-    opts = pacsv.WriteOptions(include_header=True, quoting_style="needed", batch_size=1 << 16)
-    if output is None:
+
+    def opts(header: bool):
+        return pacsv.WriteOptions(include_header=header, quoting_style="needed" if quote else "none",
+                                  batch_size=1 << 16)
+
+    n = table.num_rows
+    parts = min(os.cpu_count() or 1, 4) if n >= 1 << 17 else 1
+    if parts == 1:
+        pacsv.write_csv(table, fh, write_options=opts(True))
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    cuts = [n * k // parts for k in range(parts + 1)]
+
+    def part(k: int):
         sink = pa.BufferOutputStream()
-        pacsv.write_csv(table, sink, write_options=opts)
-        sys.stdout.buffer.write(sink.getvalue().to_pybytes())
+        pacsv.write_csv(table.slice(cuts[k], cuts[k + 1] - cuts[k]), sink, write_options=opts(k == 0))
+        return sink.getvalue()
+
+    with ThreadPoolExecutor(parts) as pool:
+        for buf in pool.map(part, range(parts)):
+            fh.write(memoryview(buf))
+
+
+def _write_table(table, output: Path | None, quote: bool = True) -> None:
+    """CSV of ``table`` to ``output`` (written to a temporary file beside it, then renamed) or to stdout; quoted
+    text only when ``quote`` (some text cell needs it)."""
+    if output is None:
+        _write_csv(table, sys.stdout.buffer, quote)
         sys.stdout.buffer.flush()
         return
     output = Path(output)
@@ -355,7 +450,7 @@ def _write_table(table, output: Path | None) -> None:
         raise InputError(f"{output}: cannot write: {err.strerror or err}", file=str(output)) from err
     try:
         with os.fdopen(fd, "wb") as fh:
-            pacsv.write_csv(table, fh, write_options=opts)
+            _write_csv(table, fh, quote)
         os.replace(tmp, output)
     except OSError as err:
         raise InputError(f"{output}: cannot write: {err.strerror or err}", file=str(output)) from err

@@ -471,15 +471,22 @@ def sag(tx_N, tz_N, length_m, w_Npm, ea_N) -> Sag:
     raise_for_status(status, "catenary sag", {"Tx_N": tx, "Tz_N": tz, "L_m": L, "w_Npm": w, "EA_N": ea})
     inv = _inv(ea)
     span, dz = _position(tx, tz, L, w, inv)
+    sag_m, h_star = _below_chord(tx, tz, L, w, inv, span, dz)
+    w_safe = np.where(w > 0, w, 1.0)
+    s_low = np.where(w > 0, np.clip(-tz / w_safe, 0.0, L), np.where(tz >= 0, 0.0, L))
+    h_low, z_low = _point(tx, tz, s_low, w, inv)
+    return Sag(sag_m, h_star, h_low, z_low)
+
+
+def _below_chord(tx, tz, L, w, inv, span, dz):
+    """(sag_m, where from B) of the cable whose end B lies at (span, dz) from A: the point whose tangent is
+    parallel to the chord."""
     w_safe = np.where(w > 0, w, 1.0)
     span_safe = np.where(span > 0, span, 1.0)
     slope = -dz / span_safe  # chord slope dz/dh from B to A
     s_star = np.where((w > 0) & (span > 0), np.clip((slope * tx - tz) / w_safe, 0.0, L), 0.0)
     h_star, z_star = _point(tx, tz, s_star, w, inv)
-    sag_m = np.where(span > 0, np.maximum(slope * h_star - z_star, 0.0), 0.0)
-    s_low = np.where(w > 0, np.clip(-tz / w_safe, 0.0, L), np.where(tz >= 0, 0.0, L))
-    h_low, z_low = _point(tx, tz, s_low, w, inv)
-    return Sag(sag_m, h_star, h_low, z_low)
+    return np.where(span > 0, np.maximum(slope * h_star - z_star, 0.0), 0.0), h_star
 
 
 @quiet()
@@ -495,9 +502,14 @@ def curve(tx_N, tz_N, length_m, w_Npm, ea_N, n_points: int = 50) -> np.ndarray:
     return np.stack([h, z], axis=-1)
 
 
+@quiet()
 def sag_m(tx_N, tz_N, length_m, span_m, dz_m, w_Npm, ea_N) -> np.ndarray:
-    """Model interface: the largest vertical distance below the chord (m); span and dz are implied by the force."""
-    return sag(tx_N, tz_N, length_m, w_Npm, ea_N).sag_m
+    """Model interface: the largest vertical distance below the chord (m) of a solved cable (its span and dz
+    given, so that only the one point parallel to the chord is computed)."""
+    _, (tx, tz, L, span, dz, w, ea) = as_float(tx_N, tz_N, length_m, span_m, dz_m, w_Npm, ea_N)
+    status = _forward_status(tx, tz, L, w, ea)
+    raise_for_status(status, "catenary sag", {"Tx_N": tx, "Tz_N": tz, "L_m": L, "w_Npm": w, "EA_N": ea})
+    return _below_chord(tx, tz, L, w, _inv(ea), span, dz)[0]
 
 
 # ------------------------------------------------------------------------------------------- the model object

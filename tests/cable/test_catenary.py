@@ -290,3 +290,21 @@ def test_near_vertical_tz_and_length():
         span, dz = cat.end_position(tx, tz, length, W_EXP, EA_EXP)
         state = cat.tz_and_length(tx, span, dz, W_EXP, EA_EXP)
         np.testing.assert_allclose([state.tz_N, state.length_m], [tz, length], rtol=1e-9)
+
+
+def test_model_sag_from_the_given_chord_matches_the_full_sag():
+    """The model interface's sag_m takes the solved cable's span and dz (one point computed) and must agree with
+    sag(), which recomputes the end position from the forces."""
+    from cdpm_plan.cable import get_model
+
+    model = get_model("exact")
+    rng = np.random.default_rng(1)
+    n = 500
+    span, dz = rng.uniform(0.5, 15.0, n), rng.uniform(-8.0, 8.0, n)
+    w, ea = np.full(n, 0.067 * 9.81), np.full(n, 4000.0)
+    tx = np.exp(rng.uniform(np.log(10.0), np.log(3000.0), n))
+    state, status = model.tz_and_length_status(tx, span, dz, w, ea)
+    assert np.all(status == 0)
+    got = model.sag_m(tx, state.tz_N, state.length_m, span, dz, w, ea)
+    full = cat.sag(tx, state.tz_N, state.length_m, w, ea).sag_m
+    np.testing.assert_allclose(got, full, rtol=1e-9, atol=1e-12)

@@ -182,3 +182,22 @@ def test_batch_usage_errors(tmp_path):
     _write(cases, ["3,-2,0.067,2e9,2e-6,,200"])
     assert run(["cable", "--cases", str(cases), "-o", str(tmp_path / "o.csv"), "--tx", "3"]).exit_code == 2
     assert run(["cable", "--cases", str(tmp_path / "missing.csv"), "-o", str(tmp_path / "o.csv")]).exit_code == 2
+
+
+def test_batch_echoes_inputs_as_written_and_quotes_only_when_needed(tmp_path):
+    """Input cells come back as the user wrote them (no float re-formatting; a negative zero as 0); the results
+    are numbers; the CSV carries quotes only when some cell needs them (a message with a comma)."""
+    cases, out = tmp_path / "cases.csv", tmp_path / "out.csv"
+    _write(cases, ["3.000,-0.0,0.067,2e9,2E-6,,200", "3,-2,0.067,2e9,2e-6,+3.6,"])
+    assert run(["cable", "--cases", str(cases), "-o", str(out)]).exit_code == 0
+    text = out.read_text()
+    assert '"' not in text.split("\n", 1)[1]          # (pyarrow quotes the header's names)
+    rows = _read(out)
+    assert [(r["span_m"], r["dz_m"], r["E_Pa"], r["A_m2"]) for r in rows] == [("3.000", "0", "2e9", "2E-6"),
+                                                                             ("3", "-2", "2e9", "2e-6")]
+    assert rows[1]["L_m"] == "+3.6" and 0 < float(rows[0]["L_m"]) < 3.0 and float(rows[1]["Tx_N"]) > 0
+    _write(cases, ["3,-2,0.067,2e9,2e-6,,200", '3,-2,"1,5",2e9,2e-6,,200'])
+    assert run(["cable", "--cases", str(cases), "-o", str(out)]).exit_code == 3
+    rows = _read(out)
+    assert rows[1]["rho_kgpm"] == "1,5" and rows[1]["message"] == "rho_kgpm = '1,5' is not a number"
+    assert rows[0]["status"] == "ok" and float(rows[0]["Tz_N"]) > 0
