@@ -76,8 +76,7 @@ def assess(plan, min_margin_N: float | None = None) -> dict:
     details: dict = {"min_margin_N": {c: float(v) for c, v in zip(names, threshold)},
                      "at_limit_N": AT_LIMIT_N, "at_limit_fraction": AT_LIMIT_FRACTION}
     if plan.n_samples:
-        low = np.minimum(plan.tension_platform_N, plan.tension_anchor_N) - robot.tension_min_N
-        high = robot.tension_max_N - np.maximum(plan.tension_anchor_N, plan.tension_platform_N)
+        low, high = plan.tension_margins_N()
         margin = np.minimum(low, high)
         k, i = np.unravel_index(int(np.argmin(margin)), margin.shape)
         side = "min" if low[k, i] <= high[k, i] else "max"

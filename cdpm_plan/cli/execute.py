@@ -106,8 +106,12 @@ def execute(plan_file: str, robot_file: str | None, target: str, log_file: str |
         raise RigError("execution aborted by Ctrl-C before streaming; nothing moved") from None
     from ..rig.log import read_execution_log
 
-    stats = fromplan.tracking_stats(read_execution_log(res.log_path))
-    click.echo(format_summary(plan_file, target, res, lookahead, sp.rate_hz, robot.cable_names, stats))
+    from ..rig.cycles import log_cycle_stats
+
+    log = read_execution_log(res.log_path)
+    stats = fromplan.tracking_stats(log)
+    click.echo(format_summary(plan_file, target, res, lookahead, sp.rate_hz, robot.cable_names, stats,
+                              log_cycle_stats(log)))
 
 
 def format_status(f: dict) -> str:
@@ -137,13 +141,16 @@ class StatusLine:
 
 
 def format_summary(plan_file: str, target: str, res, buffer_s: float, rate_hz: float, cables: tuple[str, ...],
-                   stats: dict) -> str:
-    """One screen: what ran, how well it kept time, how well the winches and load cells followed the plan."""
+                   stats: dict, cycles=None) -> str:
+    """One screen: what ran, how well it kept time, how well the winches and load cells followed the plan.
+    ``cycles``: the log's cdpm_plan.rig.cycles.CycleStats (the report shows the same; default: res's figures)."""
     ms = 1e3
+    cyc = cycles if cycles is not None else res
+    executing = f" ({cycles.executing} with every PLC executing)" if cycles is not None else ""
     lines = [f"executed {plan_file} on {target}: {res.samples} samples at {rate_hz:g} Hz in {res.duration_s:.2f} s, "
-             f"{res.cycles} PC cycles, buffer {buffer_s:g} s",
-             f"underruns {res.underruns}; cycle latency p50 {res.latency_p50_s * ms:.2f} ms, "
-             f"p99 {res.latency_p99_s * ms:.2f} ms, max {res.latency_max_s * ms:.2f} ms"
+             f"{cyc.cycles} PC cycles{executing}, buffer {buffer_s:g} s",
+             f"underruns {res.underruns}; cycle latency p50 {cyc.latency_p50_s * ms:.2f} ms, "
+             f"p99 {cyc.latency_p99_s * ms:.2f} ms, max {cyc.latency_max_s * ms:.2f} ms"
              + ("" if res.min_buffer_s is None else f"; least buffer left {res.min_buffer_s * ms:.0f} ms"),
              f"{'cable':<8}{'max tracking err mm':>20}{'max load-cell dev N':>21}"]
     for name, e, d in zip(cables, stats["tracking_m"], stats["load_dev_N"]):

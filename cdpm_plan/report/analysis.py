@@ -18,8 +18,8 @@ TENSION_TOL_N = 1e-5       # a margin above -TENSION_TOL_N is within the limits 
 class Margins:
     """Distance of each cable's tension to its limits, (n_samples, n_cables), N; positive inside the limits.
 
-    to_min_N = min(Tplat, Tanchor) - tension_min, to_max_N = tension_max - max(Tplat, Tanchor): the limits hold at
-    both ends of every cable. margin_N = min(to_min_N, to_max_N).
+    to_min_N, to_max_N: Plan.tension_margins_N (at both ends of every cable; docs/outputs.md);
+    margin_N = min(to_min_N, to_max_N).
     """
 
     to_min_N: np.ndarray
@@ -43,8 +43,7 @@ class Worst:
 
 def tension_margins(plan: Plan) -> Margins:
     """Margins of every cable at every sample (see Margins)."""
-    lo = np.minimum(plan.tension_platform_N, plan.tension_anchor_N) - plan.robot.tension_min_N
-    hi = plan.robot.tension_max_N - np.maximum(plan.tension_platform_N, plan.tension_anchor_N)
+    lo, hi = plan.tension_margins_N()
     return Margins(to_min_N=lo, to_max_N=hi)
 
 

@@ -229,11 +229,13 @@ def _execution_section(trace: ExecutionTrace, figs: _Figures) -> str:
         body += figs.add("execution_latency", figures.execution_latency(trace),
                          "Streaming latency per cycle.")
         lat = st["latency_ms"]
-        body += H.key_values([("latency p50 / p99 / max", H.esc(f"{lat['p50']:.3g} / {lat['p99']:.3g} / "
-                                                                 f"{lat['max']:.3g} ms"))], raw_values=True)
+        body += H.key_values([("cycle latency p50 / p99 / max", H.esc(f"{lat['p50']:.2f} / {lat['p99']:.2f} / "
+                                                                       f"{lat['max']:.2f} ms"))], raw_values=True)
     extra = [("outcome", H.esc(f"{trace.outcome or 'unknown (log cut short)'}"
                                + (f": {trace.message}" if trace.message else ""))),
-             ("cycles reported", H.esc(f"{trace.t_s.shape[0]} (every PLC executing the plan)"))]
+             ("PC cycles", H.esc(f"{trace.cycles.cycles} ({trace.cycles.executing} with every PLC executing)"
+                                 if trace.cycles is not None else
+                                 f"{trace.t_s.shape[0]} with every PLC executing"))]
     if trace.underruns is not None:
         extra.append(("buffer underruns", H.esc(str(trace.underruns))))
     extra.append(("events", "<br>".join(H.esc(e) for e in trace.events) or "none"))

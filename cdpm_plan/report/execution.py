@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..rig.cycles import log_cycle_stats
 from ..result import Plan
 
 
@@ -36,6 +37,7 @@ class ExecutionTrace:
     underruns: int | None = None
     outcome: str | None = None
     message: str = ""
+    cycles: object = None        # cdpm_plan.rig.cycles.CycleStats of the whole log (what `cdpm execute` printed)
 
     @property
     def cycle_t_s(self) -> np.ndarray:
@@ -70,7 +72,8 @@ def trace_from_log(log, plan: Plan, path: Path) -> ExecutionTrace:
                           measured_tension_N=rows("tension_measured_N"),
                           latency_s=np.asarray(log.latency_s, dtype=float)[running], events=events,
                           underruns=None if underruns is None else int(underruns),
-                          outcome=summary.get("outcome"), message=str(summary.get("message", "") or ""))
+                          outcome=summary.get("outcome"), message=str(summary.get("message", "") or ""),
+                          cycles=log_cycle_stats(log))
 
 
 def load_execution(path: Path, plan: Plan) -> ExecutionTrace:
@@ -87,6 +90,11 @@ def tracking_stats(trace: ExecutionTrace) -> dict:
     lat = trace.latency_s[np.isfinite(trace.latency_s)] * 1e3
     out = {"length_mm": {c: float(np.nanmax(dl[:, i], initial=0.0)) for i, c in enumerate(trace.cable_names)},
            "tension_N": {c: float(np.nanmax(dt[:, i], initial=0.0)) for i, c in enumerate(trace.cable_names)}}
-    out["latency_ms"] = ({"p50": float(np.percentile(lat, 50)), "p99": float(np.percentile(lat, 99)),
-                          "max": float(lat.max())} if lat.size else None)
+    c = trace.cycles
+    if c is not None:          # the executor's own figures, over every logged cycle (cdpm_plan.rig.cycles)
+        out["latency_ms"] = ({"p50": c.latency_p50_s * 1e3, "p99": c.latency_p99_s * 1e3,
+                              "max": c.latency_max_s * 1e3} if c.cycles else None)
+    else:
+        out["latency_ms"] = ({"p50": float(np.percentile(lat, 50)), "p99": float(np.percentile(lat, 99)),
+                              "max": float(lat.max())} if lat.size else None)
     return out

@@ -142,7 +142,8 @@ class Streamer:
             for i in idx:
                 cables[robot.cables[i].winch.axis] = i
             self.feeds.append(_Feed(link, cables))
-        self.latencies: list[float] = []
+        self.logged_latency: list[float] = []       # per logged cycle: what cycles.cycle_stats counts
+        self.logged_executing: list[bool] = []
         self.min_buffer = math.inf
         self.cycles = 0
         self.spreads: list[float] = []
@@ -347,7 +348,6 @@ class Streamer:
         self.control(feed, self.command)
         latency = self.clock.now() - t0
         feed.cycle_latency_s = max(feed.cycle_latency_s, latency)
-        self.latencies.append(latency)
 
     def worker(self, feed: _Feed) -> None:
         """The loop of one PLC until the run ends or faults; then, on a fault, STOP to this PLC."""
@@ -528,12 +528,14 @@ class Streamer:
             feed.link.close()
 
     def result(self, log_path: str) -> ExecutionResult:
-        lat = np.array(self.latencies) if self.latencies else np.zeros(1)
+        from .cycles import cycle_stats
+
+        cs = cycle_stats(self.logged_latency, self.logged_executing)
         return ExecutionResult(
-            log_path=log_path, target=self.target, cycles=self.cycles, samples=self.end,
+            log_path=log_path, target=self.target, cycles=cs.cycles, samples=self.end,
             duration_s=self.now(), underruns=sum(f.status.underruns for f in self.feeds if f.status),
-            latency_p50_s=float(np.percentile(lat, 50)), latency_p99_s=float(np.percentile(lat, 99)),
-            latency_max_s=float(lat.max()), min_buffer_s=None if math.isinf(self.min_buffer) else float(self.min_buffer),
+            latency_p50_s=cs.latency_p50_s, latency_p99_s=cs.latency_p99_s,
+            latency_max_s=cs.latency_max_s, min_buffer_s=None if math.isinf(self.min_buffer) else float(self.min_buffer),
             skew_p50_s=float(np.median(self.spreads)) if self.spreads else None)
 
     def skews(self, t_ref: float) -> tuple[list[float | None], float | None]:
@@ -584,6 +586,8 @@ class Streamer:
         rows = np.clip(sample, 0, self.end - 1)
         cols = np.arange(n)
         t_s = np.where(sample >= 0, self.sp.t_s[rows], np.nan)
+        self.logged_latency.append(latency)
+        self.logged_executing.append(bool((sample >= 0).all()))
         self.log.write("/rig/cycle", {
             "cycle": self.cycles, "wall_s": self.now(), "latency_s": latency, "lateness_s": lateness,
             "heartbeat": self.heartbeat, "plc_state": states, "plc_fault": faults, "plc_sample": samples,
