@@ -2,6 +2,7 @@
 winch setpoints -> verification with the exact forward-statics simulator. No file I/O, no printing."""
 from __future__ import annotations
 
+import re
 import time
 from typing import Callable
 
@@ -10,7 +11,7 @@ import numpy as np
 from .description.load import MIN_RATE_HZ
 from .description.robot import Robot
 from .description.trajectory import TrajectorySpec
-from .errors import InfeasiblePlanError, InputError, located
+from .errors import CableModelError, InfeasiblePlanError, InputError, located
 from .registry import CABLE_MODELS
 from .actuators import check_actuators
 from .verdict import check_min_margin
@@ -87,6 +88,21 @@ def _versions() -> dict:
     return out
 
 
+def _unverifiable(err: CableModelError, source: str, robot: Robot, t_s: np.ndarray,
+                  part: np.ndarray) -> InfeasiblePlanError:
+    """The verification could not start at some sample of ``part`` (a cable of the planned length has no catenary
+    at the start pose): the error names the file, the plan's sample, its time and the cable."""
+    s, i = err.where.get("sample"), err.where.get("cable")
+    if s is None or i is None:
+        return InfeasiblePlanError(f"{source}: verification: {err.message}", file=source)
+    k, name = int(part[int(s)]), robot.cable_names[int(i)]
+    reason = re.sub(r"\((\d+) of (\d+) failed\)$", r"(\1 of \2 cable samples checked together failed)",
+                    err.message.split(": ", 1)[-1])
+    return InfeasiblePlanError(f"{source}: t = {t_s[k]:.6g} s (sample {k}), cable {name}: the verification's start "
+                               f"pose has no catenary for the planned length: {reason}", file=source, sample=k,
+                               t_s=float(t_s[k]), cable=name)
+
+
 def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(),
          progress: ProgressFn | None = None) -> Plan:
     """Plan spec on robot. Raises InputError (exit 2) or InfeasiblePlanError (exit 3)."""
@@ -146,9 +162,12 @@ def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(
             start_pose = samples.pose[part] + VERIFY_START_OFFSET[None, :]
             if robot.platform.type == "point":
                 start_pose[:, 3:] = 0.0
-            sim = simulate_equilibrium(robot, out["length_m"][part], start_pose,
-                                       desired_poses=samples.pose[part],
-                                       extra_wrench=None if extra is None else extra[sel])
+            try:
+                sim = simulate_equilibrium(robot, out["length_m"][part], start_pose,
+                                           desired_poses=samples.pose[part],
+                                           extra_wrench=None if extra is None else extra[sel])
+            except CableModelError as err:
+                raise _unverifiable(err, spec.source, robot, samples.t_s, part) from err
             bad = np.flatnonzero(~(sim.converged & sim.stable))
             if bad.size:
                 k = int(part[bad[0]])

@@ -31,7 +31,7 @@ def _parse_faults(specs: tuple[str, ...]) -> dict:
 
 
 @click.command()
-@click.argument("plan_file", metavar="PLAN.mcap", type=click.Path(dir_okay=False))
+@click.argument("plan_file", metavar="PLAN.mcap", type=click.Path())
 @click.option("--robot", "robot_file", type=click.Path(dir_okay=False), default=None,
               help="Robot file [default: the one attached to the plan]. Must be the plan's robot; may differ in "
                    "the PLCs' host/port/rack/slot/db only.")

@@ -13,6 +13,7 @@ This file is what `cdpm execute` streams; `read_plan_mcap` turns it back into a 
 """
 from __future__ import annotations
 
+import math
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -237,13 +238,17 @@ def _parse_attachment(path: Path, attachments: dict, name: str, build, sha256: s
 
 def _options(path: Path, meta: dict) -> PlanOptions:
     try:
-        return PlanOptions(cable_model=meta["model"], objective=meta["objective"],
-                           dynamic=meta.get("wrench") == "dynamic",
-                           rate_hz=float(meta["rate_hz"]) if meta.get("rate_hz") else None,
-                           verify_every=int(meta["verify_every"]) if meta.get("verify_every") else None,
-                           smooth_tau_s=float(meta.get("smooth_tau_s", "0.5")))
+        options = PlanOptions(cable_model=meta["model"], objective=meta["objective"],
+                              dynamic=meta.get("wrench") == "dynamic",
+                              rate_hz=float(meta["rate_hz"]) if meta.get("rate_hz") else None,
+                              verify_every=int(meta["verify_every"]) if meta.get("verify_every") else None,
+                              smooth_tau_s=float(meta.get("smooth_tau_s", "0.5")))
     except (KeyError, ValueError) as err:
         raise InputError(f"{path}: corrupt `cdpm.plan` metadata ({err})") from err
+    if options.rate_hz is not None and not (math.isfinite(options.rate_hz) and options.rate_hz > 0):
+        raise InputError(f"{path}: corrupt `cdpm.plan` metadata: rate_hz = {options.rate_hz} is not a positive "
+                         f"number", file=str(path), key="rate_hz")
+    return options
 
 
 @dataclass(frozen=True)

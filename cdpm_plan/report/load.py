@@ -40,8 +40,13 @@ def read_plan_folder(folder: str | Path) -> PlanRun:
         raise InputError(f"{folder}: no such folder")
     mcap_path = folder / "plan.mcap"
     if not mcap_path.is_file():
+        if mcap_path.exists() or mcap_path.is_symlink():
+            raise InputError(f"{mcap_path}: cannot read: not a regular file", file=str(mcap_path))
         raise InputError(f"{folder}: no plan.mcap here; not a plan folder (write one with `cdpm plan`)")
     plan = read_plan_tables(folder, read_plan_header(mcap_path)) or read_plan_mcap(mcap_path)
+    if plan.n_samples < 2:
+        raise InputError(f"{mcap_path}: the plan holds {plan.n_samples} sample(s); a report needs at least 2",
+                         file=str(mcap_path), key="samples")
     json_path = folder / "plan.json"
     if json_path.is_file():
         try:

@@ -66,7 +66,8 @@ def setpoints_from_plan(plan: Plan, robot: Robot) -> Setpoints:
     if robot.sha256 != plan.robot.sha256 and physical_sha256(robot) != physical_sha256(plan.robot):
         raise InputError(f"{robot.source or robot.name}: not the robot the plan was made for")
     if plan.n_samples < 2:
-        raise InputError(f"plan has {plan.n_samples} samples: nothing to execute")
+        raise InputError(f"the plan holds samples = {plan.n_samples}; at least 2 are needed to execute it",
+                         key="samples")
     rate = plan.options.rate_hz or plan.trajectory.rate_hz
     return Setpoints(rate_hz=float(rate), t_s=plan.t_s, cable_names=robot.cable_names,
                      length_m=commanded_length(plan.robot, plan.length_m),

@@ -183,9 +183,9 @@ def simulate_equilibrium(robot: Robot, length_m: np.ndarray, start_poses: np.nda
         if pulleys:
             tx, tz, lf = _pulley_start(robot, geo, length)
         else:
-            tx, tz = catenary.forces(geo.span_m.ravel(), geo.dz_m.ravel(), length.ravel(),
-                                     np.broadcast_to(w, shape).ravel(), np.broadcast_to(ea, shape).ravel())
-            tx, tz = tx.reshape(shape), tz.reshape(shape)
+            # (samples, cables): an error names the sample and cable, not a flat index
+            tx, tz = catenary.forces(geo.span_m.reshape(shape), geo.dz_m.reshape(shape), length,
+                                     np.broadcast_to(w, shape), np.broadcast_to(ea, shape))
     else:
         tx = np.array(tx0_N, float)
         tz = np.array(tz0_N, float)

@@ -37,4 +37,10 @@ def generate(spec: TrajectorySpec, robot: Robot | None = None, structure_fn: Str
     if spec.generator not in GENERATORS:
         raise TrajectoryFileError(f"{spec.source or spec.name}: generator = '{spec.generator}' is not one of "
                                   f"{', '.join(GENERATORS.names())}", key="generator")
-    return GENERATORS.get(spec.generator).generate(spec, rate, robot=robot, structure_fn=structure_fn)
+    try:
+        return GENERATORS.get(spec.generator).generate(spec, rate, robot=robot, structure_fn=structure_fn)
+    except InputError as err:
+        if rate_hz is not None or err.where.get("key") != "rate_hz":
+            raise
+        # the file's own rate: name its key (the parameter rate_hz is the CLI's --rate)
+        raise type(err)(err.message.replace("rate_hz", "rate"), **{**err.where, "key": "rate"}) from err

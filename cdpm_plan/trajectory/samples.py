@@ -68,8 +68,8 @@ def steps(duration_s: float, rate_hz: float) -> int:
     """
     x = duration_s * rate_hz
     if not x <= MAX_SAMPLES:
-        raise InputError(f"{duration_s:g} s at rate {rate_hz:g} Hz is {x:.3g} samples, more than the "
-                         f"{MAX_SAMPLES:,} a plan can hold: lower the rate")
+        raise InputError(f"rate_hz = {rate_hz:g} Hz makes {duration_s:g} s of path {x:.3g} samples, more than the "
+                         f"{MAX_SAMPLES:,} a plan can hold", key="rate_hz")
     n = math.floor(x + _STEP_TOL)
     if x - n > _STEP_TOL:
         n += 1

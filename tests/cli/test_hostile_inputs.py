@@ -18,6 +18,9 @@ pytestmark = pytest.mark.slow      # one interpreter start per case
 
 TIME_LIMIT_S = 60.0                 # generous for a loaded 2-core machine; a case takes 1-3 s
 MEMORY_MB = 1500
+# `cdpm report` maps matplotlib, numpy's and pyarrow's pools: about 1.6 GB of address space before it reads
+# anything (170 MB resident on the prototype hop), so its cases get a larger address-space bound
+REPORT_MEMORY_MB = 2500
 
 
 def robot_doc(name: str = "paper_prototype") -> dict:
@@ -42,7 +45,9 @@ def check_failure(res, *words, code: int = 2, max_lines: int = 1) -> list[str]:
 
 
 def cdpm(*args, **kw):
-    return run_cdpm(*args, timeout_s=TIME_LIMIT_S, memory_mb=MEMORY_MB,
+    if args and args[0] == "report":
+        kw.setdefault("memory_mb", REPORT_MEMORY_MB)
+    return run_cdpm(*args, timeout_s=TIME_LIMIT_S, memory_mb=kw.pop("memory_mb", MEMORY_MB),
                     env={"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}, **kw)
 
 
@@ -276,3 +281,278 @@ def test_hostile_cable_csv(tmp_path, case):
     res = cdpm("cable", "--cases", f, "-o", tmp_path / "r.csv")
     check_failure(res, f, *words)
     assert not (tmp_path / "r.csv").exists()
+
+
+# ---------------------------------------------------------------- plan.mcap and plan folders (execute, report)
+
+@pytest.fixture(scope="module")
+def plan_folder(tmp_path_factory) -> Path:
+    """A plan folder of the prototype hop at 20 Hz (plan.mcap, plan.json, the CSV tables)."""
+    from helpers.cli import invoke
+
+    out = tmp_path_factory.mktemp("hostile_plan") / "hop"
+    res = invoke("plan", PROTO, HOP, "-o", out, "--rate", "20")
+    assert res.exit_code == 0, res.output
+    return out
+
+
+def _flip_in_chunk(path: Path, which: int) -> None:
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        c = make_reader(f).get_summary().chunk_indexes[which]
+    data = bytearray(path.read_bytes())
+    data[c.chunk_start_offset + c.chunk_length // 2] ^= 0x10
+    path.write_bytes(bytes(data))
+
+
+def _rewritten(folder: Path, change) -> None:
+    """plan.mcap written again by the library from a changed Plan (what a buggy or foreign writer could leave)."""
+    import dataclasses
+
+    from cdpm_plan.io.mcap_log import read_plan_mcap, write_plan_mcap
+
+    path = folder / "plan.mcap"
+    plan = read_plan_mcap(path)
+    write_plan_mcap(change(plan, dataclasses), path, PROTO.read_bytes(), HOP.read_bytes())
+
+
+def _first_rows(k):
+    def change(plan, dc):
+        n = plan.n_samples
+        return dc.replace(plan, **{f.name: getattr(plan, f.name)[:k] for f in dc.fields(plan)
+                                   if getattr(getattr(plan, f.name), "shape", ())[:1] == (n,)})
+    return lambda folder: _rewritten(folder, change)
+
+
+def _mcap(edit):
+    def apply(folder: Path) -> None:
+        p = folder / "plan.mcap"
+        p.write_bytes(edit(p.read_bytes()))
+    return apply
+
+
+def _replace_mcap(make):
+    def apply(folder: Path) -> None:
+        (folder / "plan.mcap").unlink()
+        make(folder / "plan.mcap")
+    return apply
+
+
+# case -> (corruption of the folder, words of execute's line, words of report's line); exit 2 for both
+PLAN_MCAP_CASES = {
+    "truncated_half": (_mcap(lambda b: b[:len(b) // 2]), ["not a readable MCAP file"], None),
+    "truncated_10_bytes": (_mcap(lambda b: b[:10]), ["cannot read"], None),
+    "empty": (_mcap(lambda b: b""), ["empty or truncated"], None),
+    "wrong_magic": (_mcap(lambda b: b[:1] + b"XYZ" + b[4:]), ["invalid magic"], None),
+    "flipped_bit_first_chunk": (lambda f: _flip_in_chunk(f / "plan.mcap", 0), ["corrupt"], None),
+    "flipped_bit_last_chunk": (lambda f: _flip_in_chunk(f / "plan.mcap", -1), ["corrupt"], None),
+    "missing": (lambda f: (f / "plan.mcap").unlink(), ["no such file"], ["no plan.mcap here"]),
+    "a_folder": (_replace_mcap(lambda p: p.mkdir()), ["a folder"], ["not a regular file"]),
+    "a_fifo": (_replace_mcap(os.mkfifo), ["not a regular file"], ["not a regular file"]),
+    "dev_zero": (_replace_mcap(lambda p: os.symlink("/dev/zero", p)), ["not a regular file"],
+                 ["not a regular file"]),
+    "zero_samples": (_first_rows(0), ["samples = 0"], ["0 sample(s)"]),
+    "one_sample": (_first_rows(1), ["samples = 1"], ["1 sample(s)"]),
+    "nan_rate": (lambda f: _rewritten(f, lambda plan, dc: dc.replace(
+        plan, options=dc.replace(plan.options, rate_hz=float("nan")))), ["rate_hz = nan"], None),
+}
+
+
+def _report_left_behind(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if p.name == "figures" or p.name.startswith(".")
+                  or p.name.endswith(".html"))
+
+
+@pytest.mark.parametrize("case", sorted(PLAN_MCAP_CASES))
+def test_hostile_plan_mcap(plan_folder, tmp_path, case):
+    """execute and report on a corrupt or unusable plan.mcap: one line naming plan.mcap, exit 2, no log and no
+    report left behind, within the time and memory bounds. The report reads its samples from plan.mcap when the
+    tables are gone, as here (with the tables it reads only plan.mcap's header and the tables)."""
+    import shutil
+
+    corrupt, words_execute, words_report = PLAN_MCAP_CASES[case]
+    folder = tmp_path / "run"
+    shutil.copytree(plan_folder, folder)
+    for p in folder.glob("*.csv"):        # the report then reads every sample from plan.mcap
+        p.unlink()
+    corrupt(folder)
+    mcap = folder / "plan.mcap"
+    log = tmp_path / "log.mcap"
+    res = cdpm("execute", mcap, "--virtual-time", "-o", log, cwd=tmp_path)
+    check_failure(res, mcap, *words_execute)
+    assert not log.exists() and not list(folder.glob("execute*.mcap")) and not list(tmp_path.glob(".*"))
+    res = cdpm("report", folder, cwd=tmp_path)
+    check_failure(res, mcap if words_report is None or "here" not in words_report[0] else folder,
+                  *(words_report or words_execute))
+    assert _report_left_behind(folder) == []
+
+
+def _json(change):
+    def apply(folder: Path) -> None:
+        import json
+
+        p = folder / "plan.json"
+        doc = json.loads(p.read_text())
+        p.write_text(json.dumps(change(doc)))
+    return apply
+
+
+def _table(name: str, edit):
+    def apply(folder: Path) -> None:
+        p = folder / name
+        p.write_text("\n".join(edit(p.read_text().splitlines())) + "\n")
+    return apply
+
+
+def _drop_column(lines: list[str], k: int) -> list[str]:
+    return [",".join(ln.split(",")[:k] + ln.split(",")[k + 1:]) for ln in lines]
+
+
+def _swap_rows(lines: list[str]) -> list[str]:
+    lines[5], lines[6] = lines[6], lines[5]
+    return lines
+
+
+# case -> (corruption, file named, words); `cdpm report` exit 2, nothing written
+PLAN_FOLDER_CASES = {
+    "json_not_an_object": (lambda f: (f / "plan.json").write_text("[1, 2]"), "plan.json", ["not a JSON object"]),
+    "json_truncated": (lambda f: (f / "plan.json").write_text((f / "plan.json").read_text()[:100]), "plan.json",
+                       ["not readable JSON"]),
+    "json_samples_a_string": (_json(lambda d: {**d, "samples": "many"}), "plan.json", ["samples", "integer"]),
+    "json_cables_a_number": (_json(lambda d: {**d, "cables": 8}), "plan.json", ["cables", "list"]),
+    "json_margin_a_list": (_json(lambda d: {**d, "tension_margin_N": [1]}), "plan.json",
+                           ["tension_margin_N", "object"]),
+    "json_infeasible_a_number": (_json(lambda d: {**d, "infeasible_samples": 3}), "plan.json",
+                                 ["infeasible_samples"]),
+    "platform_missing_a_column": (_table("platform.csv", lambda ls: _drop_column(ls, 3)), "platform.csv",
+                                  ["missing column", "z_m"]),
+    "cable_column_renamed": (_table("cable_c2.csv", lambda ls: [ls[0].replace("Tx_N", "Tq_N")] + ls[1:]),
+                             "cable_c2.csv", ["Tx_N"]),
+    "cable_rows_missing": (_table("cable_c2.csv", lambda ls: ls[:-30]), "cable_c2.csv", ["time base"]),
+    "platform_rows_swapped": (_table("platform.csv", _swap_rows), "time base", []),
+    "cable_table_empty": (lambda f: (f / "cable_c5.csv").write_bytes(b""), "cable_c5.csv", ["Empty CSV"]),
+    "cable_cell_not_a_number": (_table("cable_c1.csv", lambda ls: ls[:4] + [ls[4].replace(",", ",abc,", 1)] +
+                                       ls[5:]), "cable_c1.csv", []),
+}
+
+
+@pytest.mark.parametrize("case", sorted(PLAN_FOLDER_CASES))
+def test_hostile_plan_folder(plan_folder, tmp_path, case):
+    import shutil
+
+    corrupt, named, words = PLAN_FOLDER_CASES[case]
+    folder = tmp_path / "run"
+    shutil.copytree(plan_folder, folder)
+    corrupt(folder)
+    check_failure(cdpm("report", folder, cwd=tmp_path), named, *words)
+    assert _report_left_behind(folder) == []
+
+
+@pytest.mark.parametrize("case", ["plan_json_missing", "plan_json_a_fifo", "a_table_missing", "a_table_a_fifo",
+                                  "an_extra_column"])
+def test_plan_folder_fallbacks_are_stated_and_do_not_hang(plan_folder, tmp_path, case):
+    """What the report accepts on purpose (docs/report.md): without plan.json it recomputes the summary from the
+    plan; without a complete set of regular-file tables it reads the samples from plan.mcap; a column it does not
+    know is ignored. A FIFO is never opened (it would block)."""
+    import shutil
+
+    folder = tmp_path / "run"
+    shutil.copytree(plan_folder, folder)
+    if case == "plan_json_missing":
+        (folder / "plan.json").unlink()
+    elif case == "plan_json_a_fifo":
+        (folder / "plan.json").unlink()
+        os.mkfifo(folder / "plan.json")
+    elif case == "a_table_missing":
+        (folder / "cable_c5.csv").unlink()
+    elif case == "a_table_a_fifo":
+        (folder / "cable_c5.csv").unlink()
+        os.mkfifo(folder / "cable_c5.csv")
+    else:
+        _table("cable_c2.csv", lambda ls: [ln + (",extra" if i == 0 else ",1") for i, ln in enumerate(ls)])(folder)
+    res = cdpm("report", folder, cwd=tmp_path)
+    assert res.code == 0 and not res.timed_out, res.output[-2000:]
+    assert_no_traceback(res.output)
+    assert "Warning" not in res.stderr, res.stderr
+    assert (folder / "report.html").is_file()
+
+
+# ---------------------------------------------------------------- signals, bounded in memory
+
+def _default_signals() -> None:
+    import resource
+    import signal
+
+    for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(s, signal.SIG_DFL)
+    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_MB * 2**20, MEMORY_MB * 2**20))
+    resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
+
+
+def _signal_during(args: list, tmp_path: Path, ready, sig) -> tuple[int, str]:
+    """Run `cdpm ARGS` (default signal handlers, its own session, the suite's memory limit), send ``sig`` to its
+    process group once ``ready()`` is true, and return (exit status, stderr); bounded by TIME_LIMIT_S."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "cdpm_plan", *map(str, args)], cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_default_signals, start_new_session=True,
+                            env={**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"})
+    try:
+        deadline = time.monotonic() + TIME_LIMIT_S
+        while time.monotonic() < deadline and proc.poll() is None and not ready():
+            time.sleep(0.005)
+        assert proc.poll() is None, "the command finished before the signal could be sent"
+        os.killpg(proc.pid, sig)
+        _, err = proc.communicate(timeout=TIME_LIMIT_S)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    return proc.returncode, err
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_signal_while_plan_writes(tmp_path, signame):
+    """`cdpm plan` interrupted while it writes (the temporary folder holds a table): one line, 128 + signal, no
+    traceback, no result, no temporary folder."""
+    import signal
+
+    sig = getattr(signal, signame)
+    doc = {"name": "long", "generator": "quintic", "rate": 1000, "start": [0, 0, 1.5, 0, 0, 0],
+           "waypoints": [{"pose": [2.0, 1.0, 1.5, 0, 0, 0], "duration": 60.0},
+                         {"pose": [-2.0, -1.0, 1.8, 0, 0, 0], "duration": 60.0}]}
+    traj = write(tmp_path, "long.yaml", doc)
+    work = tmp_path / "work"
+    work.mkdir()
+
+    def writing() -> bool:
+        return any((t / "platform.csv").exists() for t in work.glob(".o.tmp-*"))
+
+    code, err = _signal_during(["plan", COGIRO, traj, "-o", work / "o"], tmp_path, writing, sig)
+    assert code == 128 + sig, (code, err)
+    assert err.strip().splitlines() == [f"error: interrupted by {signame}"], err
+    assert sorted(p.name for p in work.iterdir()) == []
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_signal_during_a_cable_batch(tmp_path, signame):
+    """`cdpm cable --cases` interrupted (200,000 rows): one line, 128 + signal, no results file, no temporary."""
+    import signal
+    import time
+
+    sig = getattr(signal, signame)
+    rows = "\n".join(f"{1 + (k % 97) * 0.1:.3f},-2,0.067,2e9,2e-6,,{10 + k % 1000}" for k in range(200_000))
+    cases = write(tmp_path, "cases.csv", "span_m,dz_m,rho_kgpm,E_Pa,A_m2,L_m,Tx_N\n" + rows + "\n")
+    work = tmp_path / "work"
+    work.mkdir()
+    t0 = time.monotonic()
+    code, err = _signal_during(["cable", "--cases", cases, "-o", work / "r.csv"], tmp_path,
+                               lambda: time.monotonic() - t0 > 0.8, sig)
+    assert code == 128 + sig, (code, err)
+    assert err.strip().splitlines() == [f"error: interrupted by {signame}"], err
+    assert sorted(p.name for p in work.iterdir()) == []

@@ -3,6 +3,8 @@ corrupt compressed chunk) is an InputError naming the file, never a traceback.""
 from __future__ import annotations
 
 import contextlib
+import os
+import stat
 import struct
 from pathlib import Path
 from typing import Iterator
@@ -37,6 +39,22 @@ def _describe(path: Path, err: BaseException) -> InputError:
     return InputError(f"{path}: not a readable MCAP file ({detail})", file=str(path))
 
 
+def _open(path: Path):
+    """``path`` opened for binary reading if it is a regular file (a FIFO would block the reader forever, a device
+    would be read without end); InputError naming the file otherwise."""
+    try:
+        st = os.stat(path)
+    except OSError as err:
+        raise _describe(path, err) from err
+    if not stat.S_ISREG(st.st_mode):
+        kind = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file (a FIFO, socket or device)"
+        raise InputError(f"{path}: cannot read: {kind}", file=str(path))
+    try:
+        return open(path, "rb")
+    except OSError as err:
+        raise _describe(path, err) from err
+
+
 class McapReader:
     """An MCAP file opened for reading through its summary index (`make_reader`)."""
 
@@ -45,10 +63,7 @@ class McapReader:
 
         self.path = Path(path)
         self._errors = _read_errors()
-        try:
-            self._fp = open(self.path, "rb")
-        except OSError as err:
-            raise _describe(self.path, err) from err
+        self._fp = _open(self.path)
         try:
             self._reader = make_reader(self._fp, validate_crcs=True)   # a flipped bit is an error, not data
         except self._errors as err:
@@ -149,10 +164,7 @@ def stream_records(path: str | Path) -> Iterator[tuple[str, object]]:
     path = Path(path)
     errors = _read_errors()
     topics: dict[int, str] = {}
-    try:
-        fp = open(path, "rb")
-    except OSError as err:
-        raise _describe(path, err) from err
+    fp = _open(path)
     with fp:
         seen = False
         records = StreamReader(fp, validate_crcs=True).records
