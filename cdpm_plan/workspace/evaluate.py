@@ -203,10 +203,13 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
         keep = np.ones(run.size, dtype=bool)
         if it:
             st, status = model.tz_and_length_status(tx_c, geo.span_m, geo.dz_m, w, ea)
-            cand = _tangent_data(geo, tx_c, np.asarray(st.tz_N, float), np.asarray(st.dtz_dtx, float),
-                                 np.asarray(st.length_m, float), np.asarray(st.dlength_dtx, float), w_all[run], w,
-                                 tmin, tmax, dof)
-            good = np.all(status == 0, axis=1) & cand["ok"]
+            # a candidate far outside (Tx -> 0 on a long heavy cable) has Tz and dTz/dTx beyond 1e250: their
+            # products overflow to inf there, quietly, and such a candidate is rejected below as not good
+            with np.errstate(over="ignore", invalid="ignore"):
+                cand = _tangent_data(geo, tx_c, np.asarray(st.tz_N, float), np.asarray(st.dtz_dtx, float),
+                                     np.asarray(st.length_m, float), np.asarray(st.dlength_dtx, float), w_all[run],
+                                     w, tmin, tmax, dof)
+            good = np.all(status == 0, axis=1) & cand["ok"] & np.isfinite(cand["m"]) & np.isfinite(cand["res"])
             phi_c = cand["m"] - MERIT_N_PER_N * cand["res"]
             # accepted: no loss of merit, or half the residual (a restoring step, below)
             accept = good & ((phi_c >= phi - 1e-12 * (1.0 + np.abs(phi))) | (cand["res"] <= 0.5 * acc["res"]))

@@ -58,8 +58,8 @@ def test_execute_bad_buffer(planned, tmp_path, value, words):
 
 @pytest.mark.parametrize("rate, words", [("nan", ["--rate nan", "positive and finite"]),
                                          ("inf", ["--rate inf", "positive and finite"]),
-                                         ("1e12", ["rate 1e+12 Hz", "samples, more than"]),
-                                         ("1e300", ["rate 1e+300 Hz", "samples, more than"])])
+                                         ("1e12", ["--rate = 1e+12 Hz", "samples, more than"]),
+                                         ("1e300", ["--rate = 1e+300 Hz", "samples, more than"])])
 def test_plan_bad_rate(tmp_path, rate, words):
     one_error(invoke("plan", PROTO, HOP, "--rate", rate, "-o", tmp_path / "o"), *words)
     assert not (tmp_path / "o").exists()
@@ -68,7 +68,7 @@ def test_plan_bad_rate(tmp_path, rate, words):
 def test_ruckig_and_toppra_refuse_a_huge_rate(tmp_path):
     for name in ("paper_sim_ruckig.yaml", "paper_sim_toppra.yaml"):
         one_error(invoke("plan", ROOT / "robots" / "cogiro_sim.yaml", ROOT / "trajectories" / name,
-                         "--rate", "1e12", "-o", tmp_path / "o"), "rate 1e+12 Hz", "samples, more than")
+                         "--rate", "1e12", "-o", tmp_path / "o"), "--rate = 1e+12 Hz", "samples, more than")
 
 
 def test_cable_json_of_an_inextensible_cable_is_strict_json():
