@@ -409,31 +409,11 @@ def _needs_quotes(columns: list, messages: list[str]) -> bool:
 
 
 def _write_csv(table, fh, quote: bool) -> None:
-    """``table`` as CSV to the binary file ``fh``; a large table in row slices formatted on threads (pyarrow's
-    writer releases the GIL; formatting the floats is most of the time), written in order."""
-    pa, pacsv = _pa()
-
-    def opts(header: bool):
-        return pacsv.WriteOptions(include_header=header, quoting_style="needed" if quote else "none",
-                                  batch_size=1 << 16)
-
-    n = table.num_rows
-    parts = min(os.cpu_count() or 1, 4) if n >= 1 << 17 else 1
-    if parts == 1:
-        pacsv.write_csv(table, fh, write_options=opts(True))
-        return
-    from concurrent.futures import ThreadPoolExecutor
-
-    cuts = [n * k // parts for k in range(parts + 1)]
-
-    def part(k: int):
-        sink = pa.BufferOutputStream()
-        pacsv.write_csv(table.slice(cuts[k], cuts[k + 1] - cuts[k]), sink, write_options=opts(k == 0))
-        return sink.getvalue()
-
-    with ThreadPoolExecutor(parts) as pool:
-        for buf in pool.map(part, range(parts)):
-            fh.write(memoryview(buf))
+    """``table`` as CSV to the binary file ``fh`` (one thread: formatting the floats in row slices on two threads
+    cost 0.7 s more CPU per 10^6 rows on the shared machine and gained no wall time there; docs/performance.md)."""
+    _, pacsv = _pa()
+    pacsv.write_csv(table, fh, write_options=pacsv.WriteOptions(
+        include_header=True, quoting_style="needed" if quote else "none", batch_size=1 << 16))
 
 
 def _write_table(table, output: Path | None, quote: bool = True) -> None:

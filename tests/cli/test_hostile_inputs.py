@@ -492,7 +492,7 @@ def _default_signals() -> None:
 
 def _signal_during(args: list, tmp_path: Path, ready, sig) -> tuple[int, str]:
     """Run `cdpm ARGS` (default signal handlers, its own session, the suite's memory limit), send ``sig`` to its
-    process group once ``ready()`` is true, and return (exit status, stderr); bounded by TIME_LIMIT_S."""
+    process group once ``ready(pid)`` is true, and return (exit status, stderr); bounded by TIME_LIMIT_S."""
     import signal
     import subprocess
     import sys
@@ -504,7 +504,7 @@ def _signal_during(args: list, tmp_path: Path, ready, sig) -> tuple[int, str]:
                             env={**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"})
     try:
         deadline = time.monotonic() + TIME_LIMIT_S
-        while time.monotonic() < deadline and proc.poll() is None and not ready():
+        while time.monotonic() < deadline and proc.poll() is None and not ready(proc.pid):
             time.sleep(0.005)
         assert proc.poll() is None, "the command finished before the signal could be sent"
         os.killpg(proc.pid, sig)
@@ -530,7 +530,7 @@ def test_signal_while_plan_writes(tmp_path, signame):
     work = tmp_path / "work"
     work.mkdir()
 
-    def writing() -> bool:
+    def writing(pid: int) -> bool:
         return any((t / "platform.csv").exists() for t in work.glob(".o.tmp-*"))
 
     code, err = _signal_during(["plan", COGIRO, traj, "-o", work / "o"], tmp_path, writing, sig)
@@ -541,18 +541,25 @@ def test_signal_while_plan_writes(tmp_path, signame):
 
 @pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
 def test_signal_during_a_cable_batch(tmp_path, signame):
-    """`cdpm cable --cases` interrupted (200,000 rows): one line, 128 + signal, no results file, no temporary."""
+    """`cdpm cable --cases` interrupted while it works on 500,000 rows (it has opened the cases file or is writing
+    the results): one line, 128 + signal, no results file, no temporary file."""
     import signal
-    import time
 
     sig = getattr(signal, signame)
-    rows = "\n".join(f"{1 + (k % 97) * 0.1:.3f},-2,0.067,2e9,2e-6,,{10 + k % 1000}" for k in range(200_000))
+    rows = "\n".join(f"{1 + (k % 97) * 0.1:.3f},-2,0.067,2e9,2e-6,,{10 + k % 1000}" for k in range(500_000))
     cases = write(tmp_path, "cases.csv", "span_m,dz_m,rho_kgpm,E_Pa,A_m2,L_m,Tx_N\n" + rows + "\n")
     work = tmp_path / "work"
     work.mkdir()
-    t0 = time.monotonic()
-    code, err = _signal_during(["cable", "--cases", cases, "-o", work / "r.csv"], tmp_path,
-                               lambda: time.monotonic() - t0 > 0.8, sig)
+
+    def working(pid: int) -> bool:
+        if list(work.glob(".r.csv.tmp-*")):
+            return True
+        try:
+            return any(os.readlink(fd) == str(cases) for fd in Path(f"/proc/{pid}/fd").iterdir())
+        except OSError:
+            return False
+
+    code, err = _signal_during(["cable", "--cases", cases, "-o", work / "r.csv"], tmp_path, working, sig)
     assert code == 128 + sig, (code, err)
     assert err.strip().splitlines() == [f"error: interrupted by {signame}"], err
     assert sorted(p.name for p in work.iterdir()) == []
