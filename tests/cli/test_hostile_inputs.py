@@ -306,15 +306,16 @@ def _flip_in_chunk(path: Path, which: int) -> None:
     path.write_bytes(bytes(data))
 
 
-def _rewritten(folder: Path, change) -> None:
-    """plan.mcap written again by the library from a changed Plan (what a buggy or foreign writer could leave)."""
+def _rewritten(folder: Path, change, robot_yaml: bytes | None = None) -> None:
+    """plan.mcap written again by the library from a changed Plan, or with another robot.yaml attached (what a
+    buggy or foreign writer could leave)."""
     import dataclasses
 
     from cdpm_plan.io.mcap_log import read_plan_mcap, write_plan_mcap
 
     path = folder / "plan.mcap"
     plan = read_plan_mcap(path)
-    write_plan_mcap(change(plan, dataclasses), path, PROTO.read_bytes(), HOP.read_bytes())
+    write_plan_mcap(change(plan, dataclasses), path, robot_yaml or PROTO.read_bytes(), HOP.read_bytes())
 
 
 def _first_rows(k):
@@ -354,6 +355,10 @@ PLAN_MCAP_CASES = {
                  ["not a regular file"]),
     "zero_samples": (_first_rows(0), ["samples = 0"], ["0 sample(s)"]),
     "one_sample": (_first_rows(1), ["samples = 1"], ["1 sample(s)"]),
+    "attached_robot_complex_key": (lambda f: _rewritten(f, lambda plan, dc: plan,
+                                                        PROTO.read_bytes() + b"? [1, 2]\n: x\n"),
+                                   ["robot.yaml", f"line {len(PROTO.read_text().splitlines()) + 1}",
+                                    "mapping key must be a plain value"], None),
     "nan_rate": (lambda f: _rewritten(f, lambda plan, dc: dc.replace(
         plan, options=dc.replace(plan.options, rate_hz=float("nan")))), ["rate_hz = nan"], None),
 }
