@@ -36,8 +36,15 @@ def cycle_stats(latency_s, executing) -> CycleStats:
     return CycleStats(int(run.size), int(run.sum()), float(p50), float(p99), float(lat.max()))
 
 
+EXECUTING = ("RUNNING", "DONE")     # PLC states in which it follows the plan (after a fault it holds)
+
+
 def log_cycle_stats(log) -> CycleStats:
-    """CycleStats of an ExecutionLog (cdpm_plan.rig.log): executing = every cable's PLC at a sample >= 0."""
+    """CycleStats of an ExecutionLog (cdpm_plan.rig.log): executing = every cable's PLC at a sample >= 0 and every
+    PLC RUNNING or DONE."""
     sample = np.asarray(log.sample)
     run = (sample >= 0).all(axis=1) if sample.size else np.zeros(len(log.latency_s), bool)
+    states = np.asarray(log.plc_state)
+    if states.size and states.shape[0] == run.size:
+        run &= np.isin(states, EXECUTING).all(axis=1)
     return cycle_stats(log.latency_s, run)

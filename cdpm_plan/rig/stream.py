@@ -621,7 +621,7 @@ class Streamer:
         cols = np.arange(n)
         t_s = np.where(sample >= 0, self.sp.t_s[rows], np.nan)
         self.logged_latency.append(latency)
-        self.logged_executing.append(bool((sample >= 0).all()))
+        self.logged_executing.append(bool((sample >= 0).all()) and all(s in ("RUNNING", "DONE") for s in states))
         self.log.write("/rig/cycle", {
             "cycle": self.cycles, "wall_s": self.now(), "latency_s": latency, "lateness_s": lateness,
             "heartbeat": self.heartbeat, "plc_state": states, "plc_fault": faults, "plc_sample": samples,

@@ -39,7 +39,8 @@ def test_execute_and_report_print_the_same_cycles_and_latency(tmp_path):
     stats = log_cycle_stats(log)
     # the summary record, the CLI line and the log agree: every logged cycle counted, the running ones apart
     assert (int(m.group(1)), int(m.group(2))) == (stats.cycles, stats.executing) == \
-        (len(log.latency_s), int((log.sample >= 0).all(axis=1).sum()))
+        (len(log.latency_s), int(((log.sample >= 0).all(axis=1)
+                                  & np.isin(log.plc_state, ("RUNNING", "DONE")).all(axis=1)).sum()))
     assert stats.executing < stats.cycles          # the first cycle precedes START
     assert log.summary["cycles"] == stats.cycles and log.summary["latency_p50_s"] == stats.latency_p50_s
     assert float(lat.group(1)) == round(stats.latency_p50_s * 1e3, 2)

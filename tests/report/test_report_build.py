@@ -273,8 +273,8 @@ def test_execution_trace_from_a_written_log(tmp_path, static_plan):
     np.testing.assert_allclose(list(st["length_mm"].values()), np.abs(dl) * 1e3, atol=1e-9)
     np.testing.assert_allclose(list(st["tension_N"].values()), np.abs(dT), atol=1e-9)
     # cycles and latency as `cdpm execute` prints them: every logged cycle (rig/cycles.py), the two before the start too
-    assert (trace.cycles.cycles, trace.cycles.executing) == (42, 40)
-    everything = np.r_[0.5, 0.5, latency] * 1e3
+    assert (trace.cycles.cycles, trace.cycles.executing) == (45, 40)
+    everything = np.r_[0.5, 0.5, latency, latency[39], latency[39], latency[39]] * 1e3
     assert st["latency_ms"]["max"] == pytest.approx(500.0)
     assert st["latency_ms"]["p50"] == pytest.approx(np.percentile(everything, 50))
     assert trace.events == ("info plc1: done",)
