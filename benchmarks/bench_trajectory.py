@@ -91,7 +91,11 @@ def timing_table(minutes: float = 10.0, repeat: int = 3, fast: bool = False) -> 
     spec = long_path(2 * minutes, fast=fast)
     robot = load_robot(ROOT / "robots" / "cogiro_sim.yaml")
     free = tuple(dataclasses.replace(w, duration_s=None) for w in spec.waypoints)
-    toppra_spec = _ten_minutes(dataclasses.replace(spec, generator="toppra", waypoints=free), minutes)
+    # toppra respects jerk limits when given (a smoothed time law, every sample's tensions checked exactly): the
+    # certificate's figures are for toppra's own law, without them; one case with them.
+    no_jerk = dataclasses.replace(spec.limits, jerk=None)
+    toppra_spec = _ten_minutes(dataclasses.replace(spec, generator="toppra", waypoints=free, limits=no_jerk), minutes)
+    toppra_jerk = dataclasses.replace(toppra_spec, limits=spec.limits)
     cases = [("quintic, file durations", _ten_minutes(spec, minutes), None),
              ("ruckig, stop", _ten_minutes(dataclasses.replace(spec, generator="ruckig", waypoints=free), minutes),
               None),
@@ -99,7 +103,9 @@ def timing_table(minutes: float = 10.0, repeat: int = 3, fast: bool = False) -> 
                                                                stop_at_waypoints=False), minutes), None),
              ("toppra, stop, no tension", toppra_spec, None),
              ("toppra, stop, tension", toppra_spec, robot),
-             ("toppra, stop, tension, sag", toppra_spec, "exact")]
+             ("toppra, stop, tension, sag", toppra_spec, "exact"),
+             ("toppra, stop, jerk, no tension", toppra_jerk, None),
+             ("toppra, stop, jerk, tension", toppra_jerk, robot)]
     print(f"\n{minutes:g}-minute paths at 1 kHz: random waypoints in cogiro_sim's workspace (best of {repeat})")
     print("'tension': straight cables; 'sag': the planner's linear_structure with the exact catenary model; "
           "exact: samples checked exactly (not certified per grid cell)")

@@ -96,7 +96,7 @@ class Toppra(Generator):
 
     name = "toppra"
     needs = ("velocity", "acceleration")
-    respects = ("velocity", "acceleration")
+    respects = LIMIT_KINDS
 
     def generate(self, spec, rate_hz, robot=None, structure_fn=None):
         from .time_optimal import generate_toppra

@@ -44,6 +44,7 @@ from .tension import straight_structure, time_scale_needed
 MARGIN = 0.005          # relative margin on limits and tension half-widths at toppra's grid points
 GRID_STEP = 0.02        # path-parameter step (s at full speed) of toppra's grid
 MIN_GRID = 100          # grid points per piece, at least
+JERK_WIDEN = 2          # widenings of the jerk-limiting window before slowing a piece down
 PIECE_GRID = 8          # grid cells per polynomial piece of the path, at least
 MAX_GRID = 40000
 MAX_REFINE = 6          # resample-and-check rounds per piece
@@ -106,13 +107,13 @@ def generate_toppra(spec: TrajectorySpec, rate_hz: float, robot: Robot | None = 
         for first, last in zip(stop_idx[:-1], stop_idx[1:]):
             piece = _solve_piece(spec, poses, int(first), int(last), limits, robot, structure_fn)
             target = _piece_target_duration(spec, piece)
-            p, v, a, scale = _sample_piece(spec, piece, rate_hz, limits, robot, structure_fn, target)
+            p, v, a, knot_t = _sample_piece(spec, piece, rate_hz, limits, robot, structure_fn, target)
             n_steps = p.shape[0] - 1
             chunks_p.append(p[:-1])
             chunks_v.append(v[:-1])
             chunks_a.append(a[:-1])
             for j in range(first + 1, last + 1):
-                t_arr = k0 / rate_hz + piece.t_grid[piece.knot_index[j - first]] * scale
+                t_arr = k0 / rate_hz + knot_t[j - first]
                 arrival_t[j - 1] = t_arr
                 arrival_steps[j - 1] = int(np.rint(t_arr * rate_hz))
                 on_grid[j - 1] = j == last
@@ -242,17 +243,13 @@ def _wrench_constraint(constraint, grid: np.ndarray, rows: tuple[np.ndarray, np.
 def _sample_piece(spec, piece: _Piece, rate_hz: float, limits, robot, structure_fn, target: float | None):
     """Samples of one piece on the rate grid, checked and slowed until every sample keeps the limits.
 
-    Returns pose, vel, acc (n_steps + 1, 6) and the time scale k (piece time = k * toppra time).
+    Returns pose, vel, acc (n_steps + 1, 6) and the time of every knot of the piece from its start (s).
+    With jerk limits, the time law is toppra's smoothed (jerk_time_law.py).
     """
+    if "jerk" in limits:
+        return _sample_piece_jerk(spec, piece, rate_hz, limits, robot, structure_fn, target)
     T = float(piece.t_grid[-1])
-    k = 1.0
-    if target is not None:
-        if target < T * (1.0 - 1e-9):
-            names = (f"waypoints[{piece.last - 1}].duration" if piece.last - piece.first == 1 else
-                     f"the durations of waypoints[{piece.first}..{piece.last - 1}]")
-            raise TrajectoryFileError(f"{where(spec)}: {names} = {target:g} s is too short: the time-optimal motion "
-                                      f"within the limits needs {T:.6g} s")
-        k = target / T
+    k = _check_target(spec, piece, target, T)
     for _ in range(MAX_REFINE):
         n_steps = steps(k * T, rate_hz)
         k = n_steps / (rate_hz * T)
@@ -261,10 +258,58 @@ def _sample_piece(spec, piece: _Piece, rate_hz: float, limits, robot, structure_
         a /= k * k
         need = _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k, cell)
         if need <= 1.0 + _TOL:
-            return p, v, a, k
+            return p, v, a, piece.t_grid[piece.knot_index] * k
         k *= need * (1.0 + 1e-3)    # a little more: resampled, the peaks between samples move
     raise InfeasiblePlanError(f"{where(spec)}: toppra's motion to waypoints[{piece.last - 1}] keeps exceeding the "
                               f"limits between grid points after {MAX_REFINE} slow-downs")
+
+
+def _check_target(spec, piece: _Piece, target: float | None, T: float) -> float:
+    """The uniform slow-down making the piece last the file's duration (1 without one); exit 2 if too short."""
+    if target is None:
+        return 1.0
+    if target < T * (1.0 - 1e-9):
+        names = (f"waypoints[{piece.last - 1}].duration" if piece.last - piece.first == 1 else
+                 f"the durations of waypoints[{piece.first}..{piece.last - 1}]")
+        raise TrajectoryFileError(f"{where(spec)}: {names} = {target:g} s is too short: the time-optimal motion "
+                                  f"within the limits needs {T:.6g} s")
+    return target / T
+
+
+def _sample_piece_jerk(spec, piece: _Piece, rate_hz: float, limits, robot, structure_fn, target: float | None):
+    """_sample_piece with jerk limits: toppra's time law smoothed by a moving average (jerk_time_law.py), every
+    sample checked (velocity, acceleration, jerk, their finite differences, tensions exactly), slowed uniformly."""
+    from .jerk_time_law import SmoothedLaw, initial_width, jerk_slowdown, motion
+
+    width = initial_width(piece.spline, piece.grid, piece.sd, limits["jerk"])
+    k = 1.0
+    widen = JERK_WIDEN
+    for _ in range(MAX_REFINE + JERK_WIDEN):
+        law = SmoothedLaw(piece.grid, piece.sd, piece.t_grid, width)
+        T = law.duration_s
+        if target is not None:
+            k = _check_target(spec, piece, target, T)
+        n_steps = steps(k * T, rate_hz)
+        k = n_steps / (rate_hz * T)
+        p, v, a, j = motion(piece.spline, law, np.arange(n_steps + 1) / rate_hz, k)
+        v[[0, -1]] = 0.0
+        a[[0, -1]] = 0.0
+        # Kinematics first: the exact tension check of every sample is the expensive part, done once they pass.
+        need = _needed_slowdown(spec, piece, p, v, a, limits, robot, None, rate_hz, k)
+        need_j = jerk_slowdown(a, j, limits["jerk"], rate_hz)
+        if max(need, need_j) <= 1.0 + _TOL and structure_fn is not None:
+            need = _needed_slowdown(spec, piece, p, v, a, limits, robot, structure_fn, rate_hz, k)
+        if max(need, need_j) <= 1.0 + _TOL:
+            return p, v, a, law.times_at(piece.knots, np.arange(n_steps + 1) / (rate_hz * k)) * k
+        if need <= 1.0 + _TOL and widen and target is None:
+            # Only the jerk: a wider window (jerk ~ 1 / width where the acceleration changes) costs its width
+            # once, a slow-down (jerk / k^3) costs (k - 1) of the whole piece.
+            width *= need_j ** 3 * (1.0 + 1e-3)
+            widen -= 1
+            continue
+        k *= max(need, need_j) * (1.0 + 1e-3)
+    raise InfeasiblePlanError(f"{where(spec)}: toppra's jerk-limited motion to waypoints[{piece.last - 1}] keeps "
+                              f"exceeding the limits after {MAX_REFINE} slow-downs")
 
 
 def _evaluate(piece: _Piece, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -29,7 +29,8 @@ BUNDLED = {"paper_sim.yaml": "cogiro_sim.yaml", "paper_static_poses.yaml": "pape
 def _check(spec, s):
     # assert_trajectory_ok also checks that no coordinate leaves the range of its two waypoints beyond their
     # tolerances (assert_no_overshoot)
-    smooth = spec.generator != "toppra"   # toppra's acceleration jumps at its grid points; no jerk limit
+    # toppra's acceleration jumps at its grid points unless jerk limits are given
+    smooth = spec.generator != "toppra" or spec.limits.jerk is not None
     assert_trajectory_ok(spec, s, check_jerk=smooth, acc_continuous=smooth)
 
 

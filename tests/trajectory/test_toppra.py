@@ -108,7 +108,9 @@ def test_kinematic_closed_form():
 
 def test_pass_through_and_stops(root, robot):
     spec = load_trajectory(root / "trajectories" / "paper_static_poses.yaml")
+    # toppra's own time law (no jerk limits: those are test_toppra_jerk's)
     spec = dataclasses.replace(spec, generator="toppra", rate_hz=50.0,
+                               limits=dataclasses.replace(spec.limits, jerk=None),
                                waypoints=tuple(dataclasses.replace(w, dwell_s=0.0) for w in spec.waypoints))
     stop = generate(spec, robot=load_robot(root / "robots" / "paper_prototype.yaml"))
     assert_trajectory_ok(spec, stop, check_jerk=False, acc_continuous=False)
