@@ -82,11 +82,13 @@ class SmoothedLaw:
         return t
 
 
-def initial_width(path, grid: np.ndarray, sd: np.ndarray, jerk: np.ndarray) -> float:
-    """T_f = max over axes of A_k / j_k, A_k = max |q'_k s_ddot| of toppra's law on the grid (s)."""
+def initial_width(path, grid: np.ndarray, sd: np.ndarray, jerk: np.ndarray, acc: np.ndarray) -> float:
+    """T_f = max over axes of A_k / j_k (s), A_k = max |q'_k s_ddot| of toppra's law on the grid, at most
+    a_k + max |q''_k| s_dot^2 (what the acceleration limit allows it; a tiny grid cell's s_ddot is ill-conditioned)."""
     sdd = (sd[1:] ** 2 - sd[:-1] ** 2) / (2.0 * np.diff(grid))
     q1 = np.abs(path(grid, 1))
     A = np.maximum(q1[:-1] * np.abs(sdd)[:, None], q1[1:] * np.abs(sdd)[:, None]).max(axis=0)
+    A = np.minimum(A, acc + (np.abs(path(grid, 2)) * (sd * sd)[:, None]).max(axis=0))
     return max(float((A / jerk).max()), 1e-6)
 
 

@@ -281,7 +281,7 @@ def _sample_piece_jerk(spec, piece: _Piece, rate_hz: float, limits, robot, struc
     sample checked (velocity, acceleration, jerk, their finite differences, tensions exactly), slowed uniformly."""
     from .jerk_time_law import SmoothedLaw, initial_width, jerk_slowdown, motion
 
-    width = initial_width(piece.spline, piece.grid, piece.sd, limits["jerk"])
+    width = initial_width(piece.spline, piece.grid, piece.sd, limits["jerk"], limits["acceleration"])
     k = 1.0
     widen = JERK_WIDEN
     for _ in range(MAX_REFINE + JERK_WIDEN):
@@ -304,7 +304,7 @@ def _sample_piece_jerk(spec, piece: _Piece, rate_hz: float, limits, robot, struc
         if need <= 1.0 + _TOL and widen and target is None:
             # Only the jerk: a wider window (jerk ~ 1 / width where the acceleration changes) costs its width
             # once, a slow-down (jerk / k^3) costs (k - 1) of the whole piece.
-            width *= need_j ** 3 * (1.0 + 1e-3)
+            width *= min(need_j ** 3, 4.0) * (1.0 + 1e-3)
             widen -= 1
             continue
         k *= max(need, need_j) * (1.0 + 1e-3)
