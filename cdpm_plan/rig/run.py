@@ -7,6 +7,8 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
+
 from ..description.robot import Robot
 from ..errors import RigError
 from .checks import check_setpoints
@@ -37,6 +39,19 @@ class SimOptions:
     wrap_link: object = None      # for tests: link -> RigLink around it (e.g. one that stops answering)
     processes: bool = True        # each PLC in its own process (rig.procs); False: a thread of this process (needed
     #                               for a SteppedClock, or a load cell that cannot be pickled)
+
+
+def _write_scene(streamer: Streamer, log) -> None:
+    """The log's scene (rig.scene), after the run; a scene that cannot be drawn is an event, never the outcome."""
+    from ..errors import CdpmError
+
+    try:
+        scene = streamer.scene()
+    except (CdpmError, ArithmeticError, ValueError, np.linalg.LinAlgError) as err:   # e.g. a singular simulator step
+        streamer.event(f"no scene: {type(err).__name__}: {err}", level="warning")
+        return
+    for topic, (log_ns, messages) in scene.items():
+        log.write_encoded(topic, messages, log_ns)
 
 
 def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: str | Path = "execute.mcap", *,
@@ -102,6 +117,8 @@ def execute(robot: Robot, setpoints: Setpoints, target: str = "sim", log_path: s
                            "latency_p50_s": 0.0, "latency_p99_s": 0.0, "latency_max_s": 0.0, "min_buffer_s": None,
                            "skew_p50_s": None}
             moved = streamer is not None and streamer.started
+            if moved:
+                _write_scene(streamer, log)
             log.write("/rig/summary", {"outcome": outcome, "message": message, "moved": moved, **summary})
         finally:
             log.close()

@@ -431,6 +431,70 @@ def test_the_stepped_clock():
     assert clock.now() == pytest.approx(0.1)
 
 
+class SlowRingLink:
+    """Wraps a RigLink; every ring write takes ``s_per_sample`` of virtual time per sample it carries (a PC slowed
+    down by other jobs: its requests take time)."""
+
+    def __init__(self, link, clock, s_per_sample: float) -> None:
+        self._link, self._clock, self._s = link, clock, s_per_sample
+        self.plc_name, self.where = link.plc_name, link.where
+
+    def __getattr__(self, name):
+        return getattr(self._link, name)
+
+    def write_slots(self, first_sample, counts, tension_ff_N):
+        self._clock.sleep_until(self._clock.now() + self._s * counts.shape[0])
+        return self._link.write_slots(first_sample, counts, tension_ff_N)
+
+
+def test_a_long_buffer_is_filled_without_tripping_the_plc_watchdog(robot, tmp_path, fast):
+    """A 1 s buffer at 1 kHz, ring writes at 0.2 ms per sample (virtual time): filling the four rings before START
+    takes 0.8 s, beyond the 250 ms watchdog that runs from ARM. The PC fills a slice of every ring at a time with a
+    fresh heartbeat to every PLC in between, so the run completes."""
+    from cdpm_plan.rig.fromplan import ring_slots_for
+    from cdpm_plan.rig.setpoints import synthetic_setpoints
+
+    clock = SteppedClock()
+    sp = synthetic_setpoints(robot, 1.5, 1000.0, amplitude_m=0.01)
+    opts = dataclasses.replace(fast, lookahead_s=1.0, watchdog_ms=250)
+    sim = SimOptions(processes=False, ring_slots=ring_slots_for(1.0, 1000.0),
+                     wrap_link=lambda lk: SlowRingLink(lk, clock, 2e-4))
+    res = execute(robot, sp, "sim", tmp_path / "x.mcap", options=opts, sim=sim, clock=clock)
+    assert res.underruns == 0
+    log = read_execution_log(tmp_path / "x.mcap")
+    assert log.summary["outcome"] == "done" and (log.plc_state[-1] == "DONE").all()
+
+
+def test_followers_alone_leave_virtual_time_where_it_is():
+    """An emulated PLC (a follower) never advances virtual time on its own: alone on the clock it waits, however
+    long in real time; a driver sleeping on the clock moves time on, and the follower wakes at its own time."""
+    clock = SteppedClock()
+    woke: list[float] = []
+    stop = threading.Event()
+
+    def plc() -> None:
+        with clock.participant(follower=True):
+            clock.sleep_until(1.0, stop)
+            woke.append(clock.now())
+            clock.sleep_until(5.0, stop)             # until stopped: nobody drives time that far
+
+    t = threading.Thread(target=plc)
+    t.start()
+    try:
+        time.sleep(0.2)                              # real time passes, no driver: virtual time stands still
+        assert clock.now() == 0.0 and woke == []
+        clock.sleep_until(0.5)                       # this thread drives (it sleeps on the clock)
+        assert clock.now() == 0.5 and woke == []
+        clock.sleep_until(2.0)
+        assert woke == [1.0] and clock.now() == 2.0
+        time.sleep(0.1)
+        assert clock.now() == 2.0                    # the follower alone again
+    finally:
+        stop.set()
+        t.join(5)
+    assert not t.is_alive()
+
+
 def test_the_pc_leaves_command_none_after_a_run(robot, static_1s, tmp_path, fast):
     from cdpm_plan.rig import emulator as em
     from cdpm_plan.rig import protocol as p
@@ -444,6 +508,9 @@ def test_the_pc_leaves_command_none_after_a_run(robot, static_1s, tmp_path, fast
         assert set(rig.states().values()) == {p.PlcState.DONE}
         for q in rig.plcs:
             assert p.decode_control(rig.db_image(q.name)).command == p.Command.NONE
+        t_end = clock.now()        # nobody drives the clock any more: the PLC programs do not race ahead alone
+        time.sleep(0.2)            # (they used to, holding their DB locks, and stalled the PC's last writes)
+        assert clock.now() == t_end
 
 
 def test_a_run_that_moved_nothing_replaces_no_log(robot, plan_1s, tmp_path, fast, free_port):
