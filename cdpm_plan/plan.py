@@ -13,7 +13,7 @@ from .description.trajectory import TrajectorySpec
 from .errors import InfeasiblePlanError, InputError, located
 from .registry import CABLE_MODELS
 from .actuators import check_actuators
-from .verdict import check_min_margin
+from .verdict import check_min_frequency, check_min_margin
 from .result import InputFile, Plan, PlanOptions, commanded_length, winch_setpoints
 
 ProgressFn = Callable[[str, float], None]
@@ -36,6 +36,7 @@ def _check_options(robot: Robot, spec: TrajectorySpec, o: PlanOptions) -> None:
         raise InputError(f"verify_every {o.verify_every} must be at least 1", key="verify_every")
     o.tension_objective()                  # the objective's name and smooth_tau_s, checked where they are defined
     check_min_margin(o.min_margin_N)
+    check_min_frequency(o.min_frequency_hz)
     check_poses_in_frame(robot, spec)
     if robot.platform.type == "point":
         poses = spec.poses()

@@ -27,6 +27,7 @@ class PlanOptions:
     verify_every: int | None = None     # None: enough to cover the path (at least 200 samples, or all)
     smooth_tau_s: float = SMOOTH_TAU_S  # time constant of the smooth objective's pull toward min-norm; inf: Eq. 55
     min_margin_N: float | None = None   # MARGINAL below this tension margin, N; None: verdict.default_min_margin_N
+    min_frequency_hz: float | None = None   # MARGINAL when the lowest natural frequency f1 is below this, Hz
 
     def tension_objective(self):
         """The objective from ``registry.OBJECTIVES`` with smooth_tau_s bound (InputError for an unknown name or a

@@ -7,7 +7,11 @@ Reasons for MARGINAL, each naming the cable (where there is one), the sample and
 * ``time_at_limit``: a cable is within ``AT_LIMIT_N`` of a limit for more than ``AT_LIMIT_FRACTION`` of the path;
 * ``stiffness``: the smallest translational stiffness eigenvalue at a verified equilibrium is below the
   gravity-pendulum stiffness m g / H of the platform hung the frame's height H (``stiffness_threshold_Npm``);
-* ``actuator``: a winch or cable is above ``actuators.NEAR_FRACTION`` of a limit.
+* ``actuator``: a winch or cable is above ``actuators.NEAR_FRACTION`` of a limit;
+* ``frequency``: the platform's lowest natural frequency f1 at a verified equilibrium is below
+  ``PlanOptions.min_frequency_hz`` (``cdpm plan --min-frequency``; no threshold by default).
+
+The tension margin is defined once, here (``tension_margins``): the limits hold at both ends of every cable.
 """
 from __future__ import annotations
 
@@ -39,6 +43,40 @@ def check_min_margin(min_margin_N: float | None) -> None:
         raise InputError(f"min_margin_N {min_margin_N:g} N must be a finite number >= 0", key="min_margin_N")
 
 
+def check_min_frequency(min_frequency_hz: float | None) -> None:
+    """InputError unless None or a finite number > 0 (Hz)."""
+    if min_frequency_hz is not None and not (math.isfinite(min_frequency_hz) and min_frequency_hz > 0.0):
+        raise InputError(f"min_frequency_hz {min_frequency_hz:g} Hz must be a finite number > 0",
+                         key="min_frequency_hz")
+
+
+def tension_margins(plan) -> tuple[np.ndarray, np.ndarray]:
+    """(to_min, to_max), each (N, n) in N, positive inside the limits: to_min = min(Tplat, Tanchor) - tension_min,
+    to_max = tension_max - max(Tplat, Tanchor). The limits hold at both ends of every cable (the lower end of a
+    cable anchored below the platform is its anchor end). The one definition used by plan.json's
+    ``tension_margin_N``, the verdict and the report."""
+    robot = plan.robot
+    to_min = np.minimum(plan.tension_platform_N, plan.tension_anchor_N) - robot.tension_min_N
+    to_max = robot.tension_max_N - np.maximum(plan.tension_platform_N, plan.tension_anchor_N)
+    return to_min, to_max
+
+
+def frequency_reason(plan, min_frequency_hz: float | None) -> tuple[dict | None, dict | None]:
+    """(details, reason) of the lowest natural frequency against min_frequency_hz: details {f1_hz, sample, t_s,
+    threshold_hz} (None when no sample has f1), reason a MARGINAL reason when f1 is below the threshold."""
+    f1 = getattr(plan, "f1_hz", None)
+    if f1 is None or not np.isfinite(f1).any():
+        return None, None
+    k = int(np.nanargmin(f1))
+    t = float(plan.t_s[k])
+    details = {"f1_hz": float(f1[k]), "sample": k, "t_s": t, "threshold_hz": min_frequency_hz}
+    if min_frequency_hz is None or not f1[k] < min_frequency_hz:
+        return details, None
+    return details, _reason("frequency", None, k, t, float(f1[k]), float(min_frequency_hz),
+                            f"lowest natural frequency f1 {f1[k]:.4g} Hz at t = {t:.6g} s (sample {k}), below "
+                            f"{min_frequency_hz:g} Hz")
+
+
 def default_min_margin_N(robot: Robot) -> np.ndarray:
     """The default margin threshold per cable (n,), N: MARGIN_FRACTION of tension_max - tension_min."""
     return MARGIN_FRACTION * (robot.tension_max_N - robot.tension_min_N)
@@ -60,24 +98,27 @@ def _time_weights(t_s: np.ndarray) -> np.ndarray:
     return np.diff(edges) / (t_s[-1] - t_s[0])
 
 
-def assess(plan, min_margin_N: float | None = None) -> dict:
+def assess(plan, min_margin_N: float | None = None, min_frequency_hz: float | None = None) -> dict:
     """The verdict of a Plan with its reasons and the figures they rest on (JSON-ready, no NaN).
 
     ``min_margin_N``: threshold on the smallest tension margin, N, the same for every cable (default
-    ``plan.options.min_margin_N``, else ``default_min_margin_N``).
+    ``plan.options.min_margin_N``, else ``default_min_margin_N``). ``min_frequency_hz``: threshold on the lowest
+    natural frequency, Hz (default ``plan.options.min_frequency_hz``; None: not a reason).
     """
     robot, t = plan.robot, plan.t_s
     names = robot.cable_names
     if min_margin_N is None:
         min_margin_N = getattr(plan.options, "min_margin_N", None)
+    if min_frequency_hz is None:
+        min_frequency_hz = getattr(plan.options, "min_frequency_hz", None)
     check_min_margin(min_margin_N)
+    check_min_frequency(min_frequency_hz)
     threshold = default_min_margin_N(robot) if min_margin_N is None else np.full(robot.n_cables, min_margin_N)
     reasons: list[dict] = []
     details: dict = {"min_margin_N": {c: float(v) for c, v in zip(names, threshold)},
                      "at_limit_N": AT_LIMIT_N, "at_limit_fraction": AT_LIMIT_FRACTION}
     if plan.n_samples:
-        low = np.minimum(plan.tension_platform_N, plan.tension_anchor_N) - robot.tension_min_N
-        high = robot.tension_max_N - np.maximum(plan.tension_anchor_N, plan.tension_platform_N)
+        low, high = tension_margins(plan)
         margin = np.minimum(low, high)
         k, i = np.unravel_index(int(np.argmin(margin)), margin.shape)
         side = "min" if low[k, i] <= high[k, i] else "max"
@@ -111,6 +152,10 @@ def assess(plan, min_margin_N: float | None = None) -> dict:
             reasons.append(_reason("stiffness", None, k, float(t[k]), float(kmin[k]), limit,
                                    f"smallest stiffness eigenvalue {kmin[k]:.4g} N/m at t = {t[k]:.6g} s "
                                    f"(sample {k}), below m g / H = {limit:.4g} N/m"))
+    f_details, f_reason = frequency_reason(plan, min_frequency_hz)
+    details["frequency"] = f_details
+    if f_reason is not None:
+        reasons.append(f_reason)
     peaks = plan_peaks(plan)
     details["actuators"] = [p.as_dict() for p in peaks]
     for p in near_violations(peaks):

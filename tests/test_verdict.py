@@ -151,3 +151,58 @@ def test_cli_feasible_and_bad_option(tmp_path):
     res = invoke("plan", COGIRO, HOP, "--min-margin", -2, "-o", tmp_path / "o2")
     one_error(res, "--min-margin -2 N", "must be a finite number >= 0", code=2)
     assert not (tmp_path / "o2").exists()
+
+
+def test_low_natural_frequency_is_marginal(hop_plan):
+    """f1 below min_frequency_hz (the option or the keyword) is a reason naming the sample and time of the lowest
+    f1; without a threshold f1 is reported, not judged."""
+    p = hop_plan
+    f1 = p.f1_hz[np.isfinite(p.f1_hz)]
+    k = int(np.nanargmin(p.f1_hz))
+    plain = assess(p)
+    assert plain["verdict"] == FEASIBLE
+    assert plain["verdict_details"]["frequency"] == {"f1_hz": float(f1.min()), "sample": k, "t_s": float(p.t_s[k]),
+                                                    "threshold_hz": None}
+    above = 1.01 * float(f1.min())
+    for v in (assess(p, min_frequency_hz=above), assess(replace(p, options=replace(p.options,
+                                                                                    min_frequency_hz=above)))):
+        assert v["verdict"] == MARGINAL and [r["kind"] for r in v["reasons"]] == ["frequency"]
+        r = v["reasons"][0]
+        assert (r["sample"], r["t_s"], r["value"], r["limit"], r["cable"]) == (k, p.t_s[k], f1.min(), above, None)
+        assert f"f1 {f1.min():.4g} Hz" in r["message"] and f"below {above:g} Hz" in r["message"]
+    assert assess(p, min_frequency_hz=0.99 * float(f1.min()))["verdict"] == FEASIBLE
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(InputError, match="min_frequency_hz"):
+            assess(p, min_frequency_hz=bad)
+
+
+def test_cli_min_frequency(tmp_path):
+    res = invoke("plan", PROTO, HOP, "--rate", RATE_HZ, "-o", tmp_path / "o", "--min-frequency", 1000)
+    assert res.exit_code == 0, res.output
+    s = json.loads((tmp_path / "o" / "plan.json").read_text())
+    assert s["verdict"] == MARGINAL and [r["kind"] for r in s["reasons"]] == ["frequency"]
+    assert s["verdict_details"]["frequency"]["threshold_hz"] == 1000.0
+    assert "below 1000 Hz" in res.output
+    res = invoke("plan", PROTO, HOP, "--min-frequency", 0, "-o", tmp_path / "o2")
+    one_error(res, "--min-frequency 0 Hz", "must be a finite number > 0", code=2)
+    assert not (tmp_path / "o2").exists()
+
+
+def test_one_tension_margin_definition(ipanema_plan):
+    """plan.json's tension_margin_N, the verdict and the report use verdict.tension_margins: both cable ends. On
+    ipanema_sim the lower cables are anchored below the platform, so their smaller tension is at the anchor."""
+    from cdpm_plan.io.summary import plan_summary
+    from cdpm_plan.report.analysis import tension_margins as report_margins
+    from cdpm_plan.verdict import tension_margins
+
+    p = ipanema_plan
+    assert (p.tension_anchor_N < p.tension_platform_N).any()      # the anchor end matters for some cable
+    lo, hi = tension_margins(p)
+    np.testing.assert_array_equal(np.minimum(lo, hi), _margins(p))
+    s = plan_summary(p)
+    assert s["tension_margin_N"]["to_min"] == lo.min() and s["tension_margin_N"]["to_max"] == hi.min()
+    # the platform end alone would give another number here
+    assert (p.tension_platform_N - p.robot.tension_min_N).min() != lo.min()
+    m = report_margins(p)
+    np.testing.assert_array_equal(m.to_min_N, lo)
+    np.testing.assert_array_equal(m.to_max_N, hi)

@@ -37,10 +37,13 @@ from ..verdict import summary_lines
                    "of its boundary.")
 @click.option("--min-margin", "min_margin_N", type=float, default=None,
               help="Tension margin (N) below which the plan is MARGINAL [default: 1 % of each cable's range].")
+@click.option("--min-frequency", "min_frequency_hz", type=float, default=None, metavar="HZ",
+              help="Lowest natural frequency (Hz) below which the plan is MARGINAL [default: not checked].")
 @click.option("--force", is_flag=True, help="Replace an existing output folder.")
 def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, objective: str,
          quasi_static: bool, rate_hz: float | None, verify_every: int | None, smooth_tau_s: float,
-         table_format: str, workspace_dir: str | None, min_margin_N: float | None, force: bool) -> None:
+         table_format: str, workspace_dir: str | None, min_margin_N: float | None, min_frequency_hz: float | None,
+         force: bool) -> None:
     """Plan PATH.yaml on ROBOT.yaml: tensions, unstrained lengths and winch setpoints, verified.
 
     Writes platform.csv, cable_<name>.csv (or .parquet), plan.mcap and plan.json into the output folder,
@@ -60,7 +63,7 @@ def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, 
     check_target(target, force)
     options = PlanOptions(cable_model=cable_model, objective=objective, dynamic=not quasi_static,
                           rate_hz=rate_hz, verify_every=verify_every, smooth_tau_s=smooth_tau_s,
-                          min_margin_N=min_margin_N)
+                          min_margin_N=min_margin_N, min_frequency_hz=min_frequency_hz)
     if workspace_dir is not None:
         from ..workspace.pathcheck import load_workspace_mask
         load_workspace_mask(workspace_dir, robot)           # a bad folder fails before planning

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..result import Plan
 from ..schema import columns_summary
-from ..verdict import assess
+from ..verdict import assess, tension_margins
 
 
 def plan_summary(plan: Plan) -> dict:
@@ -19,9 +19,7 @@ def plan_summary(plan: Plan) -> dict:
                         "platform_min": float(np.min(plan.tension_platform_N[:, i], initial=math.inf)),
                         "platform_max": float(np.max(plan.tension_platform_N[:, i], initial=-math.inf))}
                for i, c in enumerate(plan.robot.cables)}
-    # the limits hold at both ends: the lower end of a cable anchored below is its anchor end
-    margin_low = np.minimum(plan.tension_platform_N, plan.tension_anchor_N) - plan.robot.tension_min_N
-    margin_high = plan.robot.tension_max_N - np.maximum(plan.tension_anchor_N, plan.tension_platform_N)
+    margin_low, margin_high = tension_margins(plan)        # at both ends of every cable
     return {
         "robot": plan.robot.name,
         "trajectory": plan.trajectory.name,

@@ -42,9 +42,10 @@ class Worst:
 
 
 def tension_margins(plan: Plan) -> Margins:
-    """Margins of every cable at every sample (see Margins)."""
-    lo = np.minimum(plan.tension_platform_N, plan.tension_anchor_N) - plan.robot.tension_min_N
-    hi = plan.robot.tension_max_N - np.maximum(plan.tension_platform_N, plan.tension_anchor_N)
+    """Margins of every cable at every sample (see Margins; defined once in cdpm_plan.verdict.tension_margins)."""
+    from ..verdict import tension_margins as margins_of
+
+    lo, hi = margins_of(plan)
     return Margins(to_min_N=lo, to_max_N=hi)
 
 

@@ -9,11 +9,12 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..verdict import fixed
+from ..verdict import FEASIBLE, MARGINAL, assess, fixed, frequency_reason
 from . import analysis, figures, table2
 from . import html as H
 from .execution import ExecutionTrace, load_execution, tracking_stats
 from .load import PlanRun, read_plan_folder
+from .render import render_all
 
 FIGURE_NAMES = ("path_3d", "top_view", "pose_velocity", "cable_quantities", "cable_sag", "positioning_error",
                 "tension_margins", "execution_tensions", "execution_lengths", "execution_latency",
@@ -31,18 +32,33 @@ def _label(run: PlanRun) -> str:
     return f"{run.folder.name} ({o.cable_model}, {o.objective})"
 
 
+def _placeholder(name: str) -> str:
+    return f"\x00figure:{name}\x00"
+
+
 class _Figures:
-    """Renders figures into memory (the bytes are embedded in the page); `commit()` writes them all to
-    OUTDIR/figures/ at once, replacing the folder, after everything else has succeeded."""
+    """Collects the figures of the page as (name, function, arguments, caption); `render()` draws them all (in
+    parallel processes where that pays, see `render_all`) and puts each PNG, embedded, where its placeholder is;
+    `commit()` writes them to OUTDIR/figures/ at once, replacing the folder, after everything else has succeeded."""
 
     def __init__(self, folder: Path) -> None:
         self.folder = folder
+        self.tasks: list[tuple[str, object, tuple]] = []
+        self.captions: dict[str, str] = {}
         self.written: dict[str, bytes] = {}
 
-    def add(self, name: str, fig, caption: str) -> str:
-        png = figures.to_png(fig)
-        self.written[name] = png
-        return H.figure(png, caption, name)
+    def add(self, name: str, fn, args: tuple, caption: str) -> str:
+        """Queue figure `name` = fn(*args); returns its placeholder in the page."""
+        self.tasks.append((name, fn, args))
+        self.captions[name] = caption
+        return _placeholder(name)
+
+    def render(self, text: str, processes: int | None = None) -> str:
+        """Draw every queued figure and return text with each placeholder replaced by its embedded figure."""
+        self.written = dict(zip((t[0] for t in self.tasks), render_all(self.tasks, processes)))
+        for name, png in self.written.items():
+            text = text.replace(_placeholder(name), H.figure(png, self.captions[name], name))
+        return text
 
     def commit(self) -> None:
         """Write the figures into a temporary folder beside OUTDIR/figures, then swap it in (an earlier report's
@@ -64,14 +80,45 @@ class _Figures:
             shutil.rmtree(old, ignore_errors=True)
 
 
-def _summary_rows(run: PlanRun, stats: dict, worst: analysis.Worst | None, verdict: analysis.Verdict) -> list:
+def _assessment(run: PlanRun, min_frequency_hz: float | None) -> tuple[str, list[dict]]:
+    """The plan's verdict (FEASIBLE or MARGINAL) and its reasons: plan.json's, as the planner decided them
+    (recomputed by cdpm_plan.verdict when plan.json has none); with the report's min_frequency_hz, the frequency
+    reason is judged against that threshold instead of the plan's."""
+    s = run.summary
+    reasons = s.get("reasons")
+    if s.get("verdict") in (FEASIBLE, MARGINAL) and isinstance(reasons, list) \
+            and all(isinstance(r, dict) and isinstance(r.get("message"), str) for r in reasons):
+        reasons = list(reasons)
+    else:
+        reasons = assess(run.plan)["reasons"]
+    if min_frequency_hz is not None:
+        reasons = [r for r in reasons if r.get("kind") != "frequency"]
+        extra = frequency_reason(run.plan, min_frequency_hz)[1]
+        reasons += [extra] if extra is not None else []
+    return (MARGINAL if reasons else FEASIBLE), reasons
+
+
+def _verdict_html(verdict: analysis.Verdict, word: str, reasons: list[dict]) -> str:
+    """The badge and the reasons: NOT FEASIBLE (the tables fail the report's own checks), MARGINAL, FEASIBLE."""
+    if not verdict.feasible:
+        items = list(verdict.reasons)
+        badge = '<span class="bad">NOT FEASIBLE</span>'
+    else:
+        items = [r["message"] for r in reasons]
+        badge = f'<span class="{"warn" if word == MARGINAL else "ok"}">{H.esc(word)}</span>'
+    lines = "".join(f"<li>{H.esc(m)}</li>" for m in items)
+    return badge + (f" {len(items)} reason{'s' if len(items) != 1 else ''}:<ul>{lines}</ul>" if items else "")
+
+
+def _summary_rows(run: PlanRun, stats: dict, worst: analysis.Worst | None, verdict: analysis.Verdict,
+                  assessment: tuple[str, list[dict]] | None = None) -> list:
     plan, s = run.plan, run.summary
     robot, traj = plan.robot, plan.trajectory
     rate = s.get("rate_hz")
     inputs = {Path(f.path).name: f.sha256[:12] for f in plan.inputs}
     files = ", ".join(f"{k} (sha256 {v}…)" for k, v in inputs.items()) or "—"
-    badge = ('<span class="ok">FEASIBLE</span>' if verdict.feasible else
-             '<span class="bad">NOT FEASIBLE</span> ' + H.esc("; ".join(verdict.reasons)))
+    word, reasons = assessment or (_assessment(run, None) if verdict.feasible else ("NOT FEASIBLE", []))
+    badge = _verdict_html(verdict, word, reasons)
     worst_txt = ("—" if worst is None else
                  f"{worst.value:.4g} N to {worst.limit}, cable {worst.cable}, t = {worst.t_s:.3f} s")
     err = ("not verified" if stats["max"] is None else
@@ -237,38 +284,42 @@ def _raw_head_table(head: list[str], rows: list[list[str]]) -> str:
     return f"<table><thead><tr>{th}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def _plan_numbers(run: PlanRun) -> dict:
-    """Error statistics, margins, the worst margin and the verdict of a plan."""
+def _plan_numbers(run: PlanRun, min_frequency_hz: float | None = None) -> dict:
+    """Error statistics, margins, the worst margin, the report's own checks (verdict) and the plan's verdict word
+    with its reasons (assessment)."""
     plan = run.plan
     margins = analysis.tension_margins(plan)
     worst = analysis.worst_margin(plan, margins)
-    return {"stats": plan.error_stats_mm(), "margins": margins, "worst": worst,
-            "verdict": analysis.verdict(plan, run.summary, worst)}
+    verdict = analysis.verdict(plan, run.summary, worst)
+    assessment = _assessment(run, min_frequency_hz) if verdict.feasible else ("NOT FEASIBLE", [])
+    return {"stats": plan.error_stats_mm(), "margins": margins, "worst": worst, "verdict": verdict,
+            "assessment": assessment}
 
 
 def _plan_sections(run: PlanRun, info: dict, figs: _Figures) -> list:
     plan = run.plan
     stats, margins, worst, verdict = info["stats"], info["margins"], info["worst"], info["verdict"]
-    sections = [("summary", "Summary", H.key_values(_summary_rows(run, stats, worst, verdict), raw_values=True))]
+    sections = [("summary", "Summary", H.key_values(_summary_rows(run, stats, worst, verdict, info["assessment"]),
+                                                    raw_values=True))]
 
     samples = figures.snapshot_samples(plan)
-    body = figs.add("path_3d", figures.path_3d(plan, samples),
+    body = figs.add("path_3d", figures.path_3d, (plan, samples),
                     "Path of the platform in the frame, with the platform box and every cable at a few instants "
                     "(the first instant drawn solid). Dots: the anchors.")
-    body += figs.add("top_view", figures.top_view(plan, samples), "The same seen from above (x–y plane).")
+    body += figs.add("top_view", figures.top_view, (plan, samples), "The same seen from above (x–y plane).")
     if plan.n_samples:
         # mid-span sag of a shallow cable ~ w D^2 / (8 Tx): draw the sample where it is largest
         with np.errstate(divide="ignore", invalid="ignore"):
             sag = plan.robot.weight_per_length_Npm * plan.chord_m**2 / (8.0 * plan.tx_N)
         k = int(np.argmax(np.nanmax(np.where(np.isfinite(sag), sag, -np.inf), axis=1)))
-        body += figs.add("cable_sag", figures.cable_sag(plan, k),
+        body += figs.add("cable_sag", figures.cable_sag, (plan, k),
                          "Each cable's distance below its straight chord, at the sample where the largest sag "
                          "(about w·D²/(8·Tx)) is expected.")
     sections.append(("path", "Path", body))
     sections.append(("motion", "Platform motion", figs.add(
-        "pose_velocity", figures.pose_velocity(plan),
+        "pose_velocity", figures.pose_velocity, (plan,),
         "Position, orientation and their rates against time (the paper's Fig. 18–19).")))
-    body = figs.add("cable_quantities", figures.cable_quantities(plan),
+    body = figs.add("cable_quantities", figures.cable_quantities, (plan,),
                     "Per cable: unstrained length L, adjusting length d = L − D, the cable's pull on the platform "
                     "(Tx toward the anchor, Tz up) and the tension magnitudes at both ends with the tension limits "
                     "(the paper's Fig. 20–21).")
@@ -277,8 +328,7 @@ def _plan_sections(run: PlanRun, info: dict, figs: _Figures) -> list:
 
     err_rows = [("verified samples", str(stats["verified_samples"])), ("max", _fmt(stats["max"], "mm")),
                 ("mean", _fmt(stats["mean"], "mm")), ("95th percentile", _fmt(stats["p95"], "mm"))]
-    body = figs.add("positioning_error", figures.positioning_error(plan, stats) if stats["max"] is not None
-                    else figures.positioning_error(plan, {}),
+    body = figs.add("positioning_error", figures.positioning_error, (plan, stats if stats["max"] is not None else {}),
                     "Positioning error: distance between the pose the truth simulator reaches with the planned "
                     "cable lengths and the desired pose (the paper's Fig. 22).")
     body += H.key_values([(k, H.esc(v)) for k, v in err_rows], raw_values=True)
@@ -299,11 +349,23 @@ def _plan_sections(run: PlanRun, info: dict, figs: _Figures) -> list:
     if body is not None:
         sections.append(("error", "Positioning error", body))
 
-    body = figs.add("tension_margins", figures.tension_margins(plan, margins),
+    body = figs.add("tension_margins", figures.tension_margins, (plan, margins),
                     "Distance of each cable's tension to its limits; the limits hold at both ends of the cable "
                     "(min(Tplat, Tanchor) − tension_min and tension_max − max(Tplat, Tanchor)).")
     sections.append(("margins", "Tension margins", body))
     return sections
+
+
+def _frequency_threshold(run: PlanRun, min_frequency_hz: float | None) -> float | None:
+    """The f1 threshold the report judges by: the report's own (`cdpm report --min-frequency`), else the plan's
+    (plan.json's verdict_details.frequency.threshold_hz, from `cdpm plan --min-frequency`)."""
+    if min_frequency_hz is not None:
+        return min_frequency_hz
+    details = run.summary.get("verdict_details")
+    freq = details.get("frequency") if isinstance(details, dict) else None
+    hz = freq.get("threshold_hz") if isinstance(freq, dict) else None
+    ok = isinstance(hz, (int, float)) and not isinstance(hz, bool) and np.isfinite(hz) and hz > 0
+    return float(hz) if ok else None
 
 
 def _stiffness_section(run: PlanRun, figs: _Figures, min_frequency_hz: float | None) -> str | None:
@@ -321,7 +383,7 @@ def _stiffness_section(run: PlanRun, figs: _Figures, min_frequency_hz: float | N
                      f'samples, lowest {f1["min"]:.4g} Hz at t = {f1["t_s"]:.4g} s</p>')
         else:
             body += f'<p><span class="ok">f1 above {min_frequency_hz:g} Hz</span> at every verified sample</p>'
-    body += figs.add("stiffness", figures.stiffness(plan, min_frequency_hz),
+    body += figs.add("stiffness", figures.stiffness, (plan, min_frequency_hz),
                      "Lowest natural frequency f1 of the platform and smallest eigenvalue kmin of the translational "
                      "stiffness, at the verified equilibria (energy Hessian with the lengths fixed, with the "
                      "platform's mass and inertia). The cables' own mass and vibration are not modelled.")
@@ -332,28 +394,49 @@ def _stiffness_section(run: PlanRun, figs: _Figures, min_frequency_hz: float | N
 
 def _execution_section(trace: ExecutionTrace, figs: _Figures) -> str:
     st = tracking_stats(trace)
-    body = figs.add("execution_tensions", figures.execution_tensions(trace),
+    body = figs.add("execution_tensions", figures.execution_tensions, (trace,),
                     "Planned anchor tension against the load cells' readings (the paper's Fig. 25).")
-    body += figs.add("execution_lengths", figures.execution_lengths(trace),
+    body += figs.add("execution_lengths", figures.execution_lengths, (trace,),
                      "Planned change of unstrained length against the encoders' (the paper's Fig. 26).")
     rows = [[H.swatch(figures.cable_color(i)) + H.esc(c), f"{st['length_mm'][c]:.3f}", f"{st['tension_N'][c]:.3f}"]
             for i, c in enumerate(trace.cable_names)]
     body += H.table(["cable", "max |measured − planned| length (mm)", "max |measured − planned| tension (N)"],
                     rows, raw=True)
+    run = _run_figures(trace.summary)
     if st["latency_ms"] is not None:
-        body += figs.add("execution_latency", figures.execution_latency(trace),
-                         "Streaming latency per cycle.")
+        body += figs.add("execution_latency", figures.execution_latency, (trace,),
+                         "Streaming latency per cycle, over the cycles with every PLC executing (the slowest "
+                         "PLC's write of the cycle).")
         lat = st["latency_ms"]
-        body += H.key_values([("latency p50 / p99 / max", H.esc(f"{lat['p50']:.3g} / {lat['p99']:.3g} / "
-                                                                 f"{lat['max']:.3g} ms"))], raw_values=True)
+        rows = [("latency p50 / p99 / max, plotted cycles", H.esc(f"{lat['p50']:.3g} / {lat['p99']:.3g} / "
+                                                                   f"{lat['max']:.3g} ms"))]
+        if run is not None and run["latency"] is not None:
+            rows.insert(0, ("latency p50 / p99 / max, the whole run (as `cdpm execute` printed)",
+                            H.esc(run["latency"])))
+        body += H.key_values(rows, raw_values=True)
     extra = [("outcome", H.esc(f"{trace.outcome or 'unknown (log cut short)'}"
-                               + (f": {trace.message}" if trace.message else ""))),
-             ("cycles reported", H.esc(f"{trace.t_s.shape[0]} (every PLC executing the plan)"))]
+                               + (f": {trace.message}" if trace.message else "")))]
+    if run is not None and run["cycles"] is not None:
+        extra.append(("PC cycles (as `cdpm execute` printed)", H.esc(str(run["cycles"]))))
+    extra.append(("cycles plotted", H.esc(f"{trace.t_s.shape[0]} (every PLC executing the plan; the cycles "
+                                          "before the first PLC started and after the last one finished are not)")))
     if trace.underruns is not None:
         extra.append(("buffer underruns", H.esc(str(trace.underruns))))
     extra.append(("events", "<br>".join(H.esc(e) for e in trace.events) or "none"))
     body += H.key_values(extra, raw_values=True)
     return body
+
+
+def _run_figures(summary: dict | None) -> dict | None:
+    """The execution's own figures from the log's /rig/summary, the numbers `cdpm execute` printed (one
+    definition: the streamer's): PC cycles, and latency p50/p99/max over every PLC write of the run (ms)."""
+    if not isinstance(summary, dict):
+        return None
+    cycles = summary.get("cycles")
+    lat = [summary.get(k) for k in ("latency_p50_s", "latency_p99_s", "latency_max_s")]
+    ok = all(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in lat)
+    return {"cycles": cycles if isinstance(cycles, int) and not isinstance(cycles, bool) else None,
+            "latency": " / ".join(f"{1e3 * v:.2f}" for v in lat) + " ms" if ok else None}
 
 
 def _failed_execution(trace) -> str:
@@ -381,17 +464,17 @@ def _compare_section(a: PlanRun, b: PlanRun, info_a: dict, info_b: dict, figs: _
                 "duration": f"{run.plan.duration_s:.3f} s", "max error": _fmt(s["max"], "mm"),
                 "mean error": _fmt(s["mean"], "mm"), "p95 error": _fmt(s["p95"], "mm"),
                 "worst margin": "—" if w is None else f"{w.value:.4g} N ({w.cable}, {w.limit})",
-                "verdict": "feasible" if info["verdict"].feasible else "NOT feasible"}
+                "verdict": info["assessment"][0]}
 
     sa, sb = summary(a, info_a), summary(b, info_b)
     body = H.table(["", f"A: {la}", f"B: {lb}"], [row(k, sa[k], sb[k]) for k in sa])
-    body += figs.add("compare_errors", figures.compare_errors(a.plan, b.plan, (f"A: {la}", f"B: {lb}")),
+    body += figs.add("compare_errors", figures.compare_errors, (a.plan, b.plan, (f"A: {la}", f"B: {lb}")),
                      "Positioning errors of both plans.")
     if a.plan.robot.cable_names != b.plan.robot.cable_names:
         return body + H.note("The two plans have different cables: lengths and tensions are not compared.")
     if analysis.common_time(a.plan.t_s, b.plan.t_s) is None:
         return body + H.note("The two plans do not overlap in time: lengths and tensions are not compared.")
-    body += figs.add("compare_cables", figures.compare_cables(a.plan, b.plan, (la, lb)),
+    body += figs.add("compare_cables", figures.compare_cables, (a.plan, b.plan, (la, lb)),
                      "Unstrained lengths and anchor tensions of A (solid) and B (dashed), and their differences "
                      "B − A at the samples of the coarser plan.")
     if a.plan.robot.sha256 != b.plan.robot.sha256 or a.plan.trajectory.sha256 != b.plan.trajectory.sha256:
@@ -400,12 +483,13 @@ def _compare_section(a: PlanRun, b: PlanRun, info_a: dict, info_b: dict, figs: _
 
 
 def build_report(outdir: str | Path, compare: str | Path | None = None, output: str | Path | None = None,
-                 min_frequency_hz: float | None = None) -> Path:
+                 min_frequency_hz: float | None = None, processes: int | None = None) -> Path:
     """Write OUTDIR/figures/*.png and the self-contained HTML report (OUTDIR/report.html, or `output`).
 
     compare: another plan folder shown side by side. When OUTDIR holds an execution log (the newest execute*.mcap
     of a run that moved), the execution is reported too. min_frequency_hz: flag the plan when its lowest natural
-    frequency falls below it. Returns the path of the HTML file. InputError when a folder holds no readable plan.
+    frequency falls below it. processes: worker processes drawing the figures (None: one per CPU, up to 4; 1: all
+    in this process). Returns the path of the HTML file. InputError when a folder holds no readable plan.
     """
     outdir = Path(outdir)
     if (outdir / "workspace.json").is_file() and not (outdir / "plan.mcap").is_file():
@@ -419,9 +503,9 @@ def build_report(outdir: str | Path, compare: str | Path | None = None, output: 
     log_path = latest_log(outdir)              # the newest execute*.mcap of a run that moved the rig
     trace = load_execution(log_path, run.plan) if log_path is not None else None
     figs = _Figures(outdir / "figures")
-    info = _plan_numbers(run)
+    info = _plan_numbers(run, min_frequency_hz)
     sections = _plan_sections(run, info, figs)
-    stiff = _stiffness_section(run, figs, min_frequency_hz)
+    stiff = _stiffness_section(run, figs, _frequency_threshold(run, min_frequency_hz))
     if stiff is not None:
         sections.append(("stiffness", "Stiffness and natural frequency", stiff))
     if trace is not None:
@@ -434,10 +518,11 @@ def build_report(outdir: str | Path, compare: str | Path | None = None, output: 
     plan = run.plan
     title = f"cdpm plan: {plan.trajectory.name} on {plan.robot.name}"
     subtitle = (f"model {plan.options.cable_model}, objective {plan.options.objective}; "
-                f"{'feasible' if info['verdict'].feasible else 'NOT feasible'}")
+                f"{info['assessment'][0]}")
     if trace is not None and trace.outcome != "done":
         subtitle += f"; EXECUTION {(trace.outcome or 'cut short').upper()}"
-    text = H.page(title, subtitle, sections)
+    header = f'<div class="verdict">Verdict: {_verdict_html(info["verdict"], *info["assessment"])}</div>'
+    text = figs.render(H.page(title, subtitle, sections, header), processes)
     target = Path(output) if output is not None else outdir / "report.html"
     tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
     figs.commit()

@@ -22,7 +22,8 @@ class ExecutionTrace:
     planned_length_m / measured_length_m unstrained length sent and read back from the encoders (m),
     planned_tension_N / measured_tension_N anchor tension planned and read by the load cells (N);
     latency_s (M,) per-cycle streaming latency (s); events: one line each ("level plc: text");
-    underruns: buffer underruns (None if unknown); outcome, message: how the run ended (None for a cut-short log).
+    underruns: buffer underruns (None if unknown); outcome, message: how the run ended (None for a cut-short log);
+    summary: the log's /rig/summary (the cycle count and latency statistics `cdpm execute` printed), None if cut.
     """
 
     cable_names: tuple[str, ...]
@@ -36,6 +37,7 @@ class ExecutionTrace:
     underruns: int | None = None
     outcome: str | None = None
     message: str = ""
+    summary: dict | None = None
 
     @property
     def cycle_t_s(self) -> np.ndarray:
@@ -70,7 +72,8 @@ def trace_from_log(log, plan: Plan, path: Path) -> ExecutionTrace:
                           measured_tension_N=rows("tension_measured_N"),
                           latency_s=np.asarray(log.latency_s, dtype=float)[running], events=events,
                           underruns=None if underruns is None else int(underruns),
-                          outcome=summary.get("outcome"), message=str(summary.get("message", "") or ""))
+                          outcome=summary.get("outcome"), message=str(summary.get("message", "") or ""),
+                          summary=log.summary)
 
 
 def load_execution(path: Path, plan: Plan) -> ExecutionTrace:

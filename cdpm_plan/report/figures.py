@@ -35,11 +35,21 @@ def cable_color(i: int) -> str:
     return cable_hex(i)
 
 
-def _figure(height_in: float, width_in: float = WIDTH_IN):
+def _figure(height_in: float, width_in: float = WIDTH_IN, margins: tuple[float, float, float, float] | None = None,
+            hspace: float = 0.2, wspace: float = 0.2):
+    """A Figure on an Agg canvas. margins (left, right, top, bottom) in inches fix the layout (the report's plan
+    figures: a layout engine measures every text by drawing the figure once more, about half the drawing time);
+    without margins, the constrained layout engine places everything."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(width_in, height_in), dpi=DPI, layout="constrained")
+    if margins is None:
+        fig = Figure(figsize=(width_in, height_in), dpi=DPI, layout="constrained")
+    else:
+        left, right, top, bottom = margins
+        fig = Figure(figsize=(width_in, height_in), dpi=DPI)
+        fig.subplots_adjust(left=left / width_in, right=1.0 - right / width_in, top=1.0 - top / height_in,
+                            bottom=bottom / height_in, hspace=hspace, wspace=wspace)
     FigureCanvasAgg(fig)
     return fig
 
@@ -62,7 +72,12 @@ def _cable_legend(fig, plan_cables: tuple[str, ...], extra: list | None = None) 
 
     handles = [Line2D([], [], color=cable_color(i), lw=2, label=name) for i, name in enumerate(plan_cables)]
     handles += extra or []
-    fig.legend(handles=handles, loc="outside upper center", ncols=len(handles) if sum(len(h.get_label()) + 6 for h in handles) < 120 else (len(handles) + 1) // 2, frameon=False)
+    ncols = len(handles) if sum(len(h.get_label()) + 6 for h in handles) < 120 else (len(handles) + 1) // 2
+    if fig.get_layout_engine() is None:     # fixed margins: the legend sits in the top margin
+        fig.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 1.0), ncols=ncols, frameon=False,
+                   borderaxespad=0.2)
+    else:
+        fig.legend(handles=handles, loc="outside upper center", ncols=ncols, frameon=False)
 
 
 def coincident(y: np.ndarray, rel_tol: float = 2e-3) -> np.ndarray:
@@ -136,9 +151,13 @@ def _waypoint_lines(ax, plan: Plan, names: bool = False) -> None:
     waypoint's name (P1, P2, ...) above the axes at its arrival."""
     from matplotlib.transforms import blended_transform_factory
 
+    from matplotlib.collections import PolyCollection
+
     spans = dwell_spans(plan)
-    for t0, t1 in spans:
-        ax.axvspan(t0, t1, color=DWELL_COLOR, alpha=0.18, lw=0, zorder=0)
+    if spans:    # one collection of full-height bands (axvspan makes one patch each: slow with many dwells)
+        bands = [((t0, 0.0), (t1, 0.0), (t1, 1.0), (t0, 1.0)) for t0, t1 in spans]
+        ax.add_collection(PolyCollection(bands, transform=ax.get_xaxis_transform(), facecolors=DWELL_COLOR,
+                                         alpha=0.18, lw=0, zorder=0, label="dwells"), autolim=False)
     times = np.asarray(plan.waypoint_times_s, dtype=float)
     starts = {round(t0, 9) for t0, _ in spans}
     moving = [float(t) for t in times if round(float(t), 9) not in starts]
@@ -170,12 +189,14 @@ def snapshot_samples(plan: Plan, count: int = 3) -> np.ndarray:
 
 
 def _draw_box(ax, corners: np.ndarray, three_d: bool, **kw) -> None:
-    for a, b in BOX_EDGES:
-        seg = corners[[a, b]]
-        if three_d:
-            ax.plot(seg[:, 0], seg[:, 1], seg[:, 2], **kw)
-        else:
-            ax.plot(seg[:, 0], seg[:, 1], **kw)
+    """The 12 edges of a box as one line broken by NaN (one artist, not twelve)."""
+    seg = np.full((3 * len(BOX_EDGES), 3), np.nan)
+    seg[0::3] = corners[[a for a, _ in BOX_EDGES]]
+    seg[1::3] = corners[[b for _, b in BOX_EDGES]]
+    if three_d:
+        ax.plot(seg[:, 0], seg[:, 1], seg[:, 2], **kw)
+    else:
+        ax.plot(seg[:, 0], seg[:, 1], **kw)
 
 
 def _waypoint_points(plan: Plan) -> tuple[np.ndarray, list[str]]:
@@ -198,7 +219,7 @@ def path_3d(plan: Plan, samples: np.ndarray | None = None):
     plat = platform_corners(plan, samples)
     lo, hi = np.array(robot.frame_min_m), np.array(robot.frame_max_m)
     with _style():
-        fig = _figure(7.5)
+        fig = _figure(7.5, margins=(0.1, 0.1, 0.75, 0.1))
         ax = fig.add_subplot(projection="3d")
         _draw_box(ax, box_corners(robot.frame_min_m, robot.frame_max_m), True, color=FRAME_COLOR, lw=0.8)
         a = robot.anchor_world_m
@@ -266,7 +287,7 @@ def top_view(plan: Plan, samples: np.ndarray | None = None):
     lo, hi = np.array(robot.frame_min_m), np.array(robot.frame_max_m)
     aspect = (hi[1] - lo[1]) / max(hi[0] - lo[0], 1e-9)
     with _style():
-        fig = _figure(min(9.0, max(4.0, 7.0 * aspect)) + 0.8, 8.0)
+        fig = _figure(min(9.0, max(4.0, 7.0 * aspect)) + 0.8, 8.0, margins=(0.75, 0.25, 0.45, 0.55))
         ax = fig.add_subplot()
         from matplotlib.patches import Rectangle
 
@@ -319,7 +340,7 @@ def pose_velocity(plan: Plan):
         np.ptp(plan.pose[:, 3:], axis=0).max() > 1e-9 or np.nanmax(np.abs(plan.vel[:, 3:]), initial=0.0) > 1e-9)
     colors = ("#1f3b73", "#c0392b", "#27ae60")
     with _style():
-        fig = _figure(7.0 if rotates else 6.0)
+        fig = _figure(7.0 if rotates else 6.0, margins=(0.8, 0.95, 0.6, 0.5), hspace=0.15, wspace=0.5)
         axes = fig.subplots(2, 2 if rotates else 1, sharex=True, squeeze=False)
         blocks = [(0, plan.pose[:, :3], ("x", "y", "z"), "position (m)"),
                   (1, plan.vel[:, :3], ("vx", "vy", "vz"), "velocity (m/s)")]
@@ -352,7 +373,7 @@ def cable_quantities(plan: Plan):
     t = plan.t_s
     robot = plan.robot
     with _style():
-        fig = _figure(10.0)
+        fig = _figure(10.0, margins=(0.8, 0.2, 0.75, 0.5), hspace=0.12, wspace=0.22)
         axes = fig.subplots(3, 2, sharex=True)
         panels = [(axes[0, 0], plan.length_m, "unstrained length L (m)"),
                   (axes[0, 1], plan.adjusting_m * 1e3, "adjusting length d = L − D (mm)"),
@@ -367,7 +388,7 @@ def cable_quantities(plan: Plan):
         both = [plan.tension_anchor_N, plan.tension_platform_N]
         for ax in (axes[2, 0], axes[2, 1]):
             _tension_limits(ax, both, robot.tension_min_N, robot.tension_max_N)
-            ax.legend(loc="best", fontsize=8)
+            ax.legend(loc="upper right", fontsize=8, framealpha=0.8)
             ax.set_xlabel("time (s)")
         axes[1, 1].axhline(0.0, color="#444444", lw=0.8)
         from matplotlib.lines import Line2D
@@ -386,7 +407,7 @@ def positioning_error(plan: Plan, stats: dict):
     rotates = plan.robot.dof == 6 and delta is not None
     colors = ("#1f3b73", "#c0392b", "#27ae60")
     with _style():
-        fig = _figure(5.6 if rotates else 4.0)
+        fig = _figure(5.6 if rotates else 4.0, margins=(0.8, 2.3, 0.55, 0.5), hspace=0.15)
         axes = fig.subplots(2 if rotates else 1, 1, sharex=True, squeeze=False)[:, 0]
         ax = axes[0]
         n_ok = int(ok.sum())
@@ -442,7 +463,7 @@ def stiffness(plan: Plan, min_frequency_hz: float | None = None):
     """Lowest natural frequency and smallest translational stiffness at the verified samples, against time."""
     ok = np.isfinite(plan.f1_hz) & np.isfinite(plan.kmin_Npm)
     with _style():
-        fig = _figure(5.0)
+        fig = _figure(5.0, margins=(0.8, 2.3, 0.45, 0.5), hspace=0.15)
         ax1, ax2 = fig.subplots(2, 1, sharex=True)
         marker = "." if ok.sum() <= 400 else None
         ax1.plot(plan.t_s[ok], plan.f1_hz[ok], color="#1f3b73", marker=marker, ms=3,
@@ -467,7 +488,7 @@ def stiffness(plan: Plan, min_frequency_hz: float | None = None):
 def tension_margins(plan: Plan, margins: Margins):
     """Distance of every cable's tension to its lower and upper limits over the path."""
     with _style():
-        fig = _figure(6.5)
+        fig = _figure(6.5, margins=(0.8, 1.9, 0.95, 0.5), hspace=0.12)
         axes = fig.subplots(2, 1, sharex=True)
         for ax, y, label in ((axes[0], margins.to_min_N, "margin to tension_min (N)"),
                              (axes[1], margins.to_max_N, "margin to tension_max (N)")):
@@ -499,7 +520,7 @@ def cable_sag(plan: Plan, sample: int):
     perp = rel - along[..., None] * unit
     dist = np.linalg.norm(perp, axis=-1) * np.sign(-perp[..., 2] + 1e-300)
     with _style():
-        fig = _figure(4.2)
+        fig = _figure(4.2, margins=(0.8, 0.9, 0.4, 0.55))
         ax = fig.add_subplot()
         for i in range(plan.robot.n_cables):
             ax.plot(along[i], dist[i] * 1e3, color=cable_color(i), label=plan.robot.cable_names[i])

@@ -21,6 +21,10 @@ figure { margin: 1rem 0 1.6rem; }
 figure img { max-width: 100%; height: auto; border: 1px solid #eee; }
 figcaption { font-size: .88rem; color: #444; margin-top: .3rem; }
 .ok { color: #fff; background: #2e7d32; padding: .1rem .5rem; border-radius: .25rem; font-weight: 700; }
+.warn { color: #1d1d1f; background: #f9a825; padding: .1rem .5rem; border-radius: .25rem; font-weight: 700; }
+div.verdict { margin: .6rem 0 .4rem; padding: .5rem .8rem; border: 1px solid #ddd; border-radius: .3rem;
+              background: #fbfbfb; }
+div.verdict ul { margin: .3rem 0 0 1.2rem; padding: 0; font-size: .92rem; }
 .bad { color: #fff; background: #c62828; padding: .1rem .5rem; border-radius: .25rem; font-weight: 700; }
 span.sw { display: inline-block; width: .8rem; height: .8rem; border-radius: .15rem; margin-right: .3rem;
           vertical-align: -0.1rem; }
@@ -68,12 +72,13 @@ def note(text: str) -> str:
     return f'<p class="note">{esc(text)}</p>'
 
 
-def page(title: str, subtitle: str, sections: list[tuple[str, str, str]]) -> str:
-    """The whole document; sections are (anchor, title, body html)."""
+def page(title: str, subtitle: str, sections: list[tuple[str, str, str]], header: str = "") -> str:
+    """The whole document; sections are (anchor, title, body html); header: markup built here, shown under the
+    subtitle (the verdict)."""
     nav = "".join(f'<a href="#{esc(a)}">{esc(t)}</a>' for a, t, _ in sections)
     body = "".join(section(a, t, b) for a, t, b in sections)
     return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
             f"<title>{esc(title)}</title><style>{CSS}</style></head>"
-            f"<body><main><h1>{esc(title)}</h1><p class=\"note\">{esc(subtitle)}</p><nav>{nav}</nav>{body}"
+            f"<body><main><h1>{esc(title)}</h1><p class=\"note\">{esc(subtitle)}</p>{header}<nav>{nav}</nav>{body}"
             "</main></body></html>\n")

@@ -67,6 +67,8 @@ SUMMARY_TYPES: dict[str, tuple[tuple[type, ...], str]] = {
     "tension_N": ((dict,), "an object"),
     "tension_margin_N": ((dict,), "an object"),
     "cables": ((list,), "a list"),
+    "verdict": ((str,), "a string"),
+    "reasons": ((list,), "a list"),
 }
 
 

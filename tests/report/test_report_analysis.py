@@ -189,8 +189,10 @@ def test_waypoints_are_named_and_dwells_shaded(static_plan):
         assert {f"P{k}" for k in range(11)} <= texts
     fig = figures.pose_velocity(static_plan)
     for ax in fig.axes:
-        shaded = [p for p in ax.patches if abs(p.get_alpha() - 0.18) < 1e-9]
-        assert len(shaded) == 10
+        bands = [c for c in ax.collections if c.get_label() == "dwells"]
+        assert len(bands) == 1
+        xs = sorted((float(p.vertices[:, 0].min()), float(p.vertices[:, 0].max())) for p in bands[0].get_paths())
+        np.testing.assert_allclose(xs, spans)
     assert {f"P{k}" for k in range(1, 11)} <= {t.get_text() for t in fig.axes[0].texts}
 
 

@@ -233,6 +233,12 @@ def test_execution_on_the_emulated_rig_is_reported(tmp_path):
     for i in range(8):
         assert f"<td>{dl[i]:.3f}</td><td>{dT[i]:.3f}</td>" in text, i
     assert "outcome</td><td>done" in text and "buffer underruns</td><td>0" in text
+    # the run's own figures are the ones `cdpm execute` prints (issue 16 item 11): its cycle count and its
+    # latency statistics, formatted as the CLI formats them; the plotted cycles are counted apart
+    assert f"PC cycles (as `cdpm execute` printed)</td><td>{res.cycles}</td>" in text
+    lat = " / ".join(f"{1e3 * v:.2f}" for v in (res.latency_p50_s, res.latency_p99_s, res.latency_max_s))
+    assert f"the whole run (as `cdpm execute` printed)</td><td>{lat} ms</td>" in text
+    assert f"cycles plotted</td><td>{int(run.sum())} (every PLC executing" in text
 
 
 def test_execution_trace_from_a_written_log(tmp_path, static_plan):

@@ -1,7 +1,9 @@
 """The report of the bundled paper example, planned for real (at a reduced rate to stay quick)."""
 from __future__ import annotations
 
+import json
 import re
+from html import escape as html_escape
 
 import pytest
 from click.testing import CliRunner
@@ -21,7 +23,13 @@ def test_report_of_the_bundled_static_pose_plan(tmp_path):
     res = CliRunner().invoke(cli, ["report", str(out)])
     assert res.exit_code == 0, res.output
     html = (out / "report.html").read_text()
-    assert "paper-prototype" in html and "paper-static-poses" in html and "feasible" in html.lower()
+    assert "paper-prototype" in html and "paper-static-poses" in html
+    # the planner's verdict and every one of its reasons, in the header (plan.json is what the planner decided)
+    summary = json.loads((out / "plan.json").read_text())
+    header = html.split('<div class="verdict">', 1)[1].split("</div>", 1)[0]
+    assert summary["verdict"] in header
+    for r in summary["reasons"]:
+        assert html_escape(r["message"]) in header
     # Table 2's ten test positions and home, each with its simulated position and error
     for x, y, z in [(0.22, -0.45, 1.43), (-1.08, -0.75, 2.54), (0.67, 0.52, 2.02)]:
         assert re.search(rf"{x:.3f}.*?{y:.3f}.*?{z:.3f}", html, re.S), (x, y, z)
