@@ -200,14 +200,20 @@ def _draw_box(ax, corners: np.ndarray, three_d: bool, **kw) -> None:
 
 
 def _waypoint_points(plan: Plan) -> tuple[np.ndarray, list[str]]:
-    """Positions (k, 3) and names of the waypoints (P0 for a return to the start), the start included as P0 once."""
+    """Positions (k, 3) and names of the waypoints, the start as P0; waypoints at the same place (within 1 mm, e.g.
+    a return to the start) share one point named by all of them ("P1, P6")."""
     pts = [np.asarray(plan.trajectory.start[:3], dtype=float)]
-    names = ["P0"]
+    names = [["P0"]]
     for w, name in zip(plan.trajectory.waypoints, waypoint_labels(plan)):
-        if name != "P0":
-            pts.append(np.asarray(w.pose[:3], dtype=float))
-            names.append(name)
-    return np.array(pts), names
+        q = np.asarray(w.pose[:3], dtype=float)
+        near = [j for j, p in enumerate(pts) if np.linalg.norm(p - q) <= 1e-3]
+        if near:
+            if name not in names[near[0]]:
+                names[near[0]].append(name)
+        else:
+            pts.append(q)
+            names.append([name])
+    return np.array(pts), [", ".join(n) for n in names]
 
 
 def path_3d(plan: Plan, samples: np.ndarray | None = None):

@@ -220,3 +220,9 @@ def test_anchors_seen_on_top_of_each_other_share_a_label():
     # no two cable labels at the same place on the page
     pos = {(round(t.xy[0], 6), round(t.xy[1], 6), t.xyann) for t in labels}
     assert len(pos) == len(labels)
+
+
+def test_waypoints_at_the_same_place_share_a_label():
+    plan = make_plan("cogiro_sim.yaml", "paper_sim.yaml", rate_hz=2.0)       # P6 = P1 = (5, 0, 1.5), P7 = start
+    texts = [t.get_text() for t in figures.top_view(plan).axes[0].texts]
+    assert "P1, P6" in texts and "P1" not in texts and "P6" not in texts and texts.count("P0") == 1

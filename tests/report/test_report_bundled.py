@@ -36,3 +36,26 @@ def test_report_of_the_bundled_static_pose_plan(tmp_path):
     pngs = sorted(p.name for p in (out / "figures").glob("*.png"))
     assert {"path_3d.png", "cable_quantities.png", "positioning_error.png", "tension_margins.png"} <= set(pngs)
     assert html.count("data:image/png;base64,") == len(pngs)
+
+
+@pytest.mark.slow
+def test_report_header_judges_f1_by_its_own_threshold(tmp_path):
+    """The hop is FEASIBLE as planned; `cdpm report --min-frequency` above its lowest f1 makes the header MARGINAL
+    with the frequency reason (its sample and time from the tables), below it leaves it FEASIBLE."""
+    out = tmp_path / "hop"
+    res = CliRunner().invoke(cli, ["plan", str(ROOT / "robots" / "paper_prototype.yaml"),
+                                   str(ROOT / "trajectories" / "prototype_hop.yaml"), "-o", str(out), "--rate", "20"])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((out / "plan.json").read_text())
+    assert summary["verdict"] == "FEASIBLE"
+    f1 = summary["verdict_details"]["frequency"]["f1_hz"]
+
+    def header(*extra):
+        r = CliRunner().invoke(cli, ["report", str(out), *extra])
+        assert r.exit_code == 0, r.output
+        return (out / "report.html").read_text().split('<div class="verdict">', 1)[1].split("</div>", 1)[0]
+
+    assert "FEASIBLE" in header() and "MARGINAL" not in header()
+    h = header("--min-frequency", f"{1.5 * f1:.6g}")
+    assert "MARGINAL" in h and f"f1 {f1:.4g} Hz" in h and f"below {1.5 * f1:.6g} Hz" in h
+    assert "MARGINAL" not in header("--min-frequency", f"{0.5 * f1:.6g}")
