@@ -9,7 +9,7 @@ import numpy as np
 
 from ..result import Plan
 from ..schema import columns_summary
-from ..verdict import assess
+from ..verdict import assess, tension_margins
 
 
 def plan_summary(plan: Plan) -> dict:
@@ -19,7 +19,7 @@ def plan_summary(plan: Plan) -> dict:
                         "platform_min": float(np.min(plan.tension_platform_N[:, i], initial=math.inf)),
                         "platform_max": float(np.max(plan.tension_platform_N[:, i], initial=-math.inf))}
                for i, c in enumerate(plan.robot.cables)}
-    margin_low, margin_high = plan.tension_margins_N()         # at both ends of every cable
+    margin_low, margin_high = tension_margins(plan)        # at both ends of every cable
     return {
         "robot": plan.robot.name,
         "trajectory": plan.trajectory.name,

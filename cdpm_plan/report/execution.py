@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..rig.cycles import log_cycle_stats
 from ..result import Plan
 
 
@@ -24,7 +23,8 @@ class ExecutionTrace:
     planned_tension_N / measured_tension_N anchor tension planned and read by the load cells (N);
     latency_s (M,) per-cycle streaming latency (s); events: one line each ("level plc: text");
     underruns: buffer underruns (None if unknown); outcome, message: how the run ended (None for a cut-short log);
-    end_t_s: the last plan time recorded with every PLC executing (None: none), where a failed run's plots end.
+    end_t_s: the last plan time recorded with every PLC executing (None: none), where a failed run's plots end;
+    summary: the log's /rig/summary (the cycle count and latency statistics `cdpm execute` printed), None if cut.
     """
 
     cable_names: tuple[str, ...]
@@ -39,7 +39,7 @@ class ExecutionTrace:
     outcome: str | None = None
     message: str = ""
     end_t_s: float | None = None
-    cycles: object = None        # cdpm_plan.rig.cycles.CycleStats of the whole log (what `cdpm execute` printed)
+    summary: dict | None = None
 
     @property
     def cycle_t_s(self) -> np.ndarray:
@@ -83,7 +83,7 @@ def trace_from_log(log, plan: Plan, path: Path) -> ExecutionTrace:
                           underruns=None if underruns is None else int(underruns),
                           outcome=summary.get("outcome"), message=str(summary.get("message", "") or ""),
                           end_t_s=float(np.nanmax(t[running])) if running.any() else None,
-                          cycles=log_cycle_stats(log))
+                          summary=log.summary)
 
 
 def load_execution(path: Path, plan: Plan) -> ExecutionTrace:
@@ -100,11 +100,6 @@ def tracking_stats(trace: ExecutionTrace) -> dict:
     lat = trace.latency_s[np.isfinite(trace.latency_s)] * 1e3
     out = {"length_mm": {c: float(np.nanmax(dl[:, i], initial=0.0)) for i, c in enumerate(trace.cable_names)},
            "tension_N": {c: float(np.nanmax(dt[:, i], initial=0.0)) for i, c in enumerate(trace.cable_names)}}
-    c = trace.cycles
-    if c is not None:          # the executor's own figures, over every logged cycle (cdpm_plan.rig.cycles)
-        out["latency_ms"] = ({"p50": c.latency_p50_s * 1e3, "p99": c.latency_p99_s * 1e3,
-                              "max": c.latency_max_s * 1e3} if c.cycles else None)
-    else:
-        out["latency_ms"] = ({"p50": float(np.percentile(lat, 50)), "p99": float(np.percentile(lat, 99)),
-                              "max": float(lat.max())} if lat.size else None)
+    out["latency_ms"] = ({"p50": float(np.percentile(lat, 50)), "p99": float(np.percentile(lat, 99)),
+                          "max": float(lat.max())} if lat.size else None)
     return out

@@ -47,7 +47,7 @@ def test_execute_and_report_print_the_same_cycles_and_latency(tmp_path):
     rep = invoke("report", out)
     assert rep.exit_code == 0, rep.output
     html = (out / "report.html").read_text()
-    assert f"{stats.cycles} ({stats.executing} with every PLC executing)" in html
+    assert re.search(rf"PC cycles \(as `cdpm execute` printed\).*?>{stats.cycles}<", html, flags=re.S)
     assert f"{lat.group(1)} / {lat.group(2)} / {lat.group(3)} ms" in html
 
 

@@ -233,6 +233,12 @@ def test_execution_on_the_emulated_rig_is_reported(tmp_path):
     for i in range(8):
         assert f"<td>{dl[i]:.3f}</td><td>{dT[i]:.3f}</td>" in text, i
     assert "outcome</td><td>done" in text and "buffer underruns</td><td>0" in text
+    # the run's own figures are the ones `cdpm execute` prints (issue 16 item 11): its cycle count and its
+    # latency statistics, formatted as the CLI formats them; the plotted cycles are counted apart
+    assert f"PC cycles (as `cdpm execute` printed)</td><td>{res.cycles}</td>" in text
+    lat = " / ".join(f"{1e3 * v:.2f}" for v in (res.latency_p50_s, res.latency_p99_s, res.latency_max_s))
+    assert f"the whole run (as `cdpm execute` printed)</td><td>{lat} ms</td>" in text
+    assert f"cycles plotted</td><td>{int(run.sum())} (every PLC executing" in text
 
 
 def test_execution_trace_from_a_written_log(tmp_path, static_plan):
@@ -272,11 +278,7 @@ def test_execution_trace_from_a_written_log(tmp_path, static_plan):
     st = tracking_stats(trace)
     np.testing.assert_allclose(list(st["length_mm"].values()), np.abs(dl) * 1e3, atol=1e-9)
     np.testing.assert_allclose(list(st["tension_N"].values()), np.abs(dT), atol=1e-9)
-    # cycles and latency as `cdpm execute` prints them: every logged cycle (rig/cycles.py), the two before the start too
-    assert (trace.cycles.cycles, trace.cycles.executing) == (45, 40)
-    everything = np.r_[0.5, 0.5, latency, latency[39], latency[39], latency[39]] * 1e3
-    assert st["latency_ms"]["max"] == pytest.approx(500.0)
-    assert st["latency_ms"]["p50"] == pytest.approx(np.percentile(everything, 50))
+    assert st["latency_ms"]["max"] == pytest.approx(3.0) and st["latency_ms"]["p50"] == pytest.approx(2.0)
     assert trace.events == ("info plc1: done",)
     other = make_plan("cogiro_sim.yaml", "paper_sim.yaml", rate_hz=2.0)
     if other.robot.cable_names != static_plan.robot.cable_names:
