@@ -27,6 +27,7 @@ class PlanOptions:
     verify_every: int | None = None     # None: enough to cover the path (at least 200 samples, or all)
     smooth_tau_s: float = SMOOTH_TAU_S  # time constant of the smooth objective's pull toward min-norm; inf: Eq. 55
     min_margin_N: float | None = None   # MARGINAL below this tension margin, N; None: verdict.default_min_margin_N
+    min_frequency_hz: float | None = None   # MARGINAL when the lowest natural frequency f1 is below this, Hz
 
     def tension_objective(self):
         """The objective from ``registry.OBJECTIVES`` with smooth_tau_s bound (InputError for an unknown name or a
@@ -110,6 +111,15 @@ class Plan:
     @property
     def has_winches(self) -> bool:
         return any(c.winch is not None for c in self.robot.cables)
+
+    def tension_margins_N(self) -> tuple[np.ndarray, np.ndarray]:
+        """(to_min, to_max), each (N, n), N: the distance of each cable's tension to its limits, positive inside.
+        The limits hold at both ends of a cable (the smaller end tension is at the anchor for a cable anchored
+        below the platform): to_min = min(Tplat, Tanchor) - tension_min, to_max = tension_max - max(Tplat,
+        Tanchor). The one definition: plan.json, the verdict and the report use it (docs/outputs.md)."""
+        low = np.minimum(self.tension_platform_N, self.tension_anchor_N) - self.robot.tension_min_N
+        high = self.robot.tension_max_N - np.maximum(self.tension_platform_N, self.tension_anchor_N)
+        return low, high
 
     def stiffness_stats(self) -> dict | None:
         """The smallest kmin_Npm and f1_hz over the verified samples with their times; None when not computed."""

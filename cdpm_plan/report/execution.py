@@ -23,7 +23,8 @@ class ExecutionTrace:
     planned_tension_N / measured_tension_N anchor tension planned and read by the load cells (N);
     latency_s (M,) per-cycle streaming latency (s); events: one line each ("level plc: text");
     underruns: buffer underruns (None if unknown); outcome, message: how the run ended (None for a cut-short log);
-    end_t_s: the last plan time recorded with every PLC executing (None: none), where a failed run's plots end.
+    end_t_s: the last plan time recorded with every PLC executing (None: none), where a failed run's plots end;
+    summary: the log's /rig/summary (the cycle count and latency statistics `cdpm execute` printed), None if cut.
     """
 
     cable_names: tuple[str, ...]
@@ -38,6 +39,7 @@ class ExecutionTrace:
     outcome: str | None = None
     message: str = ""
     end_t_s: float | None = None
+    summary: dict | None = None
 
     @property
     def cycle_t_s(self) -> np.ndarray:
@@ -80,7 +82,8 @@ def trace_from_log(log, plan: Plan, path: Path) -> ExecutionTrace:
                           latency_s=np.asarray(log.latency_s, dtype=float)[running], events=events,
                           underruns=None if underruns is None else int(underruns),
                           outcome=summary.get("outcome"), message=str(summary.get("message", "") or ""),
-                          end_t_s=float(np.nanmax(t[running])) if running.any() else None)
+                          end_t_s=float(np.nanmax(t[running])) if running.any() else None,
+                          summary=log.summary)
 
 
 def load_execution(path: Path, plan: Plan) -> ExecutionTrace:

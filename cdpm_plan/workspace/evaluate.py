@@ -252,7 +252,7 @@ def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.
         if it:
             *rel, evaluated = _model_at(robot, model, geo, tx_c)
             cand = _tangent_data(geo, tx_c, *rel, w_all[run], tmin, tmax, dof)
-            good = evaluated & cand["ok"]
+            good = evaluated & cand["ok"] & np.isfinite(cand["m"]) & np.isfinite(cand["res"])
             phi_c = cand["m"] - MERIT_N_PER_N * cand["res"]
             # accepted: no loss of merit, or half the residual, or for a restoring step (below) of length damp a
             # sufficient decrease of the residual (Armijo: a short enough step along Newton's direction gives one)
