@@ -98,6 +98,7 @@ def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(
     from .trajectory import generate
 
     t0 = time.perf_counter()
+    created_ns = time.time_ns()
     report = progress or (lambda stage, fraction: None)
     _check_options(robot, spec, options)
 
@@ -177,4 +178,4 @@ def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(
                 winch_rad=rad, winch_counts=counts, err_mm=err_mm, sim_pose=sim_pose, kmin_Npm=kmin, f1_hz=f1,
                 wrap_rad=out.get("wrap_rad"), exit_m=out.get("exit_m"),
                 waypoint_times_s=np.asarray(samples.waypoint_times_s), inputs=inputs, versions=_versions(),
-                wall_s=time.perf_counter() - t0)
+                wall_s=time.perf_counter() - t0, created_ns=created_ns)

@@ -85,6 +85,7 @@ class Plan:
     f1_hz: np.ndarray | None = None      # (N,) lowest natural frequency (cables' own mass not modelled), NaN elsewhere
     wrap_rad: np.ndarray | None = None   # (N, n) wrap angle on each anchor's pulley (robots with pulleys)
     exit_m: np.ndarray | None = None     # (N, n, 3) exit point E of each pulley, world frame (robots with pulleys)
+    created_ns: int = 0                  # creation time, ns since the Unix epoch: the log epoch of plan.mcap
 
     def __post_init__(self) -> None:
         for name in (*(f.name for f in plan_fields()), "waypoint_times_s"):

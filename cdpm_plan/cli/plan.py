@@ -6,6 +6,7 @@ from pathlib import Path
 
 import click
 
+from ..io.scene import COLOURINGS
 from ..io.writers import table_formats
 from ..registry import CABLE_MODELS, OBJECTIVES
 from ..statics.solve import SMOOTH_TAU_S
@@ -37,10 +38,15 @@ from ..verdict import summary_lines
                    "of its boundary.")
 @click.option("--min-margin", "min_margin_N", type=float, default=None,
               help="Tension margin (N) below which the plan is MARGINAL [default: 1 % of each cable's range].")
+@click.option("--scene-colour", "scene_colour", type=click.Choice(COLOURINGS), default="cable", show_default=True,
+              help="plan.mcap's 3D scene: each cable in its report colour, or coloured by its tension along it "
+                   "(linear from the robot's lowest tension_min to its highest tension_max, shown in the scene's "
+                   "legend; magenta below a cable's minimum, red above its maximum).")
 @click.option("--force", is_flag=True, help="Replace an existing output folder.")
 def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, objective: str,
          quasi_static: bool, rate_hz: float | None, verify_every: int | None, smooth_tau_s: float,
-         table_format: str, workspace_dir: str | None, min_margin_N: float | None, force: bool) -> None:
+         table_format: str, workspace_dir: str | None, min_margin_N: float | None, scene_colour: str,
+         force: bool) -> None:
     """Plan PATH.yaml on ROBOT.yaml: tensions, unstrained lengths and winch setpoints, verified.
 
     Writes platform.csv, cable_<name>.csv (or .parquet), plan.mcap and plan.json into the output folder,
@@ -73,7 +79,8 @@ def plan(robot_file: str, path_file: str, outdir: str | None, cable_model: str, 
             check = check_path(robot, result.t_s, result.pose[:, :3], workspace_dir)
         bar("writing outputs", 0.0)
         t_write = time.perf_counter()
-        summary = write_plan_outputs(result, target, force=force, table_format=table_format, progress=bar)
+        summary = write_plan_outputs(result, target, force=force, table_format=table_format, progress=bar,
+                                     scene_colour=scene_colour)
         write_s = time.perf_counter() - t_write
         if check is not None:
             summary = _add_to_summary(target, "workspace_check", check)

@@ -23,7 +23,7 @@ def plan_from_fields(head, arrays: dict[str, np.ndarray]) -> Plan:
             values[f.name] = quantize_values(f, f.derive(ns))
     return Plan(robot=head.robot, trajectory=head.trajectory, options=head.options,
                 waypoint_times_s=head.waypoint_times_s, inputs=head.inputs, versions=head.versions,
-                wall_s=head.wall_s, **values)
+                wall_s=head.wall_s, created_ns=int(getattr(head, "created_ns", 0)), **values)
 
 
 def check_shapes(path, arrays: dict[str, np.ndarray], n_samples: int, n_cables: int) -> None:

@@ -1,15 +1,18 @@
 """plan.mcap: the plan's samples as protobuf messages (Foxglove plots them), a 3D scene, the input files and provenance.
 
-Topics (log times in integer nanoseconds from the start of the plan):
+Log times are integer nanoseconds since the Unix epoch: the plan's creation time (metadata `log_epoch_ns` and
+`created_utc`, the same in plan.json) plus the sample's t_s, so Foxglove shows when the plan was made.
+Topics:
   /plan/platform  cdpm.PlatformSample   t_s, pose [x, y, z, alpha, beta, gamma], vel, acc, err_mm and sim_pose
                                         (absent where the sample was not verified)
   /plan/cables    cdpm.CableSamples     t_s and, per cable in the order of `cables` metadata: L_m, D_m, Tx_N, Tz_N,
                                         Tplat_N, Tanchor_N, winch_counts
-  /scene          foxglove.SceneUpdate  frame box, platform, every cable drawn as its catenary curve (<= 10 Hz), JSON
+  /scene/static, /scene, /tf            the 3D scene (<= 10 Hz), Foxglove's JSON schemas: cdpm_plan.io.scene
 The two sample topics are derived from cdpm_plan.schema (fields stored in MCAP, at their stored resolution); their
 messages have one fixed protobuf layout, encoded and decoded by columns (cdpm_plan.io.mcapio.records).
-Attachments: robot.yaml and trajectory.yaml exactly as read. Metadata `cdpm.plan`: options, hashes, versions.
-This file is what `cdpm execute` streams; `read_plan_mcap` turns it back into a Plan.
+Attachments: robot.yaml and trajectory.yaml exactly as read. Metadata `cdpm.plan`: options, hashes, versions,
+the log epoch and the scene's colouring (`scene_colour`). This file is what `cdpm execute` streams;
+`read_plan_mcap` turns it back into a Plan.
 """
 from __future__ import annotations
 
@@ -25,116 +28,20 @@ from ..result import InputFile, Plan, PlanOptions
 from ..schema import TIME, plan_fields, table_fields
 from .fields import plan_from_fields
 
-_VEC3 = {"type": "object", "properties": {k: {"type": "number"} for k in "xyz"}}
-_QUAT = {"type": "object", "properties": {k: {"type": "number"} for k in "xyzw"}}
-_COLOR = {"type": "object", "properties": {k: {"type": "number"} for k in "rgba"}}
-_POSE = {"type": "object", "properties": {"position": _VEC3, "orientation": _QUAT}}
-_TIME = {"type": "object", "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}}}
-SCENE_SCHEMA = {
-    "title": "foxglove.SceneUpdate",
-    "description": "An update to the entities displayed in a 3D scene",
-    "type": "object",
-    "properties": {
-        "deletions": {"type": "array", "items": {"type": "object"}},
-        "entities": {"type": "array", "items": {"type": "object", "properties": {
-            "timestamp": _TIME, "frame_id": {"type": "string"}, "id": {"type": "string"}, "lifetime": _TIME,
-            "frame_locked": {"type": "boolean"}, "metadata": {"type": "array"},
-            "cubes": {"type": "array", "items": {"type": "object", "properties": {
-                "pose": _POSE, "size": _VEC3, "color": _COLOR}}},
-            "lines": {"type": "array", "items": {"type": "object", "properties": {
-                "type": {"type": "integer"}, "pose": _POSE, "thickness": {"type": "number"},
-                "scale_invariant": {"type": "boolean"}, "points": {"type": "array", "items": _VEC3},
-                "color": _COLOR, "colors": {"type": "array"}, "indices": {"type": "array"}}}},
-            "arrows": {"type": "array"}, "spheres": {"type": "array"}, "cylinders": {"type": "array"},
-            "triangles": {"type": "array"}, "texts": {"type": "array"}, "models": {"type": "array"},
-        }}},
-    },
-}
-
-SCENE_RATE_HZ = 10.0
-CURVE_POINTS = 24
-
-
 def _ns(t_s: np.ndarray) -> np.ndarray:
     return np.rint(np.asarray(t_s) * 1e9).astype(np.int64)
 
 
-_SEP = "\x1e"   # record separator: never appears in the JSON text of numbers
+def plan_scene(plan: Plan, colour: str = "cable") -> dict[str, tuple[np.ndarray, list[bytes]]]:
+    """The scene topics of a plan (cdpm_plan.io.scene) on the plan's log epoch, its waypoints named start, P1, ..."""
+    from .scene import scene_messages
 
-
-def _split(text: str) -> list[bytes]:
-    return [m.encode() for m in text.split(_SEP)[:-1]]
-
-
-def _quaternions(angles: np.ndarray) -> np.ndarray:
-    """Unit quaternions (..., 4) as (x, y, z, w) of R = Rz(a) Ry(b) Rx(g) for angles (..., 3)."""
-    h = 0.5 * np.asarray(angles, dtype=float)
-    ca, sa = np.cos(h[..., 0]), np.sin(h[..., 0])
-    cb, sb = np.cos(h[..., 1]), np.sin(h[..., 1])
-    cg, sg = np.cos(h[..., 2]), np.sin(h[..., 2])
-    return np.stack([ca * cb * sg - sa * sb * cg, ca * sb * cg + sa * cb * sg, sa * cb * cg - ca * sb * sg,
-                     ca * cb * cg + sa * sb * sg], axis=-1)
-
-
-def _vec(v) -> str:
-    return '{"x":%s,"y":%s,"z":%s}' % tuple(v)
-
-
-_IDENTITY = '{"position":{"x":0,"y":0,"z":0},"orientation":{"x":0,"y":0,"z":0,"w":1}}'
-_EMPTY = '"metadata":[],"arrows":[],"spheres":[],"cylinders":[],"triangles":[],"texts":[],"models":[]'
-
-
-def _entity(ident: str, cubes: str, lines: str) -> str:
-    """One foxglove.SceneEntity as JSON text with %-placeholders for its timestamp (sec, nsec)."""
-    return ('{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"world","id":"' + ident + '","lifetime":{"sec":0,"nsec":0},'
-            '"frame_locked":false,' + _EMPTY + ',"cubes":[' + cubes + '],"lines":[' + lines + ']}')
-
-
-def _line(kind: int, points: str, rgba: tuple[float, float, float, float]) -> str:
-    return ('{"type":%d,"pose":%s,"thickness":2.0,"scale_invariant":true,"points":[%s],'
-            '"color":{"r":%g,"g":%g,"b":%g,"a":%g},"colors":[],"indices":[]}' % (kind, _IDENTITY, points, *rgba))
-
-
-def _frame_line(plan: Plan) -> str:
-    lo, hi = np.array(plan.robot.frame_min_m), np.array(plan.robot.frame_max_m)
-    corners = np.array([[x, y, z] for z in (lo[2], hi[2]) for y in (lo[1], hi[1]) for x in (lo[0], hi[0])])
-    edges = [0, 1, 1, 3, 3, 2, 2, 0, 4, 5, 5, 7, 7, 6, 6, 4, 0, 4, 1, 5, 2, 6, 3, 7]
-    return _line(2, ",".join(_vec("%r" % float(c) for c in corners[k]) for k in edges), (0.6, 0.6, 0.6, 1.0))
-
-
-def scene_samples(plan: Plan) -> np.ndarray:
-    """Indices of the samples drawn in /scene: at most SCENE_RATE_HZ, and the last one."""
-    if plan.n_samples == 0:
-        return np.zeros(0, dtype=np.int64)
-    dt = float(np.median(np.diff(plan.t_s))) if plan.n_samples > 1 else 1.0
-    step = max(1, int(round(1.0 / (SCENE_RATE_HZ * max(dt, 1e-9)))))
-    return np.unique(np.append(np.arange(0, plan.n_samples, step), plan.n_samples - 1))
-
-
-def _scene_messages(plan: Plan) -> tuple[np.ndarray, list[bytes]]:
-    """foxglove.SceneUpdate messages: the frame, the platform box and every cable as its elastic catenary."""
-    from ..statics.geometry import cable_curves
-
-    idx = scene_samples(plan)
-    if idx.size == 0:
-        return idx, []
-    n = plan.robot.n_cables
-    pts = cable_curves(plan.robot, plan.pose[idx], plan.tx_N[idx], plan.tz_N[idx], plan.length_m[idx],
-                       CURVE_POINTS)                                           # (S, n, P, 3)
-    point = _vec(["%.6g"] * 3)
-    cable = _line(0, ",".join([point] * CURVE_POINTS), (0.9, 0.3, 0.1, 1.0))
-    platform = ('{"pose":{"position":' + _vec(["%.9g"] * 3) + ',"orientation":{"x":%.9g,"y":%.9g,"z":%.9g,'
-                '"w":%.9g}},"size":' + _vec("%r" % float(v) for v in plan.robot.platform.size_m)
-                + ',"color":{"r":0.2,"g":0.4,"b":0.9,"a":0.8}}')
-    template = ('{"deletions":[],"entities":[' + _entity("frame", "", _frame_line(plan)) + ","
-                + _entity("platform", platform, "") + "," + _entity("cables", "", ",".join([cable] * n)) + "]}"
-                + _SEP)
-    t_ns = _ns(plan.t_s[idx])
-    sec, nsec = t_ns // 10**9, t_ns % 10**9
-    stamp = np.column_stack([sec, nsec])
-    values = np.column_stack([stamp, stamp, plan.pose[idx, :3], _quaternions(plan.pose[idx, 3:]), stamp,
-                              pts.reshape(idx.size, -1)])
-    return t_ns, _split(template * idx.size % tuple(values.ravel().tolist()))
+    names = ["start"] + [f"P{k}" for k in range(1, len(plan.trajectory.waypoints) + 1)]
+    waypoints = list(zip(names, plan.trajectory.poses()[:, :3].tolist()))
+    return scene_messages(plan.robot, plan.t_s, plan.pose, plan.tx_N, plan.tz_N, plan.length_m,
+                          epoch_ns=plan.created_ns, colour=colour, waypoints=waypoints,
+                          tension_anchor_N=plan.tension_anchor_N,
+                          title=f"{plan.robot.name} / {plan.trajectory.name} ({plan.options.cable_model} model)")
 
 
 def sample_types(n_cables: int, with_optional: frozenset[str] = frozenset()):
@@ -184,16 +91,20 @@ MCAP_BLOCK = 50_000   # samples encoded at a time: bounded memory on long plans
 
 
 def write_plan_mcap(plan: Plan, path: Path, robot_yaml: bytes, trajectory_yaml: bytes,
-                    progress=None) -> None:
+                    progress=None, scene_colour: str = "cable") -> None:
     """Write plan.mcap (see the module docstring) from a plan at its stored resolution (`schema.quantize`).
-    progress(fraction), when given, is called as the samples are written."""
+    progress(fraction), when given, is called as the samples are written; scene_colour: "cable" or "tension"
+    (cdpm_plan.io.scene)."""
     from .mcapio.records import JsonMessage
     from .mcapio.writer import McapWriter
+    from .scene import topic_schemas
 
     platform_t, cable_t = sample_types(plan.robot.n_cables)
-    t_ns = _ns(plan.t_s)
+    t_ns = np.int64(plan.created_ns) + _ns(plan.t_s)
     topics = {"/plan/platform": platform_t, "/plan/cables": cable_t,
-              "/scene": JsonMessage("foxglove.SceneUpdate", {k: v for k, v in SCENE_SCHEMA.items() if k != "title"})}
+              **{topic: JsonMessage(name, {k: v for k, v in schema.items() if k != "title"})
+                 for topic, (name, schema) in topic_schemas().items()}}
+    scene = plan_scene(plan, scene_colour)      # before writing: a bad option leaves no file behind
     with McapWriter(path, topics) as w:
         n = plan.n_samples
         for start in range(0, n, MCAP_BLOCK):
@@ -203,11 +114,19 @@ def write_plan_mcap(plan: Plan, path: Path, robot_yaml: bytes, trajectory_yaml: 
             w.add_rows(["/plan/platform", "/plan/cables"], msgs, t_ns[rows])
             if progress is not None:
                 progress(rows.stop / n)
-        scene_t, scene_msgs = _scene_messages(plan)
-        w.add_many("/scene", scene_msgs, scene_t.tolist())
+        for topic, (times, msgs) in scene.items():
+            w.add_many(topic, msgs, times.tolist())
         w.attach("robot.yaml", "application/yaml", robot_yaml)
         w.attach("trajectory.yaml", "application/yaml", trajectory_yaml)
-        w.metadata("cdpm.plan", _metadata(plan))
+        w.metadata("cdpm.plan", {**_metadata(plan), "scene_colour": scene_colour})
+
+
+def created_utc(ns: int) -> str:
+    """ns since the Unix epoch as ISO 8601 UTC text with microseconds, e.g. 2026-12-15T10:42:43.123456Z."""
+    from datetime import datetime, timezone
+
+    when = datetime.fromtimestamp(int(ns) // 10**9, tz=timezone.utc).replace(microsecond=int(ns) % 10**9 // 1000)
+    return when.strftime("%Y-%m-%dT%H:%M:%S.%fZ")
 
 
 def _metadata(plan: Plan) -> dict[str, str]:
@@ -221,7 +140,8 @@ def _metadata(plan: Plan) -> dict[str, str]:
             "cables": ",".join(plan.robot.cable_names), "samples": str(plan.n_samples),
             "waypoint_times_s": json.dumps([float(t) for t in plan.waypoint_times_s]),
             "inputs": json.dumps([{"path": f.path, "sha256": f.sha256} for f in plan.inputs]),
-            "wall_s": repr(float(plan.wall_s))}
+            "wall_s": repr(float(plan.wall_s)),
+            "log_epoch_ns": str(int(plan.created_ns)), "created_utc": created_utc(plan.created_ns)}
     meta.update({f"version.{k}": str(v) for k, v in plan.versions.items()})
     return meta
 
@@ -257,6 +177,7 @@ class PlanHeader:
     inputs: tuple[InputFile, ...]
     versions: dict
     wall_s: float
+    created_ns: int = 0
 
 
 def _header(path: Path, meta: dict, attachments: dict) -> PlanHeader:
@@ -272,7 +193,8 @@ def _header(path: Path, meta: dict, attachments: dict) -> PlanHeader:
                           waypoint_times_s=np.array(json.loads(meta.get("waypoint_times_s", "[]")), dtype=float),
                           inputs=tuple(InputFile(**d) for d in json.loads(meta.get("inputs", "[]"))),
                           versions={k[len("version."):]: v for k, v in meta.items() if k.startswith("version.")},
-                          wall_s=float(meta.get("wall_s", "0") or 0))
+                          wall_s=float(meta.get("wall_s", "0") or 0),
+                          created_ns=int(meta.get("log_epoch_ns", "0") or 0))
     except (ValueError, TypeError) as err:
         raise InputError(f"{path}: corrupt `cdpm.plan` metadata ({err})") from err
 

@@ -10,6 +10,7 @@ import numpy as np
 from ..result import Plan
 from ..schema import columns_summary
 from ..verdict import assess
+from .mcap_log import created_utc
 
 
 def plan_summary(plan: Plan) -> dict:
@@ -46,6 +47,8 @@ def plan_summary(plan: Plan) -> dict:
         "infeasible_samples": [],
         "versions": dict(plan.versions),
         "wall_s": float(plan.wall_s),
+        "created_utc": created_utc(plan.created_ns),
+        "log_epoch_ns": int(plan.created_ns),
         "columns": columns_summary(),
     }
 

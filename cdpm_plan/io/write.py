@@ -38,7 +38,8 @@ def _source_bytes(path: str, sha256: str, what: str) -> bytes:
     return data
 
 
-def _mcap_child(plan: Plan, folder: Path, robot_yaml: bytes, traj_yaml: bytes, done, parent: int) -> None:
+def _mcap_child(plan: Plan, folder: Path, robot_yaml: bytes, traj_yaml: bytes, done, parent: int,
+                scene_colour: str = "cable") -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     for sig in (signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, signal.SIG_DFL)
@@ -48,13 +49,19 @@ def _mcap_child(plan: Plan, folder: Path, robot_yaml: bytes, traj_yaml: bytes, d
             os._exit(1)
         done.value = fraction
 
-    WRITERS.get("mcap").write(plan, folder, progress, robot_yaml=robot_yaml, trajectory_yaml=traj_yaml)
+    WRITERS.get("mcap").write(plan, folder, progress, robot_yaml=robot_yaml, trajectory_yaml=traj_yaml,
+                              scene_colour=scene_colour)
 
 
 def write_plan_outputs(plan: Plan, outdir: Path, force: bool = False, table_format: str = "csv",
-                       progress: Callable[[str, float], None] | None = None) -> dict:
+                       progress: Callable[[str, float], None] | None = None, scene_colour: str = "cable") -> dict:
     """The tables (platform and cable_<name>, in table_format), plan.mcap and plan.json into OUTDIR; returns the
-    plan.json content. progress(stage, fraction) as the files are written."""
+    plan.json content. progress(stage, fraction) as the files are written; scene_colour: plan.mcap's scene
+    colouring, "cable" or "tension" (cdpm_plan.io.scene)."""
+    from .scene import COLOURINGS
+
+    if scene_colour not in COLOURINGS:
+        raise InputError(f"scene colour {scene_colour!r}: one of {', '.join(COLOURINGS)}", key="scene_colour")
     tables = WRITERS.get(table_format)
     robot_yaml = _source_bytes(plan.robot.source, plan.robot.sha256, "robot")
     traj_yaml = _source_bytes(plan.trajectory.source, plan.trajectory.sha256, "trajectory")
@@ -66,7 +73,7 @@ def write_plan_outputs(plan: Plan, outdir: Path, force: bool = False, table_form
                 and (os.cpu_count() or 1) > 1:
             ctx = multiprocessing.get_context("fork")
             done = ctx.Value("d", 0.0, lock=False)
-            child = ctx.Process(target=_mcap_child, args=(plan, tmp, robot_yaml, traj_yaml, done, os.getpid()),
+            child = ctx.Process(target=_mcap_child, args=(plan, tmp, robot_yaml, traj_yaml, done, os.getpid(), scene_colour),
                                 daemon=True)
             child.start()
             share = 0.5
@@ -81,7 +88,7 @@ def write_plan_outputs(plan: Plan, outdir: Path, force: bool = False, table_form
             summary_writer.write(plan, tmp)
             if child is None:
                 WRITERS.get("mcap").write(plan, tmp, lambda f: report("writing outputs", share + (1 - share) * f),
-                                          robot_yaml=robot_yaml, trajectory_yaml=traj_yaml)
+                                          robot_yaml=robot_yaml, trajectory_yaml=traj_yaml, scene_colour=scene_colour)
             else:
                 while child.is_alive():
                     report("writing outputs", share + (1 - share) * done.value)

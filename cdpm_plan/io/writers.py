@@ -37,11 +37,11 @@ class McapWriter:
     always: bool = True
 
     def write(self, plan, folder: Path, progress: Progress | None = None, *, robot_yaml: bytes = b"",
-              trajectory_yaml: bytes = b"") -> list[Path]:
+              trajectory_yaml: bytes = b"", scene_colour: str = "cable") -> list[Path]:
         from .mcap_log import write_plan_mcap
 
         path = Path(folder) / "plan.mcap"
-        write_plan_mcap(plan, path, robot_yaml, trajectory_yaml, progress=progress)
+        write_plan_mcap(plan, path, robot_yaml, trajectory_yaml, progress=progress, scene_colour=scene_colour)
         return [path]
 
 

@@ -78,15 +78,12 @@ def test_mcap_is_readable_with_the_mcap_library(tmp_path):
         counts = {summary.channels[k].topic: v for k, v in summary.statistics.channel_message_counts.items()}
         names = {a.name for a in reader.iter_attachments()}
         scene = [json.loads(m.data) for _, _, m in reader.iter_messages(topics=["/scene"])]
-    assert topics == {"/plan/platform", "/plan/cables", "/scene"}
+    assert topics == {"/plan/platform", "/plan/cables", "/scene", "/scene/static", "/tf"}
     assert "foxglove.SceneUpdate" in schemas
     assert counts["/plan/platform"] == 30 and counts["/plan/cables"] == 30
     assert names == {"robot.yaml", "trajectory.yaml"}
     assert len(scene) >= 2
-    cube = scene[0]["entities"][1]["cubes"][0]
-    assert cube["pose"]["position"]["z"] == pytest.approx(1.5)
-    q = cube["pose"]["orientation"]
-    assert q["w"] == pytest.approx(1.0)
+    assert [e["id"] for e in scene[0]["entities"]] == ["cables", "cable_labels"]
 
 
 def test_existing_result_needs_force(tmp_path):
@@ -213,7 +210,7 @@ def test_every_plan_attribute_has_its_schema_field():
     import dataclasses
 
     arrays = {f.name for f in dataclasses.fields(Plan)} - {"robot", "trajectory", "options", "inputs", "versions",
-                                                           "wall_s", "waypoint_times_s"}
+                                                           "wall_s", "created_ns", "waypoint_times_s"}
     assert arrays == {f.name for f in plan_fields()}
 
 
