@@ -253,7 +253,9 @@ def _failed_execution(trace) -> str:
                                                         "to the end of the run.")
 
 
-def _compare_section(a: PlanRun, b: PlanRun, info_a: dict, info_b: dict, figs: _Figures) -> str:
+def _compare_section(a: PlanRun, b: PlanRun, info_a: dict, info_b: dict, figs: _Figures, comp=None) -> str:
+    from .compare import cable_differences
+
     la, lb = _label(a), _label(b)
 
     def row(name: str, fa, fb) -> list[str]:
@@ -269,7 +271,12 @@ def _compare_section(a: PlanRun, b: PlanRun, info_a: dict, info_b: dict, figs: _
                 "verdict": "feasible" if info["verdict"].feasible else "NOT feasible"}
 
     sa, sb = summary(a, info_a), summary(b, info_b)
-    body = H.table(["", f"A: {la}", f"B: {lb}"], [row(k, sa[k], sb[k]) for k in sa])
+    body = ""
+    if comp is not None and not comp.ok:
+        body += _not_comparable_banner(comp)
+    elif comp is not None:
+        body += H.note(f"Comparable: {comp.how}.")
+    body += H.table(["", f"A: {la}", f"B: {lb}"], [row(k, sa[k], sb[k]) for k in sa])
     body += figs.add("compare_errors", figures.compare_errors(a.plan, b.plan, (f"A: {la}", f"B: {lb}")),
                      "Positioning errors of both plans.")
     if a.plan.robot.cable_names != b.plan.robot.cable_names:
@@ -279,18 +286,30 @@ def _compare_section(a: PlanRun, b: PlanRun, info_a: dict, info_b: dict, figs: _
     body += figs.add("compare_cables", figures.compare_cables(a.plan, b.plan, (la, lb)),
                      "Unstrained lengths and anchor tensions of A (solid) and B (dashed), and their differences "
                      "B − A at the samples of the coarser plan.")
-    if a.plan.robot.sha256 != b.plan.robot.sha256 or a.plan.trajectory.sha256 != b.plan.trajectory.sha256:
-        body += H.note("The two plans were made from different robot or trajectory files.")
+    diffs = cable_differences(a.plan, b.plan)
+    body += H.table(["cable", "max |ΔL| (mm)", "at t (s)", "max |ΔT| at the anchor (N)", "at t (s)"],
+                    [[d.cable, f"{d.max_dL_mm:.4f}", f"{d.t_dL_s:.3f}", f"{d.max_dT_N:.4f}", f"{d.t_dT_s:.3f}"]
+                     for d in diffs])
+    body += H.note("Largest differences B − A per cable, at the samples of the coarser plan (the finer one "
+                   "interpolated linearly).")
     return body
 
 
+def _not_comparable_banner(comp) -> str:
+    return (f'<p><span class="bad">NOT COMPARABLE</span> drawn anyway (force): {H.esc("; ".join(comp.problems))}. '
+            "Differences below mix different robots or paths and mean nothing physical; B's tension limits are "
+            "not drawn.</p>")
+
+
 def build_report(outdir: str | Path, compare: str | Path | None = None, output: str | Path | None = None,
-                 min_frequency_hz: float | None = None) -> Path:
+                 min_frequency_hz: float | None = None, force_compare: bool = False) -> Path:
     """Write OUTDIR/figures/*.png and the self-contained HTML report (OUTDIR/report.html, or `output`).
 
     compare: another plan folder shown side by side. When OUTDIR holds an execution log (the newest execute*.mcap
     of a run that moved), the execution is reported too. min_frequency_hz: flag the plan when its lowest natural
-    frequency falls below it. Returns the path of the HTML file. InputError when a folder holds no readable plan.
+    frequency falls below it. Returns the path of the HTML file. InputError when a folder holds no readable plan;
+    NotComparableError (report/compare.py) when the two plans are not comparable, unless force_compare (then the
+    page says so in a banner at its top).
     """
     outdir = Path(outdir)
     if (outdir / "workspace.json").is_file() and not (outdir / "plan.mcap").is_file():
@@ -299,6 +318,11 @@ def build_report(outdir: str | Path, compare: str | Path | None = None, output: 
     # read and check everything first, then draw (in memory), then write: a failure leaves nothing behind
     run = read_plan_folder(outdir)
     other = read_plan_folder(compare) if compare is not None else None
+    comp = None
+    if other is not None:
+        from .compare import require_comparable
+
+        comp = require_comparable(run.plan, other.plan, str(outdir), str(compare), force_compare)
     from ..rig.logname import latest_log
 
     log_path = latest_log(outdir)              # the newest execute*.mcap of a run that moved the rig
@@ -314,7 +338,11 @@ def build_report(outdir: str | Path, compare: str | Path | None = None, output: 
         if trace.outcome != "done":             # a failed or aborted execution says so first
             sections.insert(0, ("execution-outcome", "Execution did not complete", _failed_execution(trace)))
     if other is not None:
-        sections.append(("compare", "Comparison", _compare_section(run, other, info, _plan_numbers(other), figs)))
+        sections.append(("compare", "Comparison", _compare_section(run, other, info, _plan_numbers(other), figs,
+                                                                   comp)))
+        if not comp.ok:
+            sections.insert(0, ("not-comparable", "Compared with a plan that is not comparable",
+                                _not_comparable_banner(comp)))
 
     plan = run.plan
     title = f"cdpm plan: {plan.trajectory.name} on {plan.robot.name}"
