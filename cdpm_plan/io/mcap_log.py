@@ -33,11 +33,14 @@ def _ns(t_s: np.ndarray) -> np.ndarray:
 
 
 def plan_scene(plan: Plan, colour: str = "cable") -> dict[str, tuple[np.ndarray, list[bytes]]]:
-    """The scene topics of a plan (cdpm_plan.io.scene) on the plan's log epoch, its waypoints named start, P1, ..."""
+    """The scene topics of a plan (cdpm_plan.io.scene) on the plan's log epoch, its waypoints named as in the
+    report: P0 the start (a waypoint back at the start is not drawn again), P1, P2, ..."""
+    from ..report.analysis import waypoint_labels
     from .scene import scene_messages
 
-    names = ["start"] + [f"P{k}" for k in range(1, len(plan.trajectory.waypoints) + 1)]
-    waypoints = list(zip(names, plan.trajectory.poses()[:, :3].tolist()))
+    waypoints = [("P0", list(plan.trajectory.start[:3]))]
+    waypoints += [(name, list(w.pose[:3])) for w, name in zip(plan.trajectory.waypoints, waypoint_labels(plan))
+                  if name != "P0"]
     return scene_messages(plan.robot, plan.t_s, plan.pose, plan.tx_N, plan.tz_N, plan.length_m,
                           epoch_ns=plan.created_ns, colour=colour, waypoints=waypoints,
                           tension_anchor_N=plan.tension_anchor_N,

@@ -3,7 +3,7 @@
 Topics (log times: `epoch_ns` + t in ns; plan.mcap's epoch is the plan's creation time):
   /scene/static  foxglove.SceneUpdate     one message at the first time: the frame box, the anchors (spheres in
                                           the cable colours, labelled "<cable> anchor"), the path as a line, the
-                                          waypoints (spheres labelled start, P1, P2, ...), the platform box in frame
+                                          waypoints (spheres labelled by name), the platform box in frame
                                           `platform` (frame-locked: it moves with /tf), and a legend
   /scene         foxglove.SceneUpdate     per drawn time: every cable as its elastic catenary (a chord where the
                                           numbers have no catenary) and a label "<cable> <anchor tension> N" at its

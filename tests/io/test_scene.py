@@ -234,10 +234,14 @@ def test_static_scene_has_anchors_path_waypoints_platform_and_legend(written, pl
     path = np.array([[p[a] for a in "xyz"] for p in _entity(m, "path")["lines"][0]["points"]])
     np.testing.assert_allclose(path, plan.pose[scene.scene_samples(plan.t_s), :3], rtol=0, atol=5.1e-10)  # stored at 1e-9 m
     wp = _entity(m, "waypoints")
-    n_wp = len(plan.trajectory.waypoints)
-    assert [t["text"] for t in wp["texts"]] == ["start"] + [f"P{k}" for k in range(1, n_wp + 1)]
+    # named as in the report: P0 the start, P1.. the waypoints, one back at the start not drawn twice
+    poses = plan.trajectory.poses()[:, :3]
+    back = np.all(np.abs(poses[1:] - poses[0]) < 1e-9, axis=1)
+    assert back.any()                                   # paper_static_poses returns home
+    want = ["P0"] + [f"P{k + 1}" for k in range(len(back)) if not back[k]]
+    assert [t["text"] for t in wp["texts"]] == want
     wpos = np.array([[s["pose"]["position"][a] for a in "xyz"] for s in wp["spheres"]])
-    np.testing.assert_allclose(wpos, plan.trajectory.poses()[:, :3])
+    np.testing.assert_allclose(wpos, np.vstack([poses[:1], poses[1:][~back]]))
     platform = _entity(m, "platform")
     assert platform["frame_id"] == "platform" and platform["frame_locked"] is True
     size = platform["cubes"][0]["size"]
