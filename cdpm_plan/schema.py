@@ -191,9 +191,11 @@ def quantize_values(field: Field, values: np.ndarray) -> np.ndarray:
     x = np.asarray(values)
     if field.dtype == "i8":
         return x.astype(np.int64)
-    x = x.astype(float)
+    x = np.asarray(x, dtype=float)          # no copy of a float array: the results below are new arrays
     if field.digits is None:
-        return np.round(x, field.decimals) + 0.0
+        out = np.round(x, field.decimals)
+        out += 0.0                           # -0 -> 0, in place (a second 600,000 x 8 copy cost 10 % of it)
+        return out
     out = x + 0.0
     ok = np.isfinite(x) & (x != 0)
     v = x[ok]

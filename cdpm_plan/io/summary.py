@@ -69,7 +69,8 @@ def _rate_hz(plan: Plan) -> float | None:
     return float(1.0 / np.median(np.diff(plan.t_s))) if plan.n_samples > 1 else None
 
 
-def write_summary(plan: Plan, path: Path) -> dict:
-    s = plan_summary(plan)
+def write_summary(plan: Plan, path: Path, summary: dict | None = None) -> dict:
+    """plan.json: `summary` (plan_summary(plan) when None, computed here)."""
+    s = plan_summary(plan) if summary is None else summary
     Path(path).write_text(json.dumps(s, indent=2, allow_nan=False) + "\n")
     return s

@@ -1,8 +1,9 @@
 """Write every output of a plan into OUTDIR, atomically.
 
 The plan is brought to its stored resolution once (`schema.quantize`), so that every file holds the same numbers
-and reading any of them back gives that plan exactly. plan.mcap is written by a forked child process while this
-process writes the tables: the two take about the same time on long plans and the machine has more than one
+and reading any of them back gives that plan exactly. plan.mcap and plan.json are written by a forked child
+process while this process writes the tables: the two take about the same CPU time on long plans (the CSV
+formatting about 2/3 of the writing, plan.mcap and the summary the rest) and the machine has more than one
 core. Where fork is not available they run one after the other.
 
 The child ignores SIGINT (the terminal sends Ctrl-C to the whole process group: the parent handles it, once) and
@@ -12,6 +13,7 @@ removes the temporary folder on any error or signal (see `cdpm_plan.io.signals`)
 from __future__ import annotations
 
 import hashlib
+import json
 import multiprocessing
 import os
 import signal
@@ -51,6 +53,7 @@ def _mcap_child(plan: Plan, folder: Path, robot_yaml: bytes, traj_yaml: bytes, d
 
     WRITERS.get("mcap").write(plan, folder, progress, robot_yaml=robot_yaml, trajectory_yaml=traj_yaml,
                               scene_colour=scene_colour)
+    WRITERS.get("json").write(plan, folder)     # here too: the tables take longer than plan.mcap
 
 
 def write_plan_outputs(plan: Plan, outdir: Path, force: bool = False, table_format: str = "csv",
@@ -59,6 +62,7 @@ def write_plan_outputs(plan: Plan, outdir: Path, force: bool = False, table_form
     plan.json content. progress(stage, fraction) as the files are written; scene_colour: plan.mcap's scene
     colouring, "cable" or "tension" (cdpm_plan.io.scene)."""
     from .scene import COLOURINGS
+    from .summary import plan_summary
 
     if scene_colour not in COLOURINGS:
         raise InputError(f"scene colour {scene_colour!r}: one of {', '.join(COLOURINGS)}", key="scene_colour")
@@ -84,9 +88,9 @@ def write_plan_outputs(plan: Plan, outdir: Path, force: bool = False, table_form
                 report("writing outputs", share * f + (1 - share) * (done.value if done is not None else 0.0))
 
             tables.write(plan, tmp, tables_progress)
-            summary_writer = WRITERS.get("json")
-            summary_writer.write(plan, tmp)
             if child is None:
+                summary = plan_summary(plan)       # once: written to plan.json and returned
+                WRITERS.get("json").write(plan, tmp, summary=summary)
                 WRITERS.get("mcap").write(plan, tmp, lambda f: report("writing outputs", share + (1 - share) * f),
                                           robot_yaml=robot_yaml, trajectory_yaml=traj_yaml, scene_colour=scene_colour)
             else:
@@ -95,11 +99,10 @@ def write_plan_outputs(plan: Plan, outdir: Path, force: bool = False, table_form
                     child.join(0.1)
                 if child.exitcode != 0:
                     raise CdpmError(f"{outdir}: writing plan.mcap failed (exit status {child.exitcode})")
+                summary = json.loads((tmp / "plan.json").read_text())    # what the child wrote
             report("writing outputs", 1.0)
         finally:
             if child is not None and child.is_alive():
                 child.terminate()
                 child.join()
-    from .summary import plan_summary
-
-    return plan_summary(plan)
+    return summary

@@ -53,11 +53,12 @@ class SummaryWriter:
     description: str = "plan.json (summary, provenance, column units)"
     always: bool = True
 
-    def write(self, plan, folder: Path, progress: Progress | None = None) -> list[Path]:
+    def write(self, plan, folder: Path, progress: Progress | None = None, *, summary: dict | None = None
+              ) -> list[Path]:
         from .summary import write_summary
 
         path = Path(folder) / "plan.json"
-        write_summary(plan, path)
+        write_summary(plan, path, summary)
         return [path]
 
 

@@ -48,7 +48,11 @@ def test_progress_moves_through_writing(tmp_path):
 
     plan = make_plan(n_samples=PARALLEL_MIN_SAMPLES + 200_000, rate_hz=1000.0, verify_every=1000)
     seen: list[float] = []
-    write_plan_outputs(replace(plan), tmp_path / "o", progress=lambda stage, f: seen.append(f))
+    summary = write_plan_outputs(replace(plan), tmp_path / "o", progress=lambda stage, f: seen.append(f))
+    import json
+
+    assert summary == json.loads((tmp_path / "o" / "plan.json").read_text())   # written by the forked writer
+    assert summary["samples"] == plan.n_samples
     assert seen[-1] == 1.0 and all(b >= a for a, b in zip(seen, seen[1:]))
     assert len({round(f, 2) for f in seen if 0.0 < f < 1.0}) >= 5, seen[:20]
     assert np.isfinite(seen).all()
