@@ -10,6 +10,7 @@ import numpy as np
 from ..result import Plan
 from ..schema import columns_summary
 from ..verdict import assess, tension_margins
+from .mcap_log import created_utc
 
 
 def plan_summary(plan: Plan) -> dict:
@@ -44,6 +45,8 @@ def plan_summary(plan: Plan) -> dict:
         "infeasible_samples": [],
         "versions": dict(plan.versions),
         "wall_s": float(plan.wall_s),
+        "created_utc": created_utc(plan.created_ns),
+        "log_epoch_ns": int(plan.created_ns),
         "columns": columns_summary(),
     }
 
@@ -64,7 +67,8 @@ def _rate_hz(plan: Plan) -> float | None:
     return float(1.0 / np.median(np.diff(plan.t_s))) if plan.n_samples > 1 else None
 
 
-def write_summary(plan: Plan, path: Path) -> dict:
-    s = plan_summary(plan)
+def write_summary(plan: Plan, path: Path, summary: dict | None = None) -> dict:
+    """plan.json: `summary` (plan_summary(plan) when None, computed here)."""
+    s = plan_summary(plan) if summary is None else summary
     Path(path).write_text(json.dumps(s, indent=2, allow_nan=False) + "\n")
     return s
