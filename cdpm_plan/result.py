@@ -113,15 +113,6 @@ class Plan:
     def has_winches(self) -> bool:
         return any(c.winch is not None for c in self.robot.cables)
 
-    def tension_margins_N(self) -> tuple[np.ndarray, np.ndarray]:
-        """(to_min, to_max), each (N, n), N: the distance of each cable's tension to its limits, positive inside.
-        The limits hold at both ends of a cable (the smaller end tension is at the anchor for a cable anchored
-        below the platform): to_min = min(Tplat, Tanchor) - tension_min, to_max = tension_max - max(Tplat,
-        Tanchor). The one definition: plan.json, the verdict and the report use it (docs/outputs.md)."""
-        low = np.minimum(self.tension_platform_N, self.tension_anchor_N) - self.robot.tension_min_N
-        high = self.robot.tension_max_N - np.maximum(self.tension_platform_N, self.tension_anchor_N)
-        return low, high
-
     def stiffness_stats(self) -> dict | None:
         """The smallest kmin_Npm and f1_hz over the verified samples with their times; None when not computed."""
         if self.f1_hz is None or self.kmin_Npm is None or not np.isfinite(self.f1_hz).any():

@@ -72,7 +72,7 @@ def setpoints_from_plan(plan: Plan, robot: Robot) -> Setpoints:
     return Setpoints(rate_hz=float(rate), t_s=plan.t_s, cable_names=robot.cable_names,
                      length_m=commanded_length(plan.robot, plan.length_m),
                      tension_N=plan.tension_anchor_N, counts=plan.winch_counts, robot_sha256=robot.sha256,
-                     pose=plan.pose, epoch_ns=int(getattr(plan, "created_ns", 0)))
+                     pose=plan.pose, epoch_ns=int(plan.created_ns))
 
 
 def choose_buffer_s(rate_hz: float, cycle_s: float, requested_s: float | None = None) -> float:

@@ -20,7 +20,6 @@ from ..description.robot import Robot
 SCENE_RATE_HZ = 10.0
 PLANNED_TOPIC = "/scene/planned"
 PLANNED_RGBA = (0.55, 0.55, 0.55, 0.35)
-ESTIMATED_RGBA = (0.2, 0.4, 0.9, 0.8)
 
 
 def drawn_cycles(t_s: np.ndarray, rate_hz: float = SCENE_RATE_HZ) -> np.ndarray:
@@ -44,10 +43,7 @@ def estimate_poses(robot: Robot, length_cmd_m: np.ndarray, start_pose: np.ndarra
 
 
 def _box(ident: str, log_ns: int, pose: np.ndarray, size: tuple, rgba: tuple) -> bytes:
-    try:
-        from ..io.scene import quaternions
-    except ImportError:
-        from ..io.mcap_log import _quaternions as quaternions
+    from ..io.scene import quaternions
 
     q = quaternions(np.asarray(pose[3:6], dtype=float))
     sec, nsec = divmod(int(log_ns), 10**9)
@@ -63,12 +59,9 @@ def _box(ident: str, log_ns: int, pose: np.ndarray, size: tuple, rgba: tuple) ->
 
 def scene_topics() -> dict[str, tuple[str, dict]]:
     """topic -> (schema name, JSON schema) of the scene's channels."""
-    try:
-        from ..io.scene import topic_schemas          # plan.mcap's scene (issue 13 item 7)
-        topics = dict(topic_schemas())
-    except ImportError:
-        from ..io.mcap_log import SCENE_SCHEMA
-        topics = {"/scene": ("foxglove.SceneUpdate", {k: v for k, v in SCENE_SCHEMA.items() if k != "title"})}
+    from ..io.scene import topic_schemas          # plan.mcap's scene channels
+
+    topics = dict(topic_schemas())
     topics[PLANNED_TOPIC] = topics["/scene"]
     return topics
 
@@ -77,12 +70,8 @@ def motion_scene(robot: Robot, t_s: np.ndarray, pose: np.ndarray, tx_N: np.ndarr
                  length_m: np.ndarray, epoch_ns: int) -> dict[str, tuple[np.ndarray, list[bytes]]]:
     """The scene of a motion drawn at every given time (plan.mcap's drawing, io.scene.scene_messages): topic ->
     (log times ns, messages). The one place to switch when plan.mcap's scene changes."""
-    try:
-        from ..io.scene import scene_messages
-    except ImportError:                                # before plan.mcap's scene module: the platform box only
-        log_ns = np.int64(epoch_ns) + np.rint(np.asarray(t_s) * 1e9).astype(np.int64)
-        size = tuple(robot.platform.size_m)
-        return {"/scene": (log_ns, [_box("platform", n, p, size, ESTIMATED_RGBA) for n, p in zip(log_ns, pose)])}
+    from ..io.scene import scene_messages
+
     return scene_messages(robot, t_s, pose, tx_N, tz_N, length_m, epoch_ns=epoch_ns, rate_hz=None,
                           title="execution: platform estimated from the measured lengths")
 

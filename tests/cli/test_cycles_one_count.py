@@ -52,7 +52,7 @@ def test_execute_and_report_print_the_same_cycles_and_latency(tmp_path):
 
 
 def test_tension_margin_is_one_definition_at_both_ends():
-    """plan.json, the verdict and the report's margins are Plan.tension_margins_N: the smaller end tension
+    """plan.json, the verdict and the report's margins are verdict.tension_margins: the smaller end tension
     counts toward tension_min (at the anchor for a cable anchored below), the larger toward tension_max."""
     from cdpm_plan.io.summary import plan_summary
     from cdpm_plan.report.analysis import tension_margins
