@@ -16,7 +16,6 @@ gamma_rad``, rows in non-decreasing time. Every problem is one line naming the f
 """
 from __future__ import annotations
 
-import csv
 import hashlib
 import math
 from dataclasses import dataclass
@@ -26,7 +25,7 @@ import numpy as np
 
 from ..description.robot import Robot
 from ..errors import InputError
-from .measurements import ANGLE_COLUMNS, POSITION_COLUMNS, Measurements
+from .measurements import ANGLE_COLUMNS, POSITION_COLUMNS, Measurements, csv_rows
 
 DWELL_SPEED_MPS = 1e-3         # planned lengths slower than this: the platform is planned still
 STEP_TOLERANCE_M = 1e-6        # a step below this is still whatever its time step (float round-off)
@@ -64,17 +63,7 @@ class Dwell:
 def read_tracker(path: str | Path) -> Tracker:
     """Read and validate a tracker CSV (module docstring); InputError naming the file, line and column."""
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as err:
-        raise InputError(f"{p}: cannot read: {err.strerror or err}", file=str(p)) from err
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError as err:
-        raise InputError(f"{p}: not UTF-8 text (byte {err.start})", file=str(p)) from err
-    rows = list(csv.reader(text.splitlines()))
-    if not rows or not any(c.strip() for c in rows[0]):
-        raise InputError(f"{p}: line 1: no header (expected t_s, x_m, y_m, z_m)", file=str(p), line=1)
+    raw, rows = csv_rows(p, "t_s, x_m, y_m, z_m")
     header = [h.strip() for h in rows[0]]
     for j, name in enumerate(header):
         if name not in TRACKER_COLUMNS:

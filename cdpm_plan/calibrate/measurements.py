@@ -84,9 +84,9 @@ def expected_columns(robot: Robot) -> tuple[set[str], set[str]]:
     return required, optional
 
 
-def read_measurements(path: str | Path, robot: Robot) -> Measurements:
-    """Read and validate a measurement CSV for ``robot``; InputError (one line, file, line, column) otherwise."""
-    p = Path(path)
+def csv_rows(p: Path, expected: str) -> tuple[bytes, list[list[str]]]:
+    """(the file's bytes, its rows) of a UTF-8 CSV file whose first row is a header; InputError naming the file
+    (and line 1 with the ``expected`` columns when there is no header)."""
     try:
         raw = p.read_bytes()
     except OSError as err:
@@ -97,8 +97,14 @@ def read_measurements(path: str | Path, robot: Robot) -> Measurements:
         raise InputError(f"{p}: not UTF-8 text (byte {err.start})", file=str(p)) from err
     rows = list(csv.reader(text.splitlines()))
     if not rows or not any(cell.strip() for cell in rows[0]):
-        raise InputError(f"{p}: line 1: no header (expected columns pose, x_m, y_m, z_m, Lcmd_<cable>_m ...)",
-                         file=str(p), line=1)
+        raise InputError(f"{p}: line 1: no header (expected {expected})", file=str(p), line=1)
+    return raw, rows
+
+
+def read_measurements(path: str | Path, robot: Robot) -> Measurements:
+    """Read and validate a measurement CSV for ``robot``; InputError (one line, file, line, column) otherwise."""
+    p = Path(path)
+    raw, rows = csv_rows(p, "columns pose, x_m, y_m, z_m, Lcmd_<cable>_m ...")
     header = [h.strip() for h in rows[0]]
     required, optional = expected_columns(robot)
     seen: set[str] = set()
