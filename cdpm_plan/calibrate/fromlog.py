@@ -25,7 +25,7 @@ import numpy as np
 
 from ..description.robot import Robot
 from ..errors import InputError
-from .measurements import ANGLE_COLUMNS, POSITION_COLUMNS, Measurements, csv_rows
+from .measurements import ANGLE_COLUMNS, POSITION_COLUMNS, Measurements, csv_rows, finite_cell
 
 DWELL_SPEED_MPS = 1e-3         # planned lengths slower than this: the platform is planned still
 STEP_TOLERANCE_M = 1e-6        # a step below this is still whatever its time step (float round-off)
@@ -90,16 +90,7 @@ def read_tracker(path: str | Path) -> Tracker:
                              line=line_no)
         vals = []
         for name, cell in zip(header, row):
-            cell = cell.strip()
-            try:
-                v = float(cell)
-            except ValueError:
-                raise InputError(f"{p}: line {line_no}, column {name}: '{cell}' is not a number", file=str(p),
-                                 line=line_no, column=name) from None
-            if not math.isfinite(v):
-                raise InputError(f"{p}: line {line_no}, column {name}: {cell} is not finite", file=str(p),
-                                 line=line_no, column=name)
-            vals.append(v)
+            vals.append(finite_cell(p, line_no, name, cell.strip()))
         if data and vals[header.index("t_s")] < data[-1][header.index("t_s")]:
             raise InputError(f"{p}: line {line_no}, column t_s: time goes back ({vals[header.index('t_s')]:g} s "
                              f"after {data[-1][header.index('t_s')]:g} s)", file=str(p), line=line_no,

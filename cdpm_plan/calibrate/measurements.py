@@ -101,6 +101,19 @@ def csv_rows(p: Path, expected: str) -> tuple[bytes, list[list[str]]]:
     return raw, rows
 
 
+def finite_cell(p: Path, line_no: int, name: str, cell: str) -> float:
+    """The finite number in a CSV cell; InputError naming the file, line and column otherwise."""
+    try:
+        v = float(cell)
+    except ValueError:
+        raise InputError(f"{p}: line {line_no}, column {name}: '{cell}' is not a number", file=str(p),
+                         line=line_no, column=name) from None
+    if not math.isfinite(v):
+        raise InputError(f"{p}: line {line_no}, column {name}: {cell} is not finite", file=str(p),
+                         line=line_no, column=name)
+    return v
+
+
 def read_measurements(path: str | Path, robot: Robot) -> Measurements:
     """Read and validate a measurement CSV for ``robot``; InputError (one line, file, line, column) otherwise."""
     p = Path(path)
@@ -143,14 +156,7 @@ def read_measurements(path: str | Path, robot: Robot) -> Measurements:
                                      column="pose")
                 labels.append(cell)
                 continue
-            try:
-                v = float(cell)
-            except ValueError:
-                raise InputError(f"{p}: line {line_no}, column {name}: '{cell}' is not a number", file=str(p),
-                                 line=line_no, column=name) from None
-            if not math.isfinite(v):
-                raise InputError(f"{p}: line {line_no}, column {name}: {cell} is not finite", file=str(p),
-                                 line=line_no, column=name)
+            v = finite_cell(p, line_no, name, cell)
             if name.startswith("Lcmd_") and v <= 0:
                 raise InputError(f"{p}: line {line_no}, column {name}: commanded length {v:g} m must be positive",
                                  file=str(p), line=line_no, column=name)
