@@ -16,7 +16,7 @@ import numpy as np
 from cdpm_plan.description import load_robot, load_trajectory
 from cdpm_plan.description.trajectory import Limits, TrajectorySpec, Waypoint
 import cdpm_plan.trajectory.time_optimal as to
-from cdpm_plan.statics.structure import linear_structure
+from cdpm_plan.trajectory.sag_bounds import sag_structure
 from cdpm_plan.trajectory import generate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -110,7 +110,7 @@ def timing_table(minutes: float = 10.0, repeat: int = 3, fast: bool = False) -> 
              ("toppra, stop, jerk, no tension", toppra_jerk, None),
              ("toppra, stop, jerk, tension", toppra_jerk, robot)]
     print(f"\n{minutes:g}-minute paths at 1 kHz: random waypoints in cogiro_sim's workspace (best of {repeat})")
-    print("'tension': straight cables; 'sag': the planner's linear_structure with the exact catenary model; "
+    print("'tension': straight cables; 'sag': the planner's structure (linear_structure, exact catenary); "
           "exact: samples checked exactly (not certified per grid cell)")
     print(f"load average before: {os.getloadavg()[0]:.1f} ({os.cpu_count()} CPUs)")
     print(f"{'generator':<28} {'waypoints':>9} {'samples':>9} {'duration_s':>10} {'gen_s':>7} {'cpu_s':>7} "
@@ -120,7 +120,7 @@ def timing_table(minutes: float = 10.0, repeat: int = 3, fast: bool = False) -> 
         fn = None
         if isinstance(rb, str):
             model, rb = rb, robot
-            fn = lambda poses, model=model: linear_structure(robot, poses, model)  # noqa: E731
+            fn = sag_structure(robot, model)        # the planner's: linear_structure with its derivative bounds
         for _ in range(repeat):
             exact = _count_exact()
             t0, c0 = time.perf_counter(), time.process_time()

@@ -110,7 +110,7 @@ def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(
     from .statics.simulate import energy_hessian, simulate_equilibrium
     from .statics.stiffness import modal
     from .statics.solve import solve_statics
-    from .statics.structure import linear_structure
+    from .trajectory.sag_bounds import sag_structure
     from .statics.wrench import required_wrench
     from .trajectory import generate
 
@@ -119,8 +119,9 @@ def plan(robot: Robot, spec: TrajectorySpec, options: PlanOptions = PlanOptions(
     report = progress or (lambda stage, fraction: None)
     _check_options(robot, spec, options)
 
-    def structure(poses: np.ndarray):
-        return linear_structure(robot, poses, options.cable_model)
+    # linear_structure with this model, declaring its column derivative bounds where they are derived (the exact
+    # catenary): toppra's tension certificate is then a bound (trajectory/certify.py).
+    structure = sag_structure(robot, options.cable_model)
 
     report("trajectory", 0.0)
     with located(file=spec.source):

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 
-from cdpm_plan.statics.structure import linear_structure
+from cdpm_plan.trajectory.sag_bounds import sag_structure
 from cdpm_plan.statics.wrench import path_wrench_coefficients, required_wrench
 from cdpm_plan.trajectory import certify, generate
 from cdpm_plan.trajectory.tension import (straight_structure, subset_cables, subset_facets, time_scale_needed,
@@ -170,6 +170,76 @@ def test_certified_cells_keep_the_limits_at_every_dense_point(cogiro, seed, h, t
     law = _near_active_law(cogiro, fn, s, q, q1, q2, seed)
     assume(law is not None)
     _check(cogiro, fn, s, q, q1, q2, q3, *law)
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10 ** 6), h=st.sampled_from([0.005, 0.01, 0.02, 0.04]),
+       tilt=st.sampled_from([0.0, 0.05, 0.2]))
+def test_catenary_certified_cells_keep_the_limits_at_every_dense_point(cogiro, seed, h, tilt):
+    """The planner's sag-aware structure (exact catenary), with its derived bounds: a proof (cells.proven), and
+    wherever it certifies a cell the exact check accepts all its dense points."""
+    fn = sag_structure(cogiro, "exact")
+    q, q1, q2, q3 = _cubic_path(seed, tilt)
+    s = np.linspace(0.0, 20 * h, 21)
+    law = _near_active_law(cogiro, fn, s, q, q1, q2, seed)
+    assume(law is not None)
+    gt, margin, true_min, *_ = _check(cogiro, fn, s, q, q1, q2, q3, *law)
+    assert gt.cells.proven
+
+
+def test_catenary_certificate_is_useful_near_the_boundary(robot):
+    fn = sag_structure(robot, "exact")
+    q, q1, q2, q3 = _cubic_path(3)
+    s = np.linspace(0.0, 60 * 0.02, 61)
+    u, x_a, x_b = _near_active_law(robot, fn, s, q, q1, q2, 3, lo=0.5, hi=1.02)
+    gt, margin, true_min, *_ = _check(robot, fn, s, q, q1, q2, q3, u, x_a, x_b)
+    assert gt.cells.proven and (true_min < 0).any()
+    assert (margin[true_min > 0] > 0).mean() > 0.7
+
+
+def _bump_path(h: float, n_cell: int, bump_cell: int, height: float):
+    """x from -0.2 m at 1 m per unit of s, y = 4.7 m, z = 1.5 m (cogiro: statically feasible up to y = 5.05 m),
+    plus on one cell only the bump y += 16 height t^2 (1 - t)^2 (t = (s - s_i) / h): the path is one polynomial
+    per cell, the bump invisible at the grid points. Returns s, q (callable) and the grid derivatives (each
+    cell's own polynomial's)."""
+    s = np.linspace(0.0, n_cell * h, n_cell + 1)
+    lo_b = s[bump_cell]
+
+    def q(sv):
+        t = np.clip((sv - lo_b) / h, 0.0, 1.0)
+        out = np.zeros((sv.size, 6))
+        out[:, 0] = -0.2 + sv
+        out[:, 1] = 4.7 + 16.0 * height * t * t * (1 - t) ** 2
+        out[:, 2] = 1.5
+        return out
+
+    derivs = [q(s)] + [np.zeros((s.size, 6)) for _ in range(4)]
+    derivs[1][:, 0] = 1.0
+    for k, c in ((2, 2.0), (3, -12.0), (4, 24.0)):           # 16 height (t^2 - 2 t^3 + t^4) at t = 0, in s
+        derivs[k][bump_cell, 1] = 16.0 * height * c / h ** k
+    return s, q, derivs
+
+
+def test_old_certificate_passes_a_catenary_violation_the_bound_refuses(robot):
+    """The exact catenary structure on a path whose one cell bulges past the workspace's edge between two grid
+    points (at rest: the static wrench): the old factor-of-8 certificate certifies that cell, the dense exact check
+    rejects its middle, and the derived bound refuses it (and certifies the cells away from it)."""
+    h, n_cell, bump = 0.02, 20, 10
+    s, q, derivs = _bump_path(h, n_cell, bump, 0.5)
+    fn = sag_structure(robot, "exact")
+    u = np.zeros(n_cell)
+    x = np.zeros(n_cell)
+    cells, s_d, u_d, x_d = _dense(s, u, x, x)
+    zero = lambda sv: np.zeros((sv.size, 6))                                                       # noqa: E731
+    dist, w = _exact_distance(robot, fn, q, zero, zero, s_d, u_d, x_d)
+    assert np.unique(cells[dist < 0]).tolist() == [bump]
+    old = old_cell_margins(old_grid_tension(robot, fn, derivs, s), u, x, x)
+    assert old[bump] > 0                                      # the old certificate passes the violating cell
+    gt = certify.grid_tension(robot, fn, derivs, s)
+    delta = certify.wrench_deviation(gt, u, x, x, cells, s_d, w)
+    margin = certify.cell_margins(gt, u, x, x, delta)
+    assert gt.cells.proven and not margin[bump] > 0
+    assert (margin[np.abs(np.arange(n_cell) - bump) > 1] > 0).all()
 
 
 @pytest.mark.parametrize("seed,h", [(0, 0.01), (3, 0.02), (5, 0.005)])
@@ -350,14 +420,25 @@ def test_straight_cables_tension_limited_move_is_certified_almost_everywhere(rob
 
 
 def test_sag_aware_structure_end_to_end(robot, monkeypatch):
-    """The planner's structure (exact catenary): tensions hold at the samples (linprog); the certificate covers
-    most samples and the exact check the rest."""
+    """The planner's structure (exact catenary, with its derived bounds): every piece's certificate is a proof,
+    tensions hold at the samples (linprog); the certificate covers most samples and the exact check the rest."""
+    import cdpm_plan.trajectory.time_optimal as to
     checked = _count_exact(monkeypatch)
-    fn = lambda poses: linear_structure(robot, poses, "exact")                    # noqa: E731
+    proven = []
+    orig = to.grid_tension
+
+    def spy(*args):
+        gt = orig(*args)
+        proven.append(gt.cells.proven)
+        return gt
+
+    monkeypatch.setattr(to, "grid_tension", spy)
+    fn = sag_structure(robot, "exact")
     spec = dataclasses.replace(_vertical(FAST), rate_hz=200.0)
     s = generate(spec, robot=robot, structure_fn=fn)
     assert_trajectory_ok(spec, s, check_jerk=False, acc_continuous=False)
-    assert sum(checked) < 0.5 * s.n_samples
+    assert proven and all(proven)
+    assert sum(checked) < 0.1 * s.n_samples
     w = required_wrench(robot, s.pose, s.vel, s.acc, dynamic=True)
     H, off, lo, hi = fn(s.pose)
     for k in np.unique(np.r_[np.arange(0, s.n_samples, 5), np.argmin(s.acc[:, 2])]):
