@@ -17,8 +17,9 @@ the grid points only.
    delta = max_k |w_k - w_lin(t_k)|; the other cells' samples are checked exactly.
 
 G2, C2: from the structure function's ``column_curvature(derivs, s, lo, hi)`` (straight cables: chord_curvature,
-the chain rule from the path's derivative bounds and the chord length). A structure without it (the planner's
-sag-aware one today) gets E estimated from the grid (SAFETY x second differences): no proof (cells.proven False).
+the chain rule from the path's derivative bounds and the chord length; the planner's sag-aware structure with the
+exact catenary: sag_bounds.py, interval Taylor enclosures). A structure without it (the paper and parabolic
+models, pulleys) gets E estimated from the grid (SAFETY x second differences): no proof (cells.proven False).
 """
 from __future__ import annotations
 
@@ -147,7 +148,8 @@ def chord_curvature(robot, derivs: list[np.ndarray], s: np.ndarray, lo: np.ndarr
                     ) -> tuple[np.ndarray, np.ndarray]:
     """Per cell, bounds of max |g_j''| (N, n) and max |c''| (N,) for straight cables (columns [u; r x u], offset 0):
     g_j = (hi - lo)_j / 2 H_j and c = sum_j (hi + lo)_j / 2 H_j with constant limits (inf where they change).
-    derivs: the path's derivatives at the grid points (path_derivative_bounds)."""
+    derivs: the path's derivatives at the grid points (path_derivative_bounds). Cell by cell: the cells between
+    two pieces of a batch (grid_tensions) give values that are not used."""
     m1, m2 = path_derivative_bounds(derivs, s)
     _, _, H2 = chord_column_bounds(robot, derivs[0], m1, m2, s)
     const = ((np.diff(lo, axis=0) == 0.0) & (np.diff(hi, axis=0) == 0.0)).all(axis=1)
@@ -178,6 +180,49 @@ def grid_tension(robot, structure_fn, derivs: list[np.ndarray], s: np.ndarray) -
                            getattr(structure_fn, "column_curvature", None))
     return GridTension(s=s, a=a, b=b, c=c, alpha=alpha, beta=beta, gamma=gamma,
                        bound=np.where(valid, np.concatenate([bound, bound], axis=1), 0.0), valid=valid, cells=cells)
+
+
+def grid_tensions(robot, structure_fn, derivs_list: list[list[np.ndarray]], s_list: list[np.ndarray]
+                  ) -> list[GridTension]:
+    """grid_tension of several pieces (one path each, grids s_list) in one evaluation of the structure, the facets
+    and the column bounds over all their grid points (numpy's cost per call, not per point, dominates ~100-point
+    pieces). The same results as piece by piece; a structure whose column_curvature does not take ``breaks`` (or
+    none: the grid estimate looks across cells) is done piece by piece."""
+    curvature = getattr(structure_fn, "column_curvature", None)
+    if len(s_list) < 2 or curvature is None or not getattr(curvature, "accepts_breaks", False):
+        return [grid_tension(robot, structure_fn, d, s) for d, s in zip(derivs_list, s_list)]
+    sizes = np.array([s.size for s in s_list])
+    first = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    order = max(len(d) for d in derivs_list)
+    # A polynomial of lower degree has zero higher derivatives.
+    derivs = [np.concatenate([d[k] if k < len(d) else np.zeros_like(d[0]) for d in derivs_list]) for k in range(order)]
+    s = np.concatenate(s_list)
+    breaks = first[1:] - 1                                 # the cells joining two pieces: not cells of the path
+    q, q1, q2 = derivs[:3]
+    dof = robot.dof
+    a, b, c = (x[:, :dof] for x in path_wrench_coefficients(robot, q, q1, q2))
+    H, offset, lo, hi = structure_at(structure_fn, q, dof)
+    normal, bound, centre, ok, nu, val = subset_facets(H, offset, lo, hi)
+    F = np.concatenate([normal, -normal], axis=1)
+    valid = np.concatenate([ok, ok], axis=1)
+    nc = np.einsum("prd,pd->pr", normal, centre)
+    g = np.concatenate([bound + nc, bound - nc], axis=1)
+    alpha = np.where(valid, np.einsum("prd,pd->pr", F, a), 0.0)
+    beta = np.where(valid, np.einsum("prd,pd->pr", F, b), 0.0)
+    gamma = np.where(valid, g - np.einsum("prd,pd->pr", F, c), np.inf)
+    bnd = np.where(valid, np.concatenate([bound, bound], axis=1), 0.0)
+    cd = _cell_data(robot, derivs, s, centre, nu, val, lo, hi, H * (0.5 * (hi - lo))[:, None, :], bound, ok,
+                    lambda *args: curvature(*args, breaks=breaks))
+    out = []
+    for o, n in zip(first, sizes):
+        pt, cl = slice(o, o + n), slice(o, o + n - 1)
+        cells = CellData(gen=cd.gen[pt], centre=cd.centre[pt], nu=cd.nu[pt], val=cd.val[pt],
+                         half_width=cd.half_width[pt], in_s=cd.in_s, inradius=cd.inradius[pt], shift=cd.shift[cl],
+                         shift_f=cd.shift_f[cl], erosion=cd.erosion[cl], proven=cd.proven, gram=cd.gram[pt],
+                         fixes=cd.fixes[pt]) if n > 1 else None
+        out.append(GridTension(s=s[pt], a=a[pt], b=b[pt], c=c[pt], alpha=alpha[pt], beta=beta[pt],
+                               gamma=gamma[pt], bound=bnd[pt], valid=valid[pt], cells=cells))
+    return out
 
 
 def _cell_data(robot, derivs, s, centre, nu, val, lo, hi, gen, bound, ok, curvature) -> CellData:

@@ -50,6 +50,8 @@ class Interval:
         return np.where((self.lo <= 0) & (self.hi >= 0), 0.0, np.minimum(np.abs(self.lo), np.abs(self.hi)))
 
     def __add__(self, o):
+        if isinstance(o, (Jet, Dual)):
+            return NotImplemented
         if isinstance(o, Interval):
             return Interval(self.lo + o.lo, self.hi + o.hi)
         return Interval(self.lo + o, self.hi + o)
@@ -60,6 +62,8 @@ class Interval:
         return Interval(-self.hi, -self.lo)
 
     def __sub__(self, o):
+        if isinstance(o, (Jet, Dual)):
+            return NotImplemented
         if isinstance(o, Interval):
             return Interval(self.lo - o.hi, self.hi - o.lo)
         return Interval(self.lo - o, self.hi - o)
@@ -68,6 +72,8 @@ class Interval:
         return Interval(o - self.hi, o - self.lo)
 
     def __mul__(self, o):
+        if isinstance(o, (Jet, Dual)):
+            return NotImplemented
         if not isinstance(o, Interval):
             o = np.asarray(o, dtype=float)
             a, b = self.lo * o, self.hi * o
@@ -85,6 +91,8 @@ class Interval:
             return Interval(np.where(bad, _NAN, 1.0 / self.hi), np.where(bad, _NAN, 1.0 / self.lo))
 
     def __truediv__(self, o):
+        if isinstance(o, (Jet, Dual)):
+            return NotImplemented
         if isinstance(o, Interval):
             return self * o.recip()
         return self * (1.0 / np.asarray(o, dtype=float))
@@ -201,30 +209,31 @@ def _apply(fn: Fn, x, shift: int = 0):
 
 
 class Jet:
-    """Ranges of f, f', f'' over a cell (Intervals)."""
+    """Ranges of f, f', f'' over a cell (Intervals); d2 None: a first-order Jet (f'' not tracked, cheaper)."""
 
     __slots__ = ("f", "d1", "d2")
     __array_ufunc__ = None
 
-    def __init__(self, f: Interval, d1: Interval | None = None, d2: Interval | None = None) -> None:
-        zero = Interval(np.zeros_like(f.lo))
-        self.f, self.d1, self.d2 = f, zero if d1 is None else d1, zero if d2 is None else d2
+    def __init__(self, f: Interval, d1: Interval | None = None, d2: Interval | None = None, order: int = 2) -> None:
+        self.f = f
+        self.d1 = Interval(np.zeros_like(f.lo)) if d1 is None else d1
+        self.d2 = None if order < 2 else (Interval(np.zeros_like(f.lo)) if d2 is None else d2)
 
-    @staticmethod
-    def const(x) -> "Jet":
-        return Jet(Interval(x))
+    def first_order(self) -> "Jet":
+        return Jet(self.f, self.d1, order=1)
 
     def __add__(self, o):
         if isinstance(o, Jet):
-            return Jet(self.f + o.f, self.d1 + o.d1, self.d2 + o.d2)
+            d2 = None if self.d2 is None or o.d2 is None else self.d2 + o.d2
+            return Jet(self.f + o.f, self.d1 + o.d1, d2, order=1 if d2 is None else 2)
         if isinstance(o, Dual):
             return NotImplemented
-        return Jet(self.f + o, self.d1, self.d2)
+        return Jet(self.f + o, self.d1, self.d2, order=1 if self.d2 is None else 2)
 
     __radd__ = __add__
 
     def __neg__(self):
-        return Jet(-self.f, -self.d1, -self.d2)
+        return Jet(-self.f, -self.d1, None if self.d2 is None else -self.d2, order=1 if self.d2 is None else 2)
 
     def __sub__(self, o):
         if isinstance(o, Dual):
@@ -236,19 +245,26 @@ class Jet:
 
     def __mul__(self, o):
         if isinstance(o, Jet):
+            if self.d2 is None or o.d2 is None:
+                return Jet(self.f * o.f, self.d1 * o.f + self.f * o.d1, order=1)
             return Jet(self.f * o.f, self.d1 * o.f + self.f * o.d1,
                        self.d2 * o.f + 2.0 * (self.d1 * o.d1) + self.f * o.d2)
         if isinstance(o, Dual):
             return NotImplemented
-        return Jet(self.f * o, self.d1 * o, self.d2 * o)
+        return Jet(self.f * o, self.d1 * o, None if self.d2 is None else self.d2 * o,
+                   order=1 if self.d2 is None else 2)
 
     __rmul__ = __mul__
 
     def sqr(self) -> "Jet":
+        if self.d2 is None:
+            return Jet(self.f.sqr(), 2.0 * (self.f * self.d1), order=1)
         return Jet(self.f.sqr(), 2.0 * (self.f * self.d1), 2.0 * (self.d1.sqr() + self.f * self.d2))
 
     def apply(self, fn: Fn, shift: int = 0) -> "Jet":
         p1 = fn.order(shift + 1)(self.f)
+        if self.d2 is None:
+            return Jet(fn.order(shift)(self.f), p1 * self.d1, order=1)
         return Jet(fn.order(shift)(self.f), p1 * self.d1, fn.order(shift + 2)(self.f) * self.d1.sqr() + p1 * self.d2)
 
     def recip(self) -> "Jet":
@@ -263,6 +279,13 @@ class Jet:
 
     def __rtruediv__(self, o):
         return self.recip() * o
+
+
+def project(x, order: int):
+    """x as an Interval (order 0: its range), a first-order Jet (1) or itself (2); arrays and floats as they are."""
+    if not isinstance(x, Jet) or order == 2:
+        return x
+    return x.f if order == 0 else x.first_order()
 
 
 def _signed_recip(x: Jet) -> Jet:

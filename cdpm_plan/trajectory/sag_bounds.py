@@ -20,7 +20,7 @@ import numpy as np
 from ..statics.geometry import cable_geometry
 from ..statics.wrench import angular_velocity_acceleration
 from ..statics.structure import TX_FLOOR_N, linear_structure, model_for
-from .enclosure import Dual, Interval, Jet, cosh, sinhc, sqr, sqrt
+from .enclosure import Dual, Interval, Jet, cosh, project, sinhc, sqr, sqrt
 
 GROUP = 8            # cells per enclosure
 _Y_REL = 1e-9        # relative uncertainty of the model's values at the grid points (its Newton stops at 1e-13)
@@ -60,30 +60,33 @@ def _solve(J, P):
 
 
 def _as_interval(x, shape):
+    if isinstance(x, Interval):
+        return x
     if isinstance(x, Jet):
         return x.f
     return Interval(np.broadcast_to(np.asarray(x, float), shape))
 
 
-def implicit_jet(G, y_a, y_b, length, shape):
-    """Enclosures (Jets) of y(s) on a group with G(y(s), s) = 0 (k = 1 or 2 unknowns), and a validity mask.
+def implicit_jet(G, xs, y_a, y_b, length, shape):
+    """Enclosures (Jets) of y(s) on a group with G(y(s), x(s)) = 0 (k = 1 or 2 unknowns), and a validity mask.
 
-    G(ys) -> k residuals, ys: k Jets or Duals (the explicit inputs are bound in G). y_a, y_b: the unknowns at the
-    group's ends (k arrays); length: the group's length in s. Range: a box Y around the ends; if J = dG/dy over Y
-    is regular and y_a + [0, length] Y1 (Y1 = -J^-1 G_x x' over Y) lies inside Y, y cannot leave Y (where it first
-    left, y - y_a would lie in [0, length] Y1): the solution in Y is unique and y lies in that set and in
-    y_b - [0, length] Y1. Then
+    G(ys, xs) -> k residuals in generic arithmetic, ys: k unknowns, xs: the explicit inputs (Jets, arrays). y_a,
+    y_b: the unknowns at the group's ends (k arrays); length: the group's length in s. Range: a box Y around the
+    ends; if J = dG/dy over Y (G on Duals of Intervals) is regular and y_a + [0, length] Y1 (Y1 = -J^-1 G_x x' over
+    Y, G on first-order Jets) lies inside Y, y cannot leave Y (where it first left, y - y_a would lie in
+    [0, length] Y1): the solution in Y is unique and y lies in that set and in y_b - [0, length] Y1. Then
     y' = -J^-1 G_x x' and y'' = -J^-1 (the second-order terms of G with y'' = 0), both over the verified box."""
     k = len(y_a)
+    x0, x1 = tuple(project(x, 0) for x in xs), tuple(project(x, 1) for x in xs)
     eps = [_Y_REL * (np.abs(a) + np.abs(b)) + 1e-12 for a, b in zip(y_a, y_b)]
     box = [Interval(np.minimum(a, b) - 0.5 * np.abs(b - a) - 4 * e, np.maximum(a, b) + 0.5 * np.abs(b - a) + 4 * e)
            for a, b, e in zip(y_a, y_b, eps)]
 
     def first(box):
-        ys = [Dual(Jet(box[i]), tuple(1.0 if m == i else 0.0 for m in range(k))) for i in range(k)]
-        out = G(ys)
+        out = G([Dual(box[i], tuple(1.0 if m == i else 0.0 for m in range(k))) for i in range(k)], x0)
         J = [[_as_interval(out[i].g[m], shape) for m in range(k)] for i in range(k)]
-        return J, _solve(J, [out[i].v.d1 for i in range(k)])
+        p1 = G([Jet(box[i], order=1) for i in range(k)], x1)
+        return J, _solve(J, [p1[i].d1 for i in range(k)])
 
     ok = np.zeros(shape, dtype=bool)
     new = list(box)
@@ -110,7 +113,7 @@ def implicit_jet(G, y_a, y_b, length, shape):
             grow = ~ok & np.isfinite(c) & np.isfinite(r)
             box[i] = Interval(np.where(grow, c - r, box[i].lo), np.where(grow, c + r, box[i].hi))
     J, y1 = first(new)
-    out = G([Jet(new[i], y1[i]) for i in range(k)])
+    out = G([Jet(new[i], y1[i]) for i in range(k)], xs)
     y2 = _solve(J, [out[i].d2 for i in range(k)])
     jets = [Jet(new[i], y1[i], y2[i]) for i in range(k)]
     for j in jets:
@@ -192,20 +195,41 @@ def _grid_model(robot, model, geo, lo, hi) -> dict:
     return out
 
 
-def catenary_column_curvature(robot, model, derivs, s, lo, hi, group: int = GROUP):
+def _groups(n_cell: int, group: int, breaks) -> tuple[np.ndarray, np.ndarray]:
+    """Ranges [start, end) of at most ``group`` consecutive cells covering 0..n_cell except the cells in
+    ``breaks`` (those join two pieces of a batch and belong to no group)."""
+    valid = np.ones(n_cell, dtype=bool)
+    if breaks is not None:
+        valid[np.asarray(breaks, dtype=np.intp)] = False
+    edge = np.diff(np.concatenate([[0], valid.astype(np.int8), [0]]))
+    starts, ends = [], []
+    for a, b in zip(np.flatnonzero(edge == 1), np.flatnonzero(edge == -1)):
+        st = np.arange(a, b, group)
+        starts.append(st)
+        ends.append(np.minimum(st + group, b))
+    if not starts:
+        return np.zeros(0, np.intp), np.zeros(0, np.intp)
+    return np.concatenate(starts).astype(np.intp), np.concatenate(ends).astype(np.intp)
+
+
+def catenary_column_curvature(robot, model, derivs, s, lo, hi, group: int = GROUP, breaks=None):
     """Per cell, G2 (N, n) >= max |g_j''| and C2 (N,) >= max |c''| for the exact catenary's structure (module
     docstring); inf where an enclosure could not be verified (the cell is then checked exactly). Groups of
-    ``group`` cells first; the cells of a group that fails (its box too large for the enclosure to close) alone."""
+    ``group`` cells first; the cells of a group that fails (its box too large for the enclosure to close) alone.
+    breaks: cells joining two pieces of a batch (certify.grid_tensions): in no group, G2 = C2 = inf there."""
     n_cell = s.size - 1
-    cg = _cell_geometry(robot, derivs, s)
+    with np.errstate(all="ignore"):                     # cells at breaks: garbage geometry, never used
+        cg = _cell_geometry(robot, derivs, s)
     grid = _grid_model(robot, model, cg["geo"], lo, hi)
-    starts = np.arange(0, n_cell, group)
-    ends = np.minimum(starts + group, n_cell)
+    starts, ends = _groups(n_cell, group, breaks)
     e = catenary_jets(robot, model, derivs, s, lo, hi, starts=starts, ends=ends, cells=cg, grid=grid)
-    g2, c2 = _assemble(e)
-    which = np.arange(n_cell) // group
-    g2, c2 = g2[which], c2[which]
-    redo = np.flatnonzero(~np.isfinite(c2))
+    g2k, c2k = _assemble(e)
+    g2 = np.full((n_cell, robot.n_cables), np.inf)
+    c2 = np.full(n_cell, np.inf)
+    which = np.repeat(np.arange(starts.size), ends - starts)
+    cells = np.concatenate([np.arange(a, b) for a, b in zip(starts, ends)] or [np.zeros(0, int)])
+    g2[cells], c2[cells] = g2k[which], c2k[which]
+    redo = cells[~np.isfinite(c2[cells])]
     if redo.size and group > 1:
         e = catenary_jets(robot, model, derivs, s, lo, hi, starts=redo, ends=redo + 1, cells=cg, grid=grid)
         g2[redo], c2[redo] = _assemble(e)
@@ -233,8 +257,8 @@ def catenary_jets(robot, model, derivs, s, lo, hi, group: int = GROUP, starts=No
     D, Z = g["D"], g["Z"]
     tx_star = D * (np.sqrt(tmin * tmax) * np.ones(shape)) / sqrt(sqr(D) + sqr(Z))
     L_t = grid["L_t"]
-    (Lj,), ok = implicit_jet(lambda ys: [catenary(tx_star, ys[0], D, Z, w, inv)[0]], [L_t[ia]], [L_t[ib]],
-                             g["length"], shape)
+    (Lj,), ok = implicit_jet(lambda ys, xs: [catenary(xs[0], ys[0], xs[1], xs[2], w, inv)[0]], (tx_star, D, Z),
+                             [L_t[ia]], [L_t[ib]], g["length"], shape)
     # a = dTz/dTx at fixed D, dz: Tz_tx - Tz_L R_tx / R_L (implicit L(tx)); b = Tz - a tx*.
     R, Tz = catenary(Dual(tx_star, (1.0, 0.0)), Dual(Lj, (0.0, 1.0)), D, Z, w, inv)
     a = Tz.g[0] - Tz.g[1] * R.g[0] / R.g[1]
@@ -251,13 +275,13 @@ def catenary_jets(robot, model, derivs, s, lo, hi, group: int = GROUP, starts=No
         an = anchor[ia]
         valid = good[ia] & good[ib] & (anchor[ib] == an) & (m[ia] != 0) & ((m[ia] > 0) == (m[ib] > 0))
 
-        def G(ys):
+        def G(ys, xs):
             tx_j, L_j = ys
-            R_, Tz_ = catenary(tx_j, L_j, D, Z, w, inv)
+            R_, Tz_ = catenary(tx_j, L_j, xs[0], xs[1], w, inv)
             tze = Tz_ + L_j * np.where(an, w, 0.0)
             return [R_, sqr(tx_j) + sqr(tze) - T * T]
 
-        (txj, Lj_), v_ = implicit_jet(G, [vals[ia], Lv[ia]], [vals[ib], Lv[ib]], g["length"], shape)
+        (txj, Lj_), v_ = implicit_jet(G, (D, Z), [vals[ia], Lv[ia]], [vals[ib], Lv[ib]], g["length"], shape)
         _, tz_box = catenary(txj, Lj_, D, Z, w, inv)
         m_box = (tz_box + Lj_ * (0.5 * w)).f
         sign_ok = np.where(m[ia] > 0, m_box.lo > 0, m_box.hi < 0)
@@ -304,8 +328,9 @@ def sag_structure(robot, model_name):
         return linear_structure(robot, poses, model)
 
     if getattr(model, "name", None) == "exact" and not robot.has_pulleys:
-        def column_curvature(derivs, s, lo, hi):
-            return catenary_column_curvature(robot, model, derivs, s, lo, hi)
+        def column_curvature(derivs, s, lo, hi, breaks=None):
+            return catenary_column_curvature(robot, model, derivs, s, lo, hi, breaks=breaks)
 
+        column_curvature.accepts_breaks = True        # certify.grid_tensions may batch pieces
         structure.column_curvature = column_curvature
     return structure

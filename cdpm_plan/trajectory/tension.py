@@ -251,9 +251,11 @@ def straight_structure(robot: Robot):
         hi = np.broadcast_to(robot.tension_max_N, (n_pose, robot.n_cables)).copy()
         return H, np.zeros((n_pose, dof)), lo, hi
 
-    def column_curvature(derivs, s, lo, hi):
+    def column_curvature(derivs, s, lo, hi, breaks=None):
         from .certify import chord_curvature  # certify imports this module
-        return chord_curvature(robot, derivs, s, lo, hi)
+        with np.errstate(all="ignore"):       # the cells at breaks join two pieces of a batch: not used
+            return chord_curvature(robot, derivs, s, lo, hi)
 
+    column_curvature.accepts_breaks = True            # certify.grid_tensions may batch pieces
     structure.column_curvature = column_curvature     # bounds of the columns' second derivatives (certify.py)
     return structure

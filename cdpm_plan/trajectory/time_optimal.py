@@ -38,7 +38,8 @@ from ..statics.wrench import required_wrench
 from .checks import where
 from .samples import Samples, build_samples, steps
 from .path import Path, build_path, chord_knots, geometric_stops, waypoint_tolerances
-from .certify import GridTension, cell_margins, grid_tension, structure_at, toppra_rows, wrench_deviation
+from .certify import (GridTension, cell_margins, grid_tension, grid_tensions, structure_at, toppra_rows,
+                      wrench_deviation)
 from .tension import straight_structure, time_scale_needed
 
 MARGIN = 0.005          # relative margin on limits and tension half-widths at toppra's grid points
@@ -103,9 +104,12 @@ def generate_toppra(spec: TrajectorySpec, rate_hz: float, robot: Robot | None = 
     k0 = 0                                   # sample index of the current piece's start
     arrival_steps = np.empty(n_wp, dtype=np.int64)
     end_steps = np.empty(n_wp, dtype=np.int64)
+    pairs = [(int(a), int(b)) for a, b in zip(stop_idx[:-1], stop_idx[1:])]
+    grids = [_piece_grid(spec, poses, first, last, limits) for first, last in pairs]
+    tensions = _grid_tensions(spec, robot, structure_fn, pairs, grids)
     with _quiet_toppra():
-        for first, last in zip(stop_idx[:-1], stop_idx[1:]):
-            piece = _solve_piece(spec, poses, int(first), int(last), limits, robot, structure_fn)
+        for (first, last), grid, tension in zip(pairs, grids, tensions):
+            piece = _solve_piece(spec, poses, first, last, limits, robot, structure_fn, grid, tension)
             target = _piece_target_duration(spec, piece)
             p, v, a, knot_t = _sample_piece(spec, piece, rate_hz, limits, robot, structure_fn, target)
             n_steps = p.shape[0] - 1
@@ -150,11 +154,18 @@ def _piece_target_duration(spec: TrajectorySpec, piece: _Piece) -> float | None:
     return float(sum(durations))
 
 
-def _solve_piece(spec, poses, first, last, limits, robot, structure_fn) -> _Piece:
-    import toppra as ta  # heavy: imported only here
-    import toppra.algorithm as algo
-    import toppra.constraint as constraint
+@dataclass(frozen=True)
+class _Grid:
+    q: np.ndarray               # the piece's poses
+    knots: np.ndarray
+    spline: Path
+    grid: np.ndarray            # toppra grid s_i
+    knot_index: np.ndarray
+    derivs: list                # the path's derivatives at the grid up to its degree (the certificate's bounds)
 
+
+def _piece_grid(spec, poses, first, last, limits) -> _Grid:
+    """The geometric path of a piece and toppra's grid on it."""
     q = poses[first:last + 1]
     knots = chord_knots(q, limits["velocity"])
     spline = build_path(q, knots, waypoint_tolerances(spec, first, last))
@@ -165,25 +176,52 @@ def _solve_piece(spec, poses, first, last, limits, robot, structure_fn) -> _Piec
     short = np.flatnonzero(np.diff(b) < PIECE_GRID * GRID_STEP)
     sub = b[short, None] + np.diff(b)[short, None] * (np.arange(1, PIECE_GRID) / PIECE_GRID)
     grid = np.unique(np.concatenate([np.linspace(0.0, knots[-1], n_grid + 1), b, sub.ravel()]))
-    knot_index = np.searchsorted(grid, knots)
+    # The certificate's bounds need every derivative of the path's polynomial on each cell (the grid holds the
+    # breaks): up to its degree.
+    poly = getattr(spline, "poly", spline)                  # a scipy PPoly (CubicSpline is one)
+    derivs = [poly(grid, k) for k in range(poly.c.shape[0])]
+    return _Grid(q=q, knots=knots, spline=spline, grid=grid, knot_index=np.searchsorted(grid, knots), derivs=derivs)
+
+
+def _grid_tensions(spec, robot, structure_fn, pairs, grids) -> list:
+    """Every piece's tension data at its grid (certify.grid_tensions: all pieces in one batch), None without a
+    structure. A structure error names the first piece where it occurs."""
+    if structure_fn is None:
+        return [None] * len(grids)
+    try:
+        return grid_tensions(robot, structure_fn, [g.derivs for g in grids], [g.grid for g in grids])
+    except InfeasiblePlanError:
+        pass
+    out = []
+    for (first, last), g in zip(pairs, grids):              # locate the piece (the batch does not say which)
+        try:
+            out.append(grid_tension(robot, structure_fn, g.derivs, g.grid))
+        except InfeasiblePlanError as err:
+            raise InfeasiblePlanError(f"{where(spec)}: on the way to waypoints[{last - 1}], {err}") from None
+    return out
+
+
+def _solve_piece(spec, poses, first, last, limits, robot, structure_fn, pg: _Grid | None = None,
+                 tension: GridTension | None = None) -> _Piece:
+    import toppra as ta  # heavy: imported only here
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    pg = _piece_grid(spec, poses, first, last, limits) if pg is None else pg
+    knots, spline, grid, knot_index = pg.knots, pg.spline, pg.grid, pg.knot_index
     path = _toppra_path(ta, spline)
     shrink = 1.0 - MARGIN
     cons = [constraint.JointVelocityConstraint(np.column_stack([-limits["velocity"], limits["velocity"]]) * shrink),
             constraint.JointAccelerationConstraint(
                 np.column_stack([-limits["acceleration"], limits["acceleration"]]) * shrink,
                 discretization_scheme=constraint.DiscretizationType.Interpolation)]
-    tension = None
     if structure_fn is not None:
-        # The certificate's bounds need every derivative of the path's polynomial on each cell (the grid holds the
-        # breaks): up to its degree.
-        poly = getattr(spline, "poly", spline)                  # a scipy PPoly (CubicSpline is one)
-        derivs = [poly(grid, k) for k in range(poly.c.shape[0])]
-        q1, q2 = derivs[1], derivs[2]
-        try:
-            tension = grid_tension(robot, structure_fn, derivs, grid)
-        except InfeasiblePlanError as err:
-            raise InfeasiblePlanError(f"{where(spec)}: on the way to waypoints[{last - 1}], {err}") from None
-        rows = toppra_rows(tension, q1, q2, limits["velocity"], limits["acceleration"], shrink)
+        if tension is None:
+            try:
+                tension = grid_tension(robot, structure_fn, pg.derivs, grid)
+            except InfeasiblePlanError as err:
+                raise InfeasiblePlanError(f"{where(spec)}: on the way to waypoints[{last - 1}], {err}") from None
+        rows = toppra_rows(tension, pg.derivs[1], pg.derivs[2], limits["velocity"], limits["acceleration"], shrink)
         if rows is not None:
             cons.append(_wrench_constraint(constraint, grid, rows))
     instance = algo.TOPPRA(cons, path, gridpoints=grid, solver_wrapper="seidel")

@@ -425,14 +425,14 @@ def test_sag_aware_structure_end_to_end(robot, monkeypatch):
     import cdpm_plan.trajectory.time_optimal as to
     checked = _count_exact(monkeypatch)
     proven = []
-    orig = to.grid_tension
+    orig = to.grid_tensions
 
     def spy(*args):
-        gt = orig(*args)
-        proven.append(gt.cells.proven)
-        return gt
+        gts = orig(*args)
+        proven.extend(gt.cells.proven for gt in gts)
+        return gts
 
-    monkeypatch.setattr(to, "grid_tension", spy)
+    monkeypatch.setattr(to, "grid_tensions", spy)
     fn = sag_structure(robot, "exact")
     spec = dataclasses.replace(_vertical(FAST), rate_hz=200.0)
     s = generate(spec, robot=robot, structure_fn=fn)

@@ -102,8 +102,8 @@ def test_implicit_jet_encloses_a_known_root_and_its_derivatives():
 
     X = en.Jet(en.Interval(np.array([1.0]), np.array([x(h)])), en.Interval(np.array([2.0]), np.array([2.0 + 2 * h])),
                en.Interval(np.array([2.0]), np.array([2.0])))
-    (yj,), ok = sb.implicit_jet(lambda ys: [ys[0] * ys[0] * ys[0] + ys[0] - X], [root(np.array([x(0.0)]))],
-                                [root(np.array([x(h)]))], h, (1,))
+    (yj,), ok = sb.implicit_jet(lambda ys, xs: [ys[0] * ys[0] * ys[0] + ys[0] - xs[0]], (X,),
+                                [root(np.array([x(0.0)]))], [root(np.array([x(h)]))], h, (1,))
     assert ok.all()
     v, d1, d2 = _dense_jet(lambda s: root(x(s)), np.linspace(0, h, 2001))
     assert _inside(v, yj.f, 1e-9) and _inside(d1, yj.d1, 1e-6) and _inside(d2, yj.d2, 1e-4)
