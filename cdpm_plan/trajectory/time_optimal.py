@@ -26,6 +26,7 @@ from __future__ import annotations
 import contextlib
 import logging
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -211,10 +212,8 @@ def _solve_piece(spec, poses, first, last, limits, robot, structure_fn, pg: _Gri
     knots, spline, grid, knot_index = pg.knots, pg.spline, pg.grid, pg.knot_index
     path = _toppra_path(ta, spline)
     shrink = 1.0 - MARGIN
-    cons = [constraint.JointVelocityConstraint(np.column_stack([-limits["velocity"], limits["velocity"]]) * shrink),
-            constraint.JointAccelerationConstraint(
-                np.column_stack([-limits["acceleration"], limits["acceleration"]]) * shrink,
-                discretization_scheme=constraint.DiscretizationType.Interpolation)]
+    cons = list(_kinematic_constraints(np.asarray(limits["velocity"], float).tobytes(),
+                                       np.asarray(limits["acceleration"], float).tobytes(), shrink))
     if structure_fn is not None:
         if tension is None:
             try:
@@ -238,6 +237,18 @@ def _solve_piece(spec, poses, first, last, limits, robot, structure_fn, pg: _Gri
     t_grid = np.concatenate([[0.0], np.cumsum(2.0 * ds / mean)])
     return _Piece(first=first, last=last, spline=spline, knots=knots, grid=grid, sd=sd, t_grid=t_grid,
                   knot_index=knot_index, tension=tension)
+
+
+@lru_cache(maxsize=8)
+def _kinematic_constraints(v_bytes: bytes, a_bytes: bytes, shrink: float) -> tuple:
+    """toppra's velocity and acceleration constraints (shared by every piece: they hold no per-path state, and
+    building them formats the limits into strings, ~1 ms each)."""
+    import toppra.constraint as constraint
+
+    v, a = np.frombuffer(v_bytes), np.frombuffer(a_bytes)
+    return (constraint.JointVelocityConstraint(np.column_stack([-v, v]) * shrink),
+            constraint.JointAccelerationConstraint(np.column_stack([-a, a]) * shrink,
+                                                   discretization_scheme=constraint.DiscretizationType.Interpolation))
 
 
 def _toppra_path(ta, path: Path):
