@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from ..rig import defaults as rig_defaults
 from ..rig.targets import TARGETS
 
 
@@ -41,10 +42,10 @@ def _parse_faults(specs: tuple[str, ...]) -> dict:
               help="Execution log [default: execute-<UTC time>.mcap beside the plan, a new one per run]. A run that "
                    "moved nothing is written as <name>-nothing-moved.mcap instead and replaces no log.")
 @click.option("--buffer-s", type=float, default=None,
-              help="Setpoints kept ahead in every PLC's ring, s [default: 0.25, at least 4 samples].")
-@click.option("--watchdog-ms", type=click.IntRange(30, 65535), default=250, show_default=True,
-              help="The PLCs hold when the PC's heartbeat stops this long; the PC waits as long for a silent PLC "
-                   "(at least 0.5 s).")
+              help=f"Setpoints kept ahead in every PLC's ring, s [default: {rig_defaults.BUFFER_S:g}, at least 4 "
+                   "samples].")
+@click.option("--watchdog-ms", type=click.IntRange(30, 65535), default=rig_defaults.WATCHDOG_MS, show_default=True,
+              help="The PLCs hold when the PC's heartbeat stops this long; the PC waits as long for a silent PLC.")
 @click.option("--sim-fault", "sim_faults", multiple=True, hidden=True,
               help="Inject a fault into an emulated PLC: PLC:FIELD=VALUE (emulator.PlcFaults).")
 @click.option("--planned-loadcell", is_flag=True, hidden=True,

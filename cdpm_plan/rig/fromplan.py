@@ -21,9 +21,9 @@ import numpy as np
 from ..description.robot import Robot
 from ..errors import InputError
 from ..result import Plan, commanded_length
+from .defaults import BUFFER_S as DEFAULT_BUFFER_S
 from .setpoints import Setpoints
 
-DEFAULT_BUFFER_S = 0.25     # StreamOptions.lookahead_s: a dedicated PC on a wired or good wireless link
 MIN_BUFFER_SAMPLES = 4      # below this a sample period or two of jitter empties a ring
 MAX_RING_SLOTS = 65535      # the DB header's ring_slots is a UINT (protocol.IDENTITY)
 

@@ -23,6 +23,7 @@ import numpy as np
 from ..description.robot import Robot
 from ..errors import RigError
 from . import protocol as p
+from . import defaults
 from .clock import Clock, RealClock
 from .link import RigLink
 from .log import ExecutionLogWriter
@@ -34,9 +35,9 @@ class StreamOptions:
     """Timing and safety settings of a run (s, N, m)."""
 
     cycle_s: float = 0.01             # PC cycle
-    lookahead_s: float = 0.25         # how far ahead of the executing sample every ring is kept filled
-    plc_timeout_s: float = 0.25       # PC watchdog: no answer, or a heartbeat echo unchanged, this long is a fault
-    watchdog_ms: int = 250            # PLC watchdog: the PLC holds when the PC heartbeat stops this long
+    lookahead_s: float = defaults.BUFFER_S               # how far ahead of the executing sample rings are filled
+    plc_timeout_s: float = defaults.WATCHDOG_MS * 1e-3   # PC watchdog: no answer, or an unchanged echo, this long
+    watchdog_ms: int = defaults.WATCHDOG_MS              # PLC watchdog: the PLC holds when the heartbeat stops
     connect_timeout_s: float = 3.0
     io_timeout_s: float = 1.0
     tension_margin_N: float = 50.0    # load cells must read within [tension_min - margin, tension_max + margin]

@@ -91,9 +91,11 @@ def test_setpoints_are_the_plans_lengths_counts_and_anchor_tensions(plan):
 
 
 def test_buffer_defaults_and_floors():
-    assert choose_buffer_s(100.0, 0.01) == pytest.approx(0.25)
-    assert choose_buffer_s(1000.0, 0.01) == pytest.approx(0.25)
-    assert choose_buffer_s(10.0, 0.01) == pytest.approx(0.4)          # 4 samples
+    assert choose_buffer_s(100.0, 0.01) == pytest.approx(0.5)          # the measured default (rig.defaults)
+    assert choose_buffer_s(1000.0, 0.01) == pytest.approx(0.5)
+    assert choose_buffer_s(10.0, 0.01) == pytest.approx(0.5)
+    assert choose_buffer_s(5.0, 0.01) == pytest.approx(0.8)            # 4 samples
+    assert choose_buffer_s(100.0, 0.2) == pytest.approx(0.6)           # 3 PC cycles
     assert choose_buffer_s(100.0, 0.01, 0.05) == 0.05
     with pytest.raises(InputError, match="below 2 PC cycles"):
         choose_buffer_s(100.0, 0.01, 0.02)
