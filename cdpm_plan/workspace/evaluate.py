@@ -45,6 +45,8 @@ _TRACE = None            # a list to record (it, points, residual, gap, margin, 
 HUGE = 1e150            # LP data clipped here (their products stay finite)
 SANE_FACTOR = 100.0      # LP data beyond this many times the largest tension_max: the point is given up
 STRIDE = 16             # cold LP solves on every STRIDE-th point of a block; the others start from them
+COMPILED = True         # the per-point kernels (kernel.py, numba); False: the batched NumPy path (tests compare)
+FUSED = True            # with COMPILED: the whole SLP per point in one kernel; False: the batched loop over kernels
 
 
 @dataclass(frozen=True)
@@ -101,6 +103,8 @@ def _model_at(robot: Robot, model, geo: CableGeometry, tx: np.ndarray):
     whether every cable of a point was evaluated (N,). Over its pulley where a cable has one
     (``cable.pulley``: the exit point solved with the cable; L from the anchor, the upper end at the exit)."""
     w, ea = robot.weight_per_length_Npm[None, :], robot.stiffness_N[None, :]
+    if COMPILED and not robot.has_pulleys and _default_catenary(model):
+        return _catenary_compiled(model, tx, geo, robot)
     if robot.has_pulleys:
         from ..cable import pulley
 
@@ -116,6 +120,36 @@ def _model_at(robot: Robot, model, geo: CableGeometry, tx: np.ndarray):
     length, dlength = np.asarray(st.length_m, float), np.asarray(st.dlength_dtx, float)
     if tza is None:
         tza, dtza = tz + w * length, slope + w * dlength
+    return tz, slope, length, tza, dtza, np.all(status == 0, axis=1)
+
+
+def _default_catenary(model) -> bool:
+    """The exact catenary with its default tolerances: what ``kernel.catenary_batch`` computes."""
+    from ..cable.catenary import TOLERANCES, CatenaryModel
+
+    return type(model) is CatenaryModel and model.tolerances == TOLERANCES
+
+
+def _catenary_compiled(model, tx: np.ndarray, geo: CableGeometry, robot: Robot):
+    """``_model_at`` for the exact catenary by the compiled kernel; the elements it cannot settle in closed form
+    (its status 2) are computed by the NumPy model."""
+    from .kernel import catenary_batch
+
+    w, ea = robot.weight_per_length_Npm, robot.stiffness_N
+    inv = 1.0 / ea
+    tx = np.ascontiguousarray(tx, dtype=float)
+    shape = tx.shape
+    tz, length, slope, dlength = (np.empty(shape) for _ in range(4))
+    status = np.empty(shape, dtype=np.int8)
+    catenary_batch(tx, np.ascontiguousarray(geo.span_m), np.ascontiguousarray(geo.dz_m), w, inv,
+                   bool(np.any(inv > 0)), tz, length, slope, dlength, status)
+    redo = np.nonzero(status == 2)
+    if redo[0].size:
+        col = redo[1]
+        st, stat = model.tz_and_length_status(tx[redo], geo.span_m[redo], geo.dz_m[redo], w[col], ea[col])
+        tz[redo], length[redo], slope[redo], dlength[redo] = st.tz_N, st.length_m, st.dtz_dtx, st.dlength_dtx
+        status[redo] = np.where(stat == 0, 0, 1)
+    tza, dtza = tz + w * length, slope + w * dlength
     return tz, slope, length, tza, dtza, np.all(status == 0, axis=1)
 
 
@@ -148,9 +182,9 @@ def _solve_lp(a, b, lam0, ok, guess, scale_N):
         # neighbouring grid points (consecutive indices) share their active sets: solve every STRIDE-th from
         # scratch and start the others from its vertex
         pick = np.arange(0, a.shape[0], STRIDE)
-        _, act, _ = max_last(a[pick], b[pick], lam0[pick])
+        _, act, _ = max_last(a[pick], b[pick], lam0[pick], compiled=COMPILED)
         guess = act[np.arange(a.shape[0]) // STRIDE]
-    x, active, lp_ok = max_last(a, b, lam0, guess=guess)
+    x, active, lp_ok = max_last(a, b, lam0, guess=guess, compiled=COMPILED)
     # the rare degenerate LPs go to HiGHS, unless their data are far outside any limit (a cable in deep sag with
     # tensions of 1e5 N and more: such a point is given up, it is far outside the workspace)
     sane = np.abs(b).max(axis=1) <= SANE_FACTOR * scale_N
@@ -178,6 +212,8 @@ def balance_basis(h: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.ndarra
 def _tangent_data(geo, tx, tz, slope, length, tza, dtza, w_req, tmin, tmax, dof) -> dict:
     """Everything about the tangent at t_x: the margin LP's rows, the balanced set's basis, and the exact
     residual and margin at t_x (exact when (tz, slope, length, tza, dtza) come from the model at t_x)."""
+    if COMPILED:
+        return _tangent_compiled(geo, tx, tz, slope, length, tza, dtza, w_req, tmin, tmax, dof)
     h, offset = structure_matrix(geo, slope, tz - slope * tx, dof)
     rhs = w_req - offset
     tens, grad = _end_tensions(tx, tz, slope, tza, dtza)
@@ -190,6 +226,25 @@ def _tangent_data(geo, tx, tz, slope, length, tza, dtza, w_req, tmin, tmax, dof)
             "taut": np.all(grad > 0.0, axis=(0, 2))}
 
 
+def _tangent_compiled(geo, tx, tz, slope, length, tza, dtza, w_req, tmin, tmax, dof) -> dict:
+    """``_tangent_data`` by the compiled kernel (``kernel.tangent_batch``: the same quantities point by point)."""
+    from .kernel import tangent_batch
+
+    n_s, n = tx.shape
+    r = n - dof
+    c = np.ascontiguousarray
+    out = {"t0": np.empty((n_s, n)), "basis": np.empty((n_s, n, r)), "a": np.empty((n_s, 4 * n, r + 1)),
+           "b": np.empty((n_s, 4 * n)), "lam0": np.empty((n_s, r)), "res": np.empty(n_s), "m": np.empty(n_s),
+           "ok": np.empty(n_s, dtype=bool), "taut": np.empty(n_s, dtype=bool)}
+    tx, tz, slope, length = (c(v, dtype=float) for v in (tx, tz, slope, length))
+    tza, dtza = (c(np.broadcast_to(v, tx.shape), dtype=float) for v in (tza, dtza))
+    tangent_batch(c(geo.horizontal), c(geo.arm_world_m), tx, tz, slope, length, tza, dtza, c(w_req, dtype=float),
+                  c(np.broadcast_to(tmin, (1, n))[0], dtype=float), c(np.broadcast_to(tmax, (1, n))[0], dtype=float),
+                  out["t0"], out["basis"], out["a"], out["b"], out["lam0"], out["res"], out["m"], out["ok"],
+                  out["taut"])
+    return {"tx": tx, "tz": tz, "length": length, **out}
+
+
 def _take(d: dict, idx: np.ndarray) -> dict:
     return {k: v[idx] for k, v in d.items()}
 
@@ -199,8 +254,52 @@ def _put(d: dict, mask: np.ndarray, new: dict) -> None:
         d[k][mask] = v[mask]
 
 
-def most_robust(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict, np.ndarray]:
-    """The max-margin balanced distribution at poses (N, 6) under the platform's weight.
+def most_robust(robot: Robot, model, poses: np.ndarray, geo: CableGeometry | None = None
+                ) -> tuple[np.ndarray, np.ndarray, dict, np.ndarray]:
+    """The max-margin balanced distribution at poses (N, 6) under the platform's weight (``_most_robust_batched``
+    below; for the exact catenary without pulleys the same iteration point by point in compiled code,
+    ``kernel.most_robust_batch``, unless COMPILED is False or an iteration trace is asked for). geo: the poses'
+    cable geometry when the caller has it."""
+    if COMPILED and FUSED and _TRACE is None and not robot.has_pulleys and _default_catenary(model):
+        return _most_robust_compiled(robot, model, poses, geo)
+    return _most_robust_batched(robot, model, poses)
+
+
+def _most_robust_compiled(robot: Robot, model, poses: np.ndarray, geo: CableGeometry | None = None
+                          ) -> tuple[np.ndarray, np.ndarray, dict, np.ndarray]:
+    """``most_robust`` by ``kernel.most_robust_batch``; the points whose LP the kernel cannot take (a degenerate
+    one with more than 3 unknowns) go the batched way."""
+    from .kernel import most_robust_batch
+
+    poses = np.atleast_2d(np.asarray(poses, float))
+    n_s, n, dof = poses.shape[0], robot.n_cables, robot.dof
+    geo = cable_geometry(robot, poses) if geo is None else geo
+    w_req = np.ascontiguousarray(required_wrench(robot, poses)[:, :dof])
+    scale = float(np.max(robot.tension_max_N))
+    params = (WRENCH_TOL, MARGIN_TOL_N, MERIT_N_PER_N, RADIUS_MIN_N, DAMP_MIN, STALL, TAUT_BY, MAX_ITERATIONS,
+              TX_FLOOR_N, SANE_FACTOR, -scale, scale)
+    margin, gap = np.empty(n_s), np.empty(n_s)
+    resolved, fallback = np.empty(n_s, dtype=bool), np.empty(n_s, dtype=bool)
+    iters = np.empty(n_s, dtype=np.int64)
+    state = {k: np.empty((n_s, n)) for k in ("tx_N", "tz_N", "length_m")}
+    inv = 1.0 / robot.stiffness_N
+    c = np.ascontiguousarray
+    most_robust_batch(c(geo.horizontal), c(geo.arm_world_m), c(geo.span_m), c(geo.dz_m), c(geo.chord_m),
+                      c(geo.elevation_rad), w_req, robot.weight_per_length_Npm, robot.stiffness_N, inv,
+                      robot.tension_min_N, robot.tension_max_N, bool(np.any(inv > 0)), params, margin, resolved,
+                      gap, state["tx_N"], state["tz_N"], state["length_m"], fallback, iters)
+    if fallback.any():
+        k = np.flatnonzero(fallback)
+        m_k, r_k, s_k, g_k = _most_robust_batched(robot, model, poses[k])
+        margin[k], resolved[k], gap[k] = m_k, r_k, g_k
+        for v in state:
+            state[v][k] = s_k[v]
+    return margin, resolved, state, gap
+
+
+def _most_robust_batched(robot: Robot, model, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict,
+                                                                            np.ndarray]:
+    """The max-margin balanced distribution at poses (N, 6) under the platform's weight, all points in lock-step.
 
     Sequential linear programming with a trust region: each iterate t_x* gives the LP on its tangents; the LP's
     solution is the next candidate; a candidate is accepted when it does not lower the merit
@@ -343,6 +442,39 @@ def _box_rows(lam_c: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, np.nda
     return a, np.concatenate([lam_c + radius[:, None], radius[:, None] - lam_c], axis=1)
 
 
+def _stiffness_compiled(robot: Robot, poses: np.ndarray, tx: np.ndarray, tz: np.ndarray, length: np.ndarray,
+                        geo: CableGeometry | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """K (N, dof, dof), stable, kmin_Npm, f1_hz at equilibria of ONE orientation (poses (N, 6) sharing their
+    angles) by ``kernel.stiffness_batch``: ``simulate.energy_hessian`` and ``stiffness.modal`` point by point."""
+    from ..conventions import rotation_matrix
+    from ..statics.geometry import skew
+    from ..statics.stiffness import mass_matrix
+    from ..statics.wrench import euler_rate_matrix
+    from .kernel import stiffness_batch
+
+    dof = robot.dof
+    ang = poses[:1, 3:6]
+    e_mat = euler_rate_matrix(ang)[0]
+    t_mat = np.eye(dof)
+    if dof == 6:
+        t_mat[3:, 3:] = e_mat.T
+    weight_term = np.zeros((3, 3))
+    if robot.platform.type == "rigid":
+        r_c = rotation_matrix(ang)[0] @ robot.com_platform_m
+        weight = np.array([0.0, 0.0, robot.platform.mass_kg * robot.gravity_mps2])
+        weight_term = skew(weight) @ np.cross(e_mat.T, r_c[None, :]).T
+    linv = np.linalg.inv(np.linalg.cholesky(mass_matrix(robot, ang))[0])
+    geo = cable_geometry(robot, poses) if geo is None else geo
+    n_s = poses.shape[0]
+    k_o, kmin, f1 = np.empty((n_s, dof, dof)), np.empty(n_s), np.empty(n_s)
+    stable = np.empty(n_s, dtype=bool)
+    c = np.ascontiguousarray
+    stiffness_batch(c(geo.horizontal), c(geo.arm_world_m), c(geo.span_m), c(tx, dtype=float), c(tz, dtype=float),
+                    c(length, dtype=float), robot.weight_per_length_Npm, 1.0 / robot.stiffness_N, c(e_mat), t_mat,
+                    c(weight_term), c(linv), k_o, kmin, f1, stable)
+    return k_o, stable, kmin, f1
+
+
 def evaluate_points(robot: Robot, model, positions_m: np.ndarray, orientations_rad: np.ndarray) -> PointResult:
     """Evaluate grid points (N, 3) at every orientation (n_o, 3): a point counts only if every orientation
     holds. Stiffness and frequencies at the most robust tensions (``statics.stiffness``)."""
@@ -363,7 +495,8 @@ def evaluate_points(robot: Robot, model, positions_m: np.ndarray, orientations_r
         poses = np.zeros((n_s, 6))
         poses[:, :3] = pos
         poses[:, 3:] = ang if robot.dof == 6 else 0.0
-        m, res, state, g = most_robust(robot, model, poses)
+        geo = cable_geometry(robot, poses)
+        m, res, state, g = most_robust(robot, model, poses, geo)
         gap = np.maximum(gap, np.where(res, g, 0.0))
         margin = np.minimum(margin, np.where(res, m, floor))
         resolved &= res
@@ -372,7 +505,11 @@ def evaluate_points(robot: Robot, model, positions_m: np.ndarray, orientations_r
         fr = np.zeros(n_s)
         # K and the modes only where the point can hold (feasible): elsewhere they describe no usable state
         k = np.flatnonzero(res & (m >= -FEASIBLE_TOL_N))
-        if k.size:
+        if k.size and COMPILED and not robot.has_pulleys:
+            stab, kmn, f1k = _stiffness_compiled(robot, poses[k], state["tx_N"][k], state["tz_N"][k],
+                                                 state["length_m"][k], _subset(geo, k))[1:]
+            st[k], km[k], fr[k] = stab, kmn, np.where(stab, f1k, 0.0)
+        elif k.size:
             hess = energy_hessian(robot, poses[k], state["tx_N"][k], state["tz_N"][k], state["length_m"][k])
             mod = modal(robot, poses[k], hess)
             st[k], km[k], fr[k] = mod.stable, mod.kmin_Npm, np.where(mod.stable, mod.f1_hz, 0.0)

@@ -62,7 +62,7 @@ def _vertex_check(a: np.ndarray, b: np.ndarray, guess: np.ndarray, viol_tol: flo
 
 
 def max_last(a: np.ndarray, b: np.ndarray, lam0: np.ndarray, max_steps: int | None = None,
-             guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+             guess: np.ndarray | None = None, compiled: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Maximize x[-1] s.t. a x <= b for a (N, M, k), b (N, M), from x = (lam0, min slack). Rows have
     a[..., -1] == 1 (limits) or 0 (a trust region around lam0, which lam0 must satisfy).
 
@@ -70,7 +70,25 @@ def max_last(a: np.ndarray, b: np.ndarray, lam0: np.ndarray, max_steps: int | No
     is primal and dual feasible are done in one solve.
     Returns x (N, k), active (N, k) row ids (-1: empty slot) and ok (N,) (False: step budget exceeded or a
     degenerate active set; the caller solves those points another way).
+    compiled: the same method point by point in compiled code (``kernel.lp_batch``); False: batched NumPy.
     """
+    if compiled:
+        from .kernel import lp_batch
+
+        n_s, n_rows, k = a.shape
+        x = np.empty((n_s, k))
+        active = np.empty((n_s, k), dtype=np.int64)
+        ok = np.empty(n_s, dtype=bool)
+        g = np.zeros((n_s, k), dtype=np.int64) if guess is None else np.ascontiguousarray(guess, dtype=np.int64)
+        lp_batch(np.ascontiguousarray(a, dtype=float), np.ascontiguousarray(b, dtype=float),
+                 np.ascontiguousarray(lam0, dtype=float), g, guess is not None,
+                 max_steps if max_steps is not None else 4 * n_rows + 10, x, active, ok)
+        return x, active, ok
+    return _max_last_numpy(a, b, lam0, max_steps, guess)
+
+
+def _max_last_numpy(a: np.ndarray, b: np.ndarray, lam0: np.ndarray, max_steps: int | None = None,
+                    guess: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     n_s, n_rows, k = a.shape
     if guess is not None and n_s:
         full = np.all(guess >= 0, axis=1)
@@ -84,7 +102,7 @@ def max_last(a: np.ndarray, b: np.ndarray, lam0: np.ndarray, max_steps: int | No
         active = np.where(hit[:, None], guess, -1)
         ok = np.ones(n_s, dtype=bool)
         if miss.size:
-            x[miss], active[miss], ok[miss] = max_last(a[miss], b[miss], lam0[miss], max_steps)
+            x[miss], active[miss], ok[miss] = _max_last_numpy(a[miss], b[miss], lam0[miss], max_steps)
         return x, active, ok
     steps = max_steps if max_steps is not None else 4 * n_rows + 10
     x = np.zeros((n_s, k))
