@@ -46,8 +46,8 @@ class CellData:
     (N + 1, m, dof), val (N + 1, m, n): subset normals and nu . g_j (tension.subset_facets); half_width (N + 1, m):
     sum_{j not in S} |nu . g_j|; in_s (m, n): the subsets' cables; inradius (N + 1,): the centred zonotope's;
     shift (N,): sum_j |Delta g_j|; shift_f (N,): sqrt(sum_j |Delta g_j|^2); erosion (N,): h^2/8 (sum_j G2_j + C2);
-    proven: erosion is a bound (the structure declared column_curvature); gram (N + 1, n, n): G^T G; fixes
-    (N + 1, m, n): sign(nu . g_j) where a facet fixes cable j's coefficient (off its subset, nu . g_j not zero), else 0.
+    proven: erosion is a bound (the structure declared column_curvature); val_scale (N + 1,): max |nu . g_j| (a
+    facet fixes cable j's coefficient where j is off its subset and |nu . g_j| > 1e-9 val_scale: _facet_fixes);
     """
 
     gen: np.ndarray
@@ -61,8 +61,7 @@ class CellData:
     shift_f: np.ndarray
     erosion: np.ndarray
     proven: bool
-    gram: np.ndarray
-    fixes: np.ndarray
+    val_scale: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -158,14 +157,16 @@ def chord_curvature(robot, derivs: list[np.ndarray], s: np.ndarray, lo: np.ndarr
     return g2, c2
 
 
-def grid_tension(robot, structure_fn, derivs: list[np.ndarray], s: np.ndarray) -> GridTension:
+def grid_tension(robot, structure_fn, derivs: list[np.ndarray], s: np.ndarray, structure=None, columns=None
+                 ) -> GridTension:
     """Tension data along a path at grid points s (N + 1,). derivs: [q, dq/ds, d2q/ds2, ..., q^(d)] at the grid
     points, each (N + 1, 6), with d the degree of the path's polynomial on each cell (the grid holds its breaks):
-    the certificate's derivative bounds rest on it (path_derivative_bounds)."""
+    the certificate's derivative bounds rest on it (path_derivative_bounds). structure: (H, offset, lo, hi) at
+    the grid points and columns: (G2, C2) per cell when already computed (grid_tensions)."""
     q, q1, q2 = derivs[:3]
     dof = robot.dof
     a, b, c = (x[:, :dof] for x in path_wrench_coefficients(robot, q, q1, q2))
-    H, offset, lo, hi = structure_at(structure_fn, q, dof)
+    H, offset, lo, hi = structure_at(structure_fn, q, dof) if structure is None else structure
     normal, bound, centre, ok, nu, val = subset_facets(H, offset, lo, hi)
     F = np.concatenate([normal, -normal], axis=1)
     valid = np.concatenate([ok, ok], axis=1)
@@ -176,18 +177,22 @@ def grid_tension(robot, structure_fn, derivs: list[np.ndarray], s: np.ndarray) -
     gamma = np.where(valid, g - np.einsum("prd,pd->pr", F, c), np.inf)
     cells = None
     if s.size > 1:
+        curvature = getattr(structure_fn, "column_curvature", None)
+        if columns is not None:
+            curvature = lambda *args: columns                                    # noqa: E731
         cells = _cell_data(robot, derivs, s, centre, nu, val, lo, hi, H * (0.5 * (hi - lo))[:, None, :], bound, ok,
-                           getattr(structure_fn, "column_curvature", None))
+                           curvature)
     return GridTension(s=s, a=a, b=b, c=c, alpha=alpha, beta=beta, gamma=gamma,
                        bound=np.where(valid, np.concatenate([bound, bound], axis=1), 0.0), valid=valid, cells=cells)
 
 
 def grid_tensions(robot, structure_fn, derivs_list: list[list[np.ndarray]], s_list: list[np.ndarray]
                   ) -> list[GridTension]:
-    """grid_tension of several pieces (one path each, grids s_list) in one evaluation of the structure, the facets
-    and the column bounds over all their grid points (numpy's cost per call, not per point, dominates ~100-point
-    pieces). The same results as piece by piece; a structure whose column_curvature does not take ``breaks`` (or
-    none: the grid estimate looks across cells) is done piece by piece."""
+    """grid_tension of several pieces (one path each, grids s_list), with the structure and the column bounds
+    evaluated once over all their grid points (numpy's cost per call, not per point, dominates them on ~100-point
+    pieces); the facets and the rest piece by piece (their large intermediate arrays stay in cache). The same
+    results as piece by piece; a structure whose column_curvature does not take ``breaks`` (or none: the grid
+    estimate looks across cells) is done piece by piece."""
     curvature = getattr(structure_fn, "column_curvature", None)
     if len(s_list) < 2 or curvature is None or not getattr(curvature, "accepts_breaks", False):
         return [grid_tension(robot, structure_fn, d, s) for d, s in zip(derivs_list, s_list)]
@@ -197,31 +202,13 @@ def grid_tensions(robot, structure_fn, derivs_list: list[list[np.ndarray]], s_li
     # A polynomial of lower degree has zero higher derivatives.
     derivs = [np.concatenate([d[k] if k < len(d) else np.zeros_like(d[0]) for d in derivs_list]) for k in range(order)]
     s = np.concatenate(s_list)
-    breaks = first[1:] - 1                                 # the cells joining two pieces: not cells of the path
-    q, q1, q2 = derivs[:3]
-    dof = robot.dof
-    a, b, c = (x[:, :dof] for x in path_wrench_coefficients(robot, q, q1, q2))
-    H, offset, lo, hi = structure_at(structure_fn, q, dof)
-    normal, bound, centre, ok, nu, val = subset_facets(H, offset, lo, hi)
-    F = np.concatenate([normal, -normal], axis=1)
-    valid = np.concatenate([ok, ok], axis=1)
-    nc = np.einsum("prd,pd->pr", normal, centre)
-    g = np.concatenate([bound + nc, bound - nc], axis=1)
-    alpha = np.where(valid, np.einsum("prd,pd->pr", F, a), 0.0)
-    beta = np.where(valid, np.einsum("prd,pd->pr", F, b), 0.0)
-    gamma = np.where(valid, g - np.einsum("prd,pd->pr", F, c), np.inf)
-    bnd = np.where(valid, np.concatenate([bound, bound], axis=1), 0.0)
-    cd = _cell_data(robot, derivs, s, centre, nu, val, lo, hi, H * (0.5 * (hi - lo))[:, None, :], bound, ok,
-                    lambda *args: curvature(*args, breaks=breaks))
+    H, offset, lo, hi = structure_at(structure_fn, derivs[0], robot.dof)
+    g2, c2 = curvature(derivs, s, lo, hi, breaks=first[1:] - 1)       # the cells joining two pieces: not used
     out = []
-    for o, n in zip(first, sizes):
+    for d, sp, o, n in zip(derivs_list, s_list, first, sizes):
         pt, cl = slice(o, o + n), slice(o, o + n - 1)
-        cells = CellData(gen=cd.gen[pt], centre=cd.centre[pt], nu=cd.nu[pt], val=cd.val[pt],
-                         half_width=cd.half_width[pt], in_s=cd.in_s, inradius=cd.inradius[pt], shift=cd.shift[cl],
-                         shift_f=cd.shift_f[cl], erosion=cd.erosion[cl], proven=cd.proven, gram=cd.gram[pt],
-                         fixes=cd.fixes[pt]) if n > 1 else None
-        out.append(GridTension(s=s[pt], a=a[pt], b=b[pt], c=c[pt], alpha=alpha[pt], beta=beta[pt],
-                               gamma=gamma[pt], bound=bnd[pt], valid=valid[pt], cells=cells))
+        out.append(grid_tension(robot, structure_fn, d, sp, structure=(H[pt], offset[pt], lo[pt], hi[pt]),
+                                columns=(g2[cl], c2[cl])))
     return out
 
 
@@ -247,11 +234,19 @@ def _cell_data(robot, derivs, s, centre, nu, val, lo, hi, gen, bound, ok, curvat
     np.put_along_axis(in_s, subset_cables(n, robot.dof), True, axis=1)
     step = np.linalg.norm(np.diff(gen, axis=0), axis=1)                       # (N, n)
     inradius = np.where(ok.any(axis=1), np.where(ok, bound, np.inf).min(axis=1), 0.0)      # no facet: nothing
-    clear = (np.abs(val) > 1e-9 * np.abs(val).max(axis=(1, 2), keepdims=True)) & ~in_s[None]
-    return CellData(gen=gen, centre=centre, nu=nu, val=val, half_width=np.where(in_s, 0.0, np.abs(val)).sum(axis=2),
+    aval = np.abs(val)
+    return CellData(gen=gen, centre=centre, nu=nu, val=val, half_width=(aval * ~in_s[None]).sum(axis=2),
                     in_s=in_s, inradius=inradius, shift=step.sum(axis=1),
                     shift_f=np.sqrt((step * step).sum(axis=1)), erosion=erosion, proven=curvature is not None,
-                    gram=np.swapaxes(gen, 1, 2) @ gen, fixes=np.where(clear, np.sign(val), 0.0))
+                    val_scale=aval.max(axis=(1, 2)))
+
+
+def _facet_fixes(cd: CellData, g: np.ndarray) -> np.ndarray:
+    """(K, m, n): sign(nu . g_j) where the facet fixes cable j's coefficient (j off its subset, |nu . g_j| not
+    zero), else 0; at grid points g only (the near-boundary cells need it)."""
+    val = cd.val[g]
+    clear = (np.abs(val) > 1e-9 * cd.val_scale[g][:, None, None]) & ~cd.in_s[None]
+    return np.where(clear, np.sign(val), 0.0)
 
 
 def _second_differences(f: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -289,16 +284,21 @@ def wrench_deviation(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.nd
     return out
 
 
+def _gauge_ratio(cd: CellData, g: np.ndarray, y: np.ndarray):
+    """|nu_S . y| / half_width_S per facet (K, m), nu_S . y, and the gauge lambda (K,) (y is in lambda Z)."""
+    e = np.einsum("prd,pd->pr", cd.nu[g], y)
+    hw = cd.half_width[g]
+    ratio = np.where(hw > 0.0, np.abs(e) / np.where(hw > 0.0, hw, 1.0), np.where(e != 0.0, np.inf, 0.0))
+    return ratio, e, ratio.max(axis=1)
+
+
 def _gauge(cd: CellData, g: np.ndarray, y: np.ndarray):
     """At grid points g (K,) and wrenches y (K, dof) about the centre: the gauge lambda = max_S |nu_S . y| /
     half_width_S (y is in lambda Z) and the face it lies on: the cables a facet of (nearly) largest ratio fixes at
     +-lambda (off the facet's subset, nu . g_j not zero), fixed (K, n) bool, and their signs (K, n)."""
-    e = np.einsum("prd,pd->pr", cd.nu[g], y)
-    hw = cd.half_width[g]
-    ratio = np.where(hw > 0.0, np.abs(e) / np.where(hw > 0.0, hw, 1.0), np.where(e != 0.0, np.inf, 0.0))
-    lam = ratio.max(axis=1)
+    ratio, e, lam = _gauge_ratio(cd, g, y)
     tied = (ratio >= lam[:, None] * (1.0 - TIE)).astype(float)                    # (K, m)
-    fixes = cd.fixes[g]
+    fixes = _facet_fixes(cd, g)
     vote = np.einsum("pr,prn->pn", tied * np.sign(e), fixes)
     count = np.einsum("pr,prn->pn", tied, np.abs(fixes))
     fixed = (count > 0) & (np.abs(vote) == count)                                 # agreeing facets only
@@ -309,7 +309,8 @@ def _tensions_on_face(cd: CellData, g: np.ndarray, y: np.ndarray, lam: np.ndarra
                       signs: np.ndarray):
     """Generator coefficients tau (K, n): lambda * signs on the fixed cables, least squares (minimum norm) on the
     others so that G tau = y; and the residual |y - G tau| (K,) (any tau serves: its bound and residual count)."""
-    G, gram_all = cd.gen[g], cd.gram[g]                                           # (K, dof, n), (K, n, n)
+    G = cd.gen[g]                                                                 # (K, dof, n)
+    gram_all = np.einsum("kdi,kdj->kij", G, G)                                    # (K, n, n)
     n = G.shape[2]
     tau = np.where(fixed, lam[:, None] * signs, 0.0)
     free = (~fixed).astype(float)
@@ -347,8 +348,8 @@ def cell_margins(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.ndarra
     w_l, w_r = _law_wrench(gt, u, x_a, x_b)
     y_l, y_r = w_l - cd.centre[:-1], w_r - cd.centre[1:]
     left, right = np.arange(n_cell), np.arange(1, n_cell + 1)
-    lam_l, fix_l, sgn_l = _gauge(cd, left, y_l)
-    lam_r, fix_r, sgn_r = _gauge(cd, right, y_r)
+    lam_l = _gauge_ratio(cd, left, y_l)[2]
+    lam_r = _gauge_ratio(cd, right, y_r)[2]
     rho = 0.5 * (cd.inradius[:-1] + cd.inradius[1:] - cd.shift)
 
     def margin(tl, tr, k):
@@ -374,15 +375,17 @@ def cell_margins(gt: GridTension, u: np.ndarray, x_a: np.ndarray, x_b: np.ndarra
     k = np.flatnonzero(~(best > 0.0))
     if not k.size:
         return best
-    own_l = _tensions_on_face(cd, left[k], y_l[k], lam_l[k], fix_l[k], sgn_l[k])
-    own_r = _tensions_on_face(cd, right[k], y_r[k], lam_r[k], fix_r[k], sgn_r[k])
+    _, fix_l, sgn_l = _gauge(cd, left[k], y_l[k])                    # the faces, near the boundary only
+    _, fix_r, sgn_r = _gauge(cd, right[k], y_r[k])
+    own_l = _tensions_on_face(cd, left[k], y_l[k], lam_l[k], fix_l, sgn_l)
+    own_r = _tensions_on_face(cd, right[k], y_r[k], lam_r[k], fix_r, sgn_r)
     best[k] = np.maximum(best[k], margin(own_l, own_r, k))
-    sub = ~(best[k] > 0.0) & ((fix_l[k] != fix_r[k]) | (sgn_l[k] != sgn_r[k])).any(axis=1)
+    sub = ~(best[k] > 0.0) & ((fix_l != fix_r) | (sgn_l != sgn_r)).any(axis=1)
     if sub.any():
         kk = k[sub]
         pick = lambda t: (t[0][sub], t[1][sub])                                      # noqa: E731
-        right_on_left_face = _tensions_on_face(cd, right[kk], y_r[kk], lam_r[kk], fix_l[kk], sgn_l[kk])
-        left_on_right_face = _tensions_on_face(cd, left[kk], y_l[kk], lam_l[kk], fix_r[kk], sgn_r[kk])
+        right_on_left_face = _tensions_on_face(cd, right[kk], y_r[kk], lam_r[kk], fix_l[sub], sgn_l[sub])
+        left_on_right_face = _tensions_on_face(cd, left[kk], y_l[kk], lam_l[kk], fix_r[sub], sgn_r[sub])
         best[kk] = np.maximum(best[kk], np.maximum(margin(pick(own_l), right_on_left_face, kk),
                                                    margin(left_on_right_face, pick(own_r), kk)))
     return best

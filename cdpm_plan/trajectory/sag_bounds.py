@@ -22,7 +22,8 @@ from ..statics.wrench import angular_velocity_acceleration
 from ..statics.structure import TX_FLOOR_N, linear_structure, model_for
 from .enclosure import Dual, Interval, Jet, cosh, project, sinhc, sqr, sqrt
 
-GROUP = 8            # cells per enclosure
+GROUP = 32           # cells per enclosure (on the benchmark paths its erosion is within 25 % of groups of 8)
+SMALL_GROUP = 8      # cells per enclosure where a group fails to close (then one cell)
 _Y_REL = 1e-9        # relative uncertainty of the model's values at the grid points (its Newton stops at 1e-13)
 _TRIES = 3           # box guesses per enclosure
 _LIMIT_REL = 1e-6    # an end's tension within this fraction of its limit at Tx = lo or hi: that end binds
@@ -195,13 +196,9 @@ def _grid_model(robot, model, geo, lo, hi) -> dict:
     return out
 
 
-def _groups(n_cell: int, group: int, breaks) -> tuple[np.ndarray, np.ndarray]:
-    """Ranges [start, end) of at most ``group`` consecutive cells covering 0..n_cell except the cells in
-    ``breaks`` (those join two pieces of a batch and belong to no group)."""
-    valid = np.ones(n_cell, dtype=bool)
-    if breaks is not None:
-        valid[np.asarray(breaks, dtype=np.intp)] = False
-    edge = np.diff(np.concatenate([[0], valid.astype(np.int8), [0]]))
+def _groups(select: np.ndarray, group: int) -> tuple[np.ndarray, np.ndarray]:
+    """Ranges [start, end) of at most ``group`` consecutive selected cells covering every selected cell."""
+    edge = np.diff(np.concatenate([[0], select.astype(np.int8), [0]]))
     starts, ends = [], []
     for a, b in zip(np.flatnonzero(edge == 1), np.flatnonzero(edge == -1)):
         st = np.arange(a, b, group)
@@ -212,27 +209,32 @@ def _groups(n_cell: int, group: int, breaks) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(starts).astype(np.intp), np.concatenate(ends).astype(np.intp)
 
 
-def catenary_column_curvature(robot, model, derivs, s, lo, hi, group: int = GROUP, breaks=None):
+def catenary_column_curvature(robot, model, derivs, s, lo, hi, group: int = GROUP, breaks=None, select=None):
     """Per cell, G2 (N, n) >= max |g_j''| and C2 (N,) >= max |c''| for the exact catenary's structure (module
     docstring); inf where an enclosure could not be verified (the cell is then checked exactly). Groups of
-    ``group`` cells first; the cells of a group that fails (its box too large for the enclosure to close) alone.
-    breaks: cells joining two pieces of a batch (certify.grid_tensions): in no group, G2 = C2 = inf there."""
+    ``group`` cells first; the cells of a group that fails (its box too large for the enclosure to close) in
+    groups of at most SMALL_GROUP, then alone. breaks: cells joining two pieces of a batch
+    (certify.grid_tensions); select (N,) bool: the cells to bound (default all); the others (and breaks) get inf."""
     n_cell = s.size - 1
     with np.errstate(all="ignore"):                     # cells at breaks: garbage geometry, never used
         cg = _cell_geometry(robot, derivs, s)
     grid = _grid_model(robot, model, cg["geo"], lo, hi)
-    starts, ends = _groups(n_cell, group, breaks)
-    e = catenary_jets(robot, model, derivs, s, lo, hi, starts=starts, ends=ends, cells=cg, grid=grid)
-    g2k, c2k = _assemble(e)
+    todo = np.ones(n_cell, dtype=bool) if select is None else np.asarray(select, bool).copy()
+    if breaks is not None:
+        todo[np.asarray(breaks, dtype=np.intp)] = False
     g2 = np.full((n_cell, robot.n_cables), np.inf)
     c2 = np.full(n_cell, np.inf)
-    which = np.repeat(np.arange(starts.size), ends - starts)
-    cells = np.concatenate([np.arange(a, b) for a, b in zip(starts, ends)] or [np.zeros(0, int)])
-    g2[cells], c2[cells] = g2k[which], c2k[which]
-    redo = cells[~np.isfinite(c2[cells])]
-    if redo.size and group > 1:
-        e = catenary_jets(robot, model, derivs, s, lo, hi, starts=redo, ends=redo + 1, cells=cg, grid=grid)
-        g2[redo], c2[redo] = _assemble(e)
+    for size in dict.fromkeys((group, min(group, SMALL_GROUP), 1)):
+        starts, ends = _groups(todo, size)
+        if not starts.size:
+            break
+        e = catenary_jets(robot, model, derivs, s, lo, hi, starts=starts, ends=ends, cells=cg, grid=grid)
+        g2k, c2k = _assemble(e)
+        which = np.repeat(np.arange(starts.size), ends - starts)
+        cells = np.concatenate([np.arange(a, b) for a, b in zip(starts, ends)])
+        g2[cells], c2[cells] = g2k[which], c2k[which]
+        todo[:] = False
+        todo[cells[~np.isfinite(c2[cells])]] = True
     return g2, c2
 
 
@@ -328,8 +330,8 @@ def sag_structure(robot, model_name):
         return linear_structure(robot, poses, model)
 
     if getattr(model, "name", None) == "exact" and not robot.has_pulleys:
-        def column_curvature(derivs, s, lo, hi, breaks=None):
-            return catenary_column_curvature(robot, model, derivs, s, lo, hi, breaks=breaks)
+        def column_curvature(derivs, s, lo, hi, breaks=None, group=GROUP, select=None):
+            return catenary_column_curvature(robot, model, derivs, s, lo, hi, group, breaks, select)
 
         column_curvature.accepts_breaks = True        # certify.grid_tensions may batch pieces
         structure.column_curvature = column_curvature

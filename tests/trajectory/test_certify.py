@@ -427,8 +427,8 @@ def test_sag_aware_structure_end_to_end(robot, monkeypatch):
     proven = []
     orig = to.grid_tensions
 
-    def spy(*args):
-        gts = orig(*args)
+    def spy(*args, **kwargs):
+        gts = orig(*args, **kwargs)
         proven.extend(gt.cells.proven for gt in gts)
         return gts
 
