@@ -26,7 +26,7 @@ GROUP = 32           # cells per enclosure (on the benchmark paths its erosion i
 SMALL_GROUP = 8      # cells per enclosure where a group fails to close (then one cell)
 _Y_REL = 1e-9        # relative uncertainty of the model's values at the grid points (its Newton stops at 1e-13)
 _TRIES = 3           # box guesses per enclosure
-_LIMIT_REL = 1e-6    # an end's tension within this fraction of its limit at Tx = lo or hi: that end binds
+_LIMIT_REL = 1e-9    # an end's tension within this fraction of its limit at Tx = lo or hi: that end binds
 
 
 def catenary(tx, L, span, dz, w, inv):
