@@ -361,6 +361,15 @@ def _nanmin(a, b):
 
 
 @njit(cache=True, nogil=True)
+def _hypot(a, b):
+    """|(a, b)|: the plain square root inside its safe range, math.hypot outside (deep-sag forces)."""
+    ss = a * a + b * b
+    if 1e-290 < ss < 1e290:
+        return math.sqrt(ss)
+    return math.hypot(a, b)
+
+
+@njit(cache=True, nogil=True)
 def _householder_qr(at, q, rdiag, rtop):
     """Complete QR of at (n x d, n >= d) by Householder reflections as LAPACK's dgeqrf/dorgqr form them:
     q (n x n), rtop (d x d, upper), rdiag its diagonal's absolute values. at is overwritten."""
@@ -368,9 +377,15 @@ def _householder_qr(at, q, rdiag, rtop):
     taus = np.zeros(d)
     for j in range(d):
         alpha = at[j, j]
-        xnorm = 0.0
+        ss = 0.0
         for i in range(j + 1, n):
-            xnorm = math.hypot(xnorm, at[i, j])
+            ss += at[i, j] * at[i, j]
+        xnorm = math.sqrt(ss)
+        if not (xnorm < 1e150 and (xnorm > 1e-150 or ss == 0.0)):
+            # outside the plain sum of squares' safe range (a deep-sag cable's slope): the overflow-free norm
+            xnorm = 0.0
+            for i in range(j + 1, n):
+                xnorm = math.hypot(xnorm, at[i, j])
         if xnorm == 0.0:
             taus[j] = 0.0
         else:
@@ -451,8 +466,8 @@ def _tangent_point(hor, arm, tx, tz, slope, tza, dtza, w_req, tmin, tmax, ht, at
     mm = np.inf
     for i in range(n):
         x, zb, za = tx[i], tz[i], tza[i]
-        tb = math.hypot(x, zb)
-        ta = math.hypot(x, za)
+        tb = _hypot(x, zb)
+        ta = _hypot(x, za)
         gb = (x + _clip(zb) * _clip(slope[i])) / (tb if tb > 0 else 1.0)
         ga = (x + _clip(za) * _clip(dtza[i])) / (ta if ta > 0 else 1.0)
         tens[0, i], tens[1, i], grad[0, i], grad[1, i] = tb, ta, gb, ga
