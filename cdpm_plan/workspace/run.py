@@ -85,7 +85,7 @@ def _versions() -> dict:
     from importlib import metadata
 
     out = {}
-    for pkg in ("cdpm", "numpy", "scipy", "dask", "distributed", "pyevtk", "matplotlib"):
+    for pkg in ("cdpm", "numpy", "scipy", "numba", "dask", "distributed", "pyevtk", "matplotlib"):
         try:
             out[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:

@@ -258,3 +258,13 @@ def test_fused_kernel_on_a_wall_block_matches_the_numpy_path(monkeypatch):
     force = (geo.horizontal * s_new["tx_N"][k][..., None]).sum(axis=1)
     force[:, 2] += st.tz_N.sum(axis=1)
     np.testing.assert_allclose(force, required_wrench(robot, poses[k])[:, :3], atol=1e-6)
+    # the taut branch only: both ends' tensions increase with Tx (central differences of the model itself)
+    tx = s_new["tx_N"][k]
+
+    def tensions(t):
+        sl = catenary.tz_and_length(t, geo.span_m, geo.dz_m, w, robot.stiffness_N[None, :])
+        return np.hypot(t, sl.tz_N), np.hypot(t, sl.tz_N + w * sl.length_m)
+
+    (bp, ap), (bm, am) = tensions(tx * (1 + 1e-6)), tensions(tx * (1 - 1e-6))
+    assert np.all(bp > bm) and np.all(ap > am)
+    assert np.all(g_new[r_new] >= 0)
