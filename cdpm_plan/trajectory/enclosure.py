@@ -76,10 +76,11 @@ class Interval:
             return NotImplemented
         if not isinstance(o, Interval):
             o = np.asarray(o, dtype=float)
-            a, b = self.lo * o, self.hi * o
+            with np.errstate(invalid="ignore"):
+                a, b = self.lo * o, self.hi * o
             return Interval(np.minimum(a, b), np.maximum(a, b))
-        p = (self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi)
         with np.errstate(invalid="ignore"):       # 0 * inf: no bound (NaN)
+            p = (self.lo * o.lo, self.lo * o.hi, self.hi * o.lo, self.hi * o.hi)
             return Interval(np.minimum(np.minimum(p[0], p[1]), np.minimum(p[2], p[3])),
                             np.maximum(np.maximum(p[0], p[1]), np.maximum(p[2], p[3])))
 
