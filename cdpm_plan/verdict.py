@@ -74,7 +74,7 @@ def frequency_reason(plan, min_frequency_hz: float | None) -> tuple[dict | None,
         return details, None
     return details, _reason("frequency", None, k, t, float(f1[k]), float(min_frequency_hz),
                             f"lowest natural frequency f1 {f1[k]:.4g} Hz at t = {t:.6g} s (sample {k}), below "
-                            f"{min_frequency_hz:g} Hz")
+                            f"{min_frequency_hz:g} Hz (the cables' own mass and vibration not modelled)")
 
 
 def default_min_margin_N(robot: Robot) -> np.ndarray:

@@ -18,12 +18,11 @@ def _slice(store, grid: Grid, axis: str, index: int) -> dict[str, np.ndarray]:
     nx, ny, nz = grid.shape
     out = {}
     for name in ("feasible", "stable", "margin_N"):
-        mm = store.maps[name]
         if axis == "z":
-            out[name] = np.asarray(mm[index * nx * ny:(index + 1) * nx * ny]).reshape(ny, nx)
+            out[name] = store.read(name, index * nx * ny, (index + 1) * nx * ny).reshape(ny, nx)
         else:
-            idx = (np.arange(nx)[None, :] + nx * (index + ny * np.arange(nz)[:, None]))
-            out[name] = np.asarray(mm[idx.ravel()]).reshape(nz, nx)
+            rows = [nx * (index + ny * k) for k in range(nz)]
+            out[name] = np.stack([store.read(name, r, r + nx) for r in rows])
     return out
 
 

@@ -23,6 +23,32 @@ def _axis_count(lo: float, hi: float, step: float) -> int:
     return int(np.floor((hi - lo) / step + 1e-9)) + 1
 
 
+def _size(lo: np.ndarray, hi: np.ndarray, step: float) -> int:
+    return int(np.prod([_axis_count(lo[k], hi[k], step) for k in range(3)], dtype=object))
+
+
+def _default_step(lo: np.ndarray, hi: np.ndarray, target: int) -> float:
+    """The step (3 significant digits) whose grid over [lo, hi] has the number of points nearest target (in
+    ratio). The first guess (volume / target)^(1/d) misses where an axis holds only a few points (a thin region:
+    its count floor(extent / step) + 1 is far from extent / step); a few rescalings by the count's ratio fix it."""
+    ext = hi - lo
+    span = ext[ext > 0]
+    if not span.size:
+        return 1.0
+    step = float((np.prod(span) / target) ** (1.0 / span.size))
+    best, best_err = step, np.inf
+    for _ in range(12):
+        cand = float(f"{step:.3g}")
+        size = _size(lo, hi, cand)
+        err = abs(np.log(size / target))
+        if err < best_err:
+            best, best_err = cand, err
+        if err < 0.01:
+            break
+        step *= (size / target) ** (1.0 / span.size)
+    return best
+
+
 @dataclass(frozen=True)
 class Grid:
     """origin_m (3,) the first point, step_m the spacing (m), shape (nx, ny, nz)."""
@@ -81,9 +107,7 @@ class Grid:
                                  f"[{lo_f[axis]:g}, {hi_f[axis]:g}] m of robot '{robot.name}'", key="region")
         ext = hi - lo
         if step_m is None:
-            span = ext[ext > 0]
-            step_m = float((np.prod(span) / target_points) ** (1.0 / span.size)) if span.size else 1.0
-            step_m = float(f"{step_m:.3g}")
+            step_m = _default_step(lo, hi, target_points)
         if not (np.isfinite(step_m) and step_m > 0):
             raise InputError(f"step {step_m:g} m must be positive and finite", key="step")
         counts = [_axis_count(lo[k], hi[k], step_m) for k in range(3)]

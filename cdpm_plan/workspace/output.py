@@ -1,9 +1,10 @@
-"""Workspace outputs, written block by block: workspace.csv (rows appended in grid order), the fields kept in
-memory-mapped files on disk (so memory stays bounded whatever the grid size), workspace.vti (VTK image data,
-written by pyevtk's VtkFile with the appended arrays streamed from the mapped files) and workspace.json."""
+"""Workspace outputs, written block by block as the results arrive: workspace.csv (rows appended in grid order) and
+workspace.vti (VTK image data: pyevtk's VtkFile writes the XML header first, then each block's values are written in
+place into the appended arrays), so no output of the whole grid is ever held in memory; workspace.json at the end."""
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -11,16 +12,15 @@ import numpy as np
 from .grid import Grid
 
 CSV_HEADER = "x_m,y_m,z_m,feasible,stable,margin_N,kmin_Npm,f1_hz"
-# name -> dtype of the per-point fields (VTK point data and the mapped files)
+# name -> dtype of the per-point fields (VTK point data)
 FIELDS = {"feasible": np.uint8, "stable": np.uint8, "margin_N": np.float64, "kmin_Npm": np.float64,
           "f1_hz": np.float64}
-CSV_BYTES_PER_ROW = 110          # an upper estimate of one CSV row (9 significant digits)
-CHUNK_POINTS = 1 << 20           # points per chunk when streaming a mapped field into the VTI file
+CSV_BYTES_PER_ROW = 110          # an upper bound of one CSV row (6 numbers of at most 15 characters at 9 digits)
 
 
 def estimated_bytes(grid: Grid) -> int:
-    """Disk space the outputs need at most (CSV, VTI, the mapped fields while the run lasts), bytes."""
-    per_point = CSV_BYTES_PER_ROW + 2 * sum(np.dtype(t).itemsize for t in FIELDS.values())
+    """Disk space the outputs need at most (CSV, VTI, JSON and figures), bytes."""
+    per_point = CSV_BYTES_PER_ROW + sum(np.dtype(t).itemsize for t in FIELDS.values())
     return grid.size * per_point + 10_000_000
 
 
@@ -35,80 +35,108 @@ def format_rows(points: np.ndarray, fields: dict[str, np.ndarray]) -> str:
 
 
 class FieldStore:
-    """The per-point fields of the whole grid in memory-mapped files under folder (written by block)."""
+    """workspace.vti under construction: the per-point fields of the whole grid live in the file only.
 
-    def __init__(self, folder: Path, grid: Grid) -> None:
-        self.folder = Path(folder)
+    The header (ImageData with the grid's origin, spacing and extent, one appended DataArray per field) is written
+    by pyevtk's VtkFile; each array's place in the appended section is known from the grid's size, so ``write``
+    puts a block's values where they belong and ``read`` gives a range back (the figures' slices). ``close``
+    writes the closing tags: only a closed file is a VTK file.
+    """
+
+    def __init__(self, path_no_ext: Path, grid: Grid) -> None:
+        from pyevtk.evtk import writeBlockSize
+        from pyevtk.vtk import VtkFile, VtkImageData
+
         self.grid = grid
-        self.maps = {name: np.lib.format.open_memmap(self.folder / f"{name}.npy", mode="w+", dtype=dt,
-                                                     shape=(max(grid.size, 1),))
-                     for name, dt in FIELDS.items()}
+        n = grid.size
+        end = tuple(int(k) - 1 for k in grid.shape)
+        self._vtk = w = VtkFile(str(path_no_ext), VtkImageData)
+        w.openGrid(start=(0, 0, 0), end=end, origin=grid.origin_m, spacing=(grid.step_m,) * 3)
+        w.openPiece(start=(0, 0, 0), end=end)
+        w.openData("Point", scalars="margin_N")
+        for name, dt in FIELDS.items():
+            w.addHeader(name, np.dtype(dt).name, n, 1)
+        w.closeData("Point")
+        w.closePiece()
+        w.closeGrid()
+        w.openAppendedData()
+        self._file = w.xml.stream
+        pos = self._file.tell()             # just after the '_' that opens the raw appended data
+        self._at = {}
+        for name, dt in FIELDS.items():     # [size (UInt64)][values] per field, in the header's order
+            size = n * np.dtype(dt).itemsize
+            writeBlockSize(self._file, size)
+            self._at[name] = pos + 8
+            pos += 8 + size
+            self._file.seek(pos)
+        self._end = pos
+        self._file.truncate(pos)            # the file at its final size (sparse until the blocks arrive)
+        self.path = Path(w.getFileName())
+        self._reader = open(self.path, "rb")      # pyevtk's stream is write-only
+        self.closed = False
 
     def write(self, start: int, stop: int, fields: dict[str, np.ndarray]) -> None:
-        for name, mm in self.maps.items():
-            mm[start:stop] = fields[name]
+        """Store the fields of the flat indices start .. stop - 1."""
+        for name, dt in FIELDS.items():
+            values = np.ascontiguousarray(fields[name], dtype=dt)
+            assert values.shape == (stop - start,), (name, values.shape, start, stop)
+            self._file.seek(self._at[name] + start * values.itemsize)
+            self._file.write(values.data)
 
-    def flush(self) -> None:
-        for mm in self.maps.values():
-            mm.flush()
+    def read(self, name: str, start: int, stop: int) -> np.ndarray:
+        """The stored values of field name at flat indices start .. stop - 1."""
+        dt = np.dtype(FIELDS[name])
+        self._file.flush()
+        raw = os.pread(self._reader.fileno(), (stop - start) * dt.itemsize, self._at[name] + start * dt.itemsize)
+        return np.frombuffer(raw, dtype=dt)
 
-    def close(self) -> None:
-        self.flush()
-        for name in list(self.maps):
-            del self.maps[name]
-        for name in FIELDS:
-            (self.folder / f"{name}.npy").unlink(missing_ok=True)
+    def close(self) -> Path:
+        """Finish workspace.vti (the closing tags after the data); returns its path."""
+        if not self.closed:
+            self._reader.close()
+            self._file.seek(self._end)
+            self._vtk.save()
+            self.closed = True
+        return self.path
 
-
-def write_vti(path_no_ext: Path, grid: Grid, store: FieldStore) -> Path:
-    """workspace.vti: VTK ImageData with the fields as point data (flat index = VTK's x-fastest order)."""
-    from pyevtk.evtk import writeBlockSize
-    from pyevtk.vtk import VtkFile, VtkImageData
-
-    nx, ny, nz = grid.shape
-    end = (nx - 1, ny - 1, nz - 1)
-    w = VtkFile(str(path_no_ext), VtkImageData)
-    w.openGrid(start=(0, 0, 0), end=end, origin=grid.origin_m, spacing=(grid.step_m,) * 3)
-    w.openPiece(start=(0, 0, 0), end=end)
-    w.openData("Point", scalars="margin_N")
-    for name, dt in FIELDS.items():
-        w.addHeader(name, np.dtype(dt).name, grid.size, 1)
-    w.closeData("Point")
-    w.closePiece()
-    w.closeGrid()
-    w.openAppendedData()
-    stream = w.xml.stream
-    for name, dt in FIELDS.items():
-        mm = store.maps[name]
-        writeBlockSize(stream, grid.size * np.dtype(dt).itemsize)
-        for s in range(0, grid.size, CHUNK_POINTS):
-            stream.write(np.ascontiguousarray(mm[s:min(grid.size, s + CHUNK_POINTS)]).tobytes())
-    w.save()
-    return Path(w.getFileName())
+    def abandon(self) -> None:
+        """Close the file unfinished (a failed run: its folder is removed)."""
+        if not self.closed:
+            self._reader.close()
+            self._file.close()
+            self.closed = True
 
 
 def read_vti(path: Path) -> dict:
-    """Read back a workspace.vti written here (tests, the report): {'origin', 'spacing', 'extent', fields}."""
+    """Read back a workspace.vti written here (the path check, tests): {'origin', 'spacing', 'extent', fields}.
+    The fields are read-only views of the mapped file: only the pages a caller touches are read."""
     import re
 
-    raw = Path(path).read_bytes()
-    head, _, tail = raw.partition(b"<AppendedData")
-    text = head.decode("ascii", "replace")
+    with open(path, "rb") as f:
+        head = f.read(1 << 16)
+    mark = head.find(b"<AppendedData")
+    start = head.find(b"_", mark) + 1
+    if mark < 0 or start == 0:
+        raise ValueError(f"{path}: no appended data in the first 64 KiB")
+    text = head[:mark].decode("ascii", "replace")
     img = re.search(r'<ImageData WholeExtent="([^"]*)" Origin="([^"]*)" Spacing="([^"]*)"', text)
     extent = [int(v) for v in img.group(1).split()]
     origin = [float(v) for v in img.group(2).split()]
     spacing = [float(v) for v in img.group(3).split()]
     arrays = re.findall(r'<DataArray Name="([^"]*)" NumberOfComponents="1" type="([^"]*)" format="appended" '
                         r'offset="(\d+)"', text)
-    data = tail[tail.index(b"_") + 1:]
+    data = np.memmap(path, dtype=np.uint8, mode="r")
     vtk_np = {"UInt8": np.uint8, "Float64": np.float64, "Float32": np.float32, "Int32": np.int32,
               "Int64": np.int64}
     out = {"origin": origin, "spacing": spacing, "extent": extent}
     order = "<" if "LittleEndian" in text else ">"
     for name, typ, off in arrays:
-        off = int(off)
-        size = int(np.frombuffer(data[off:off + 8], dtype=order + "u8")[0])
-        out[name] = np.frombuffer(data[off + 8:off + 8 + size], dtype=np.dtype(vtk_np[typ]).newbyteorder(order))
+        at = start + int(off)
+        size = int(data[at:at + 8].view(order + "u8")[0])
+        dt = np.dtype(vtk_np[typ]).newbyteorder(order)
+        if at + 8 + size > data.size or size % dt.itemsize:
+            raise ValueError(f"{path}: array {name} runs past the end of the file")
+        out[name] = np.frombuffer(data, dtype=dt, count=size // dt.itemsize, offset=at + 8)
     return out
 
 

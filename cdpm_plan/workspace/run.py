@@ -4,6 +4,7 @@ from __future__ import annotations
 import os
 import shutil
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
@@ -81,6 +82,31 @@ def check_options(robot: Robot, options: WorkspaceOptions) -> tuple[Grid, np.nda
     return grid, orient
 
 
+class BlockTasks(Sequence):
+    """The blocks' arguments (*common, start, stop), made when asked for: nothing per block is held for the whole
+    grid (a 10^9-point grid has 10^5 blocks)."""
+
+    def __init__(self, common: tuple, grid: Grid, block_points: int) -> None:
+        self.common, self.size, self.block_points = common, grid.size, block_points
+
+    def __len__(self) -> int:
+        return -(-self.size // self.block_points)
+
+    def block(self, i: int) -> tuple[int, int]:
+        """Flat index range [start, stop) of block i."""
+        start = i * self.block_points
+        return start, min(self.size, start + self.block_points)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        if i < 0:
+            i += len(self)
+        if not 0 <= i < len(self):
+            raise IndexError(i)
+        return (*self.common, *self.block(i))
+
+
 def _versions() -> dict:
     from importlib import metadata
 
@@ -142,7 +168,9 @@ def _check_disk(grid: Grid, target: Path) -> None:
     from .output import estimated_bytes
 
     need = estimated_bytes(grid)
-    parent = target.parent if target.parent.exists() else Path(".")
+    parent = target.absolute().parent
+    while not parent.exists() and parent != parent.parent:    # the folder that will hold the new ones
+        parent = parent.parent
     free = shutil.disk_usage(parent).free
     if need > free:
         raise InputError(f"the grid's {grid.size:,} points need about {need / 1e9:.3g} GB of outputs, but "
@@ -156,7 +184,7 @@ def run_workspace(robot: Robot, options: WorkspaceOptions, outdir: str | Path, f
     atomically. Returns the summary (workspace.json's content)."""
     from ..io.outdir import atomic_folder, check_target
     from .figures import slice_figures
-    from .output import CSV_HEADER, FieldStore, format_rows, write_json, write_vti
+    from .output import CSV_HEADER, FieldStore, format_rows, write_json
     from .schedule import run_blocks
 
     t0 = time.perf_counter()
@@ -165,27 +193,27 @@ def run_workspace(robot: Robot, options: WorkspaceOptions, outdir: str | Path, f
     target = Path(outdir)
     check_target(target, force)
     _check_disk(grid, target)
-    blocks = grid.blocks(options.block_points)
+    tasks = BlockTasks((robot, options.model, grid, orient), grid, options.block_points)
     tally = _Tally(grid)
     with atomic_folder(target, force) as tmp:
-        store = FieldStore(tmp, grid)
+        store = FieldStore(tmp / "workspace", grid)
         try:
             with open(tmp / "workspace.csv", "w", encoding="ascii", newline="\n") as csv:
                 csv.write(CSV_HEADER + "\n")
-                tasks = [(robot, options.model, grid, orient, s, e) for s, e in blocks]
                 for i, fields in run_blocks(evaluate_block, tasks, options.scheduler, options.workers):
-                    s, e = blocks[i]
+                    s, e = tasks.block(i)
                     csv.write(format_rows(grid.points(s, e), fields))
                     store.write(s, e, fields)
                     tally.add(s, e, fields)
-                    report("grid points", (i + 1) / len(blocks))
+                    report("grid points", (i + 1) / len(tasks))
+            assert tally.n["points"] == grid.size, (tally.n["points"], grid.size)
             report("writing outputs", 0.0)
-            write_vti(tmp / "workspace", grid, store)
             (tmp / "figures").mkdir()
             iz, iy = _busiest(tally.per_z), _busiest(tally.per_y)
             figures = slice_figures(robot, grid, store, iz, iy, tmp / "figures")
-        finally:
             store.close()
+        finally:
+            store.abandon()
         summary = {
             "robot": robot.name, "robot_file": robot.source, "robot_sha256": robot.sha256,
             "grid": grid.to_dict(),

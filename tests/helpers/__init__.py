@@ -8,6 +8,8 @@
 - ``helpers.report_synthetic``: synthetic plans for the report tests;
 - ``helpers.plans``: ``synthetic_plan``, a self-consistent plan for the writers' and readers' tests.
 - ``helpers.workspace_lp``: the workspace tests' independent LP (HiGHS on the exact structure), limits shifted.
+- ``helpers.workspace_fake``: an analytic stand-in for the workspace's per-point physics (pipeline tests) and workspace.vti
+  read by VTK's own reader.
 """
 from .paths import COGIRO, HOP, PROTO, ROBOTS, ROOT, TRAJECTORIES, bundled_robot, bundled_trajectory
 
