@@ -3,7 +3,10 @@ distributed cluster (``scheduler`` address). Results come back in block order wh
 bounded number of blocks in flight, so memory stays bounded and the outputs are identical."""
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
+import threading
 from typing import Any, Callable, Iterator, Sequence
 
 from ..errors import InputError
@@ -41,9 +44,39 @@ def _connect(scheduler: str | None, workers: int | None):
             return Client(scheduler, timeout="5s"), None
         except (OSError, TimeoutError, ValueError) as err:
             raise InputError(f"cannot reach the Dask scheduler at {scheduler} ({err})", key="scheduler") from None
-    cluster = LocalCluster(n_workers=workers or local_workers(), threads_per_worker=1, processes=True,
-                           host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
-    return Client(cluster), cluster
+    cluster = None
+    try:
+        with _workers_ignore_terminal_signals():
+            cluster = LocalCluster(n_workers=workers or local_workers(), threads_per_worker=1, processes=True,
+                                   host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                                   silence_logs=logging.CRITICAL)    # a failed task comes back as its exception
+        return Client(cluster), cluster
+    except BaseException:                      # Ctrl-C while the cluster starts: stop what has started
+        if cluster is not None:
+            cluster.close()
+        raise
+
+
+_GROUP_SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGHUP") if hasattr(signal, n))
+
+
+@contextlib.contextmanager
+def _workers_ignore_terminal_signals() -> Iterator[None]:
+    """SIGINT and SIGHUP ignored while the local cluster starts its processes (workers, multiprocessing's resource
+    tracker), which inherit that (an ignored signal stays ignored across exec; Python and asyncio then install
+    no handler). A terminal's Ctrl-C or hang-up goes to the whole process group: each worker would stop with its
+    own traceback, the resource tracker would die and be relaunched with warnings; this process stops them
+    instead (``cluster.close()`` when it is interrupted, SIGTERM to each worker). The price: a Ctrl-C in the
+    second or two while the cluster starts is ignored."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, signal.SIG_IGN) for s in _GROUP_SIGNALS}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
 
 
 def _run_dask(fn, tasks, scheduler, workers) -> Iterator[tuple[int, Any]]:

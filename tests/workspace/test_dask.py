@@ -70,12 +70,11 @@ def test_remote_cluster_gives_exactly_the_local_result(tmp_path):
     assert local.exit_code == 0, local.output
     a = (tmp_path / "remote" / "workspace.csv").read_bytes()
     assert a == (tmp_path / "local" / "workspace.csv").read_bytes()
-    # the binary fields: flags identical, values to the round-off of the BLAS threads (workers run single-threaded)
+    # the binary fields, bit for bit (every block runs single-threaded, wherever it runs)
     va, vb = read_vti(tmp_path / "remote" / "workspace.vti"), read_vti(tmp_path / "local" / "workspace.vti")
-    for name in ("feasible", "stable"):
-        assert np.array_equal(va[name], vb[name])
-    for name in ("margin_N", "kmin_Npm", "f1_hz"):
-        np.testing.assert_allclose(va[name], vb[name], rtol=1e-11, atol=1e-9)
+    for name in ("feasible", "stable", "margin_N", "kmin_Npm", "f1_hz"):
+        assert va[name].tobytes() == vb[name].tobytes(), name
+    assert (tmp_path / "remote" / "workspace.vti").read_bytes() == (tmp_path / "local" / "workspace.vti").read_bytes()
     assert len(a.splitlines()) > 500
 
 
@@ -86,7 +85,8 @@ def test_default_local_cluster_gives_the_same_result(tmp_path):
         res = runner.invoke(cli, ["workspace", COGIRO, *ARGS, *extra, "-o", str(tmp_path / name)],
                             catch_exceptions=False)
         assert res.exit_code == 0, res.output
-    assert (tmp_path / "cluster" / "workspace.csv").read_bytes() == (tmp_path / "alone" / "workspace.csv").read_bytes()
+    for name in ("workspace.csv", "workspace.vti"):
+        assert (tmp_path / "cluster" / name).read_bytes() == (tmp_path / "alone" / name).read_bytes()
 
 
 def test_unreachable_scheduler_is_one_line(tmp_path):

@@ -43,7 +43,8 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
-@pytest.mark.parametrize("sig, to_group", [(signal.SIGINT, True), (signal.SIGTERM, False)])
+@pytest.mark.parametrize("sig, to_group", [(signal.SIGINT, True), (signal.SIGTERM, False), (signal.SIGHUP, True),
+                                           (signal.SIGTERM, True)])
 def test_signal_during_a_local_cluster_run_leaves_nothing(tmp_path, sig, to_group):
     out = tmp_path / "o"
     # about 10^5 points over cogiro's frame on 2 workers: far longer than the time to the first written block

@@ -22,15 +22,15 @@ import yaml
 from cdpm_plan.description.load import robot_from_document
 from cdpm_plan.workspace import run as ws_run
 from cdpm_plan.workspace.grid import Grid
-from cdpm_plan.workspace.output import CSV_HEADER, FIELDS
+from cdpm_plan.workspace.output import CSV_HEADER, FIELDS, FieldStore
 from cdpm_plan.workspace.run import BlockTasks, WorkspaceOptions, run_workspace
 from helpers import workspace_fake as fake
 
 TESTS = Path(__file__).resolve().parents[1]
 BLOCK = 2048
 SMALL_STEP = 0.2           # 21 x 16 x 16 = 5,376 points, 3 blocks
-LARGE_STEP = 0.05          # 81 x 61 x 61 = 301,401 points, 148 blocks: 56 times as many
-ALLOWANCE_B = 1 << 20      # the large grid's traced peak may exceed the small one's by 1 MiB at most
+LARGE_STEP = 0.0625        # 65 x 49 x 49 = 156,065 points, 77 blocks: 29 times as many
+ALLOWANCE_B = 1 << 19      # the large grid's traced peak may exceed the small one's by 512 KiB at most
 FIELD_BYTES = sum(np.dtype(t).itemsize for t in FIELDS.values())     # 26 bytes a point in the five fields
 
 
@@ -38,17 +38,36 @@ def _robot():
     return robot_from_document(fake.robot_document(), "fake4.yaml")
 
 
-def _options(step: float, **kw) -> WorkspaceOptions:
-    return WorkspaceOptions(step_m=step, workers=1, block_points=BLOCK, **kw)
+def _options(step: float, block_points: int = BLOCK) -> WorkspaceOptions:
+    return WorkspaceOptions(step_m=step, workers=1, block_points=block_points)
 
 
-def _traced_peak(robot, step: float, out: Path) -> int:
-    tracemalloc.start()
-    try:
-        run_workspace(robot, _options(step), out)
-        return tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
+def _traced(robot, step: float, out: Path) -> tuple[int, int]:
+    """(peak of the Python allocations while the blocks are computed and written, points read back for the
+    figures). Tracing stops when the blocks are done (the figures, drawn by matplotlib, would take seconds
+    traced); what the figures read is counted instead."""
+    peak = []
+
+    def progress(stage: str, fraction: float) -> None:
+        if stage == "writing outputs" and not peak:
+            peak.append(tracemalloc.get_traced_memory()[1])
+            tracemalloc.stop()
+
+    read = []
+    real_read = FieldStore.read
+
+    def counted(self, name, start, stop):
+        read.append(stop - start)
+        return real_read(self, name, start, stop)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(FieldStore, "read", counted)
+        tracemalloc.start()
+        try:
+            run_workspace(robot, _options(step), out, progress=progress)
+        finally:
+            tracemalloc.stop()
+    return peak[0], sum(read)
 
 
 @pytest.fixture(scope="module")
@@ -58,18 +77,24 @@ def runs(tmp_path_factory) -> dict:
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(ws_run, "evaluate_block", fake.evaluate_block)
         run_workspace(robot, _options(SMALL_STEP), tmp / "warm")       # imports and caches outside the trace
-        small = _traced_peak(robot, SMALL_STEP, tmp / "small")
-        large = _traced_peak(robot, LARGE_STEP, tmp / "large")
-    return {"robot": robot, "peak_small": small, "peak_large": large, "small": tmp / "small", "large": tmp / "large",
+        small = _traced(robot, SMALL_STEP, tmp / "small")
+        large = _traced(robot, LARGE_STEP, tmp / "large")
+    return {"robot": robot, "small": small, "large": large, "out": tmp / "large",
             "grid": Grid.for_robot(robot, LARGE_STEP)}
 
 
 def test_peak_memory_does_not_grow_with_the_grid(runs):
+    """Measured: 0.79 MB small, 0.83 MB large; a version holding every block's results until the end: 0.91 and
+    6.31 MB."""
     grid = runs["grid"]
-    assert grid.size == 301_401 and grid.size // Grid.for_robot(runs["robot"], SMALL_STEP).size >= 50
+    assert grid.size == 156_065 and grid.size // Grid.for_robot(runs["robot"], SMALL_STEP).size >= 29
     # the bound is far below what holding the large grid's results would take: its five output fields alone
-    assert 4 * ALLOWANCE_B < grid.size * FIELD_BYTES
-    assert runs["peak_large"] <= runs["peak_small"] + ALLOWANCE_B, (runs["peak_small"], runs["peak_large"])
+    assert 7 * ALLOWANCE_B < grid.size * FIELD_BYTES
+    (peak_small, _), (peak_large, read) = runs["small"], runs["large"]
+    assert peak_large <= peak_small + ALLOWANCE_B, (peak_small, peak_large)
+    # the figures read back their two slices (3 fields each), not the grid
+    nx, ny, nz = grid.shape
+    assert read == 3 * (nx * ny + nx * nz)
 
 
 def _read_csv(path: Path) -> np.ndarray:
@@ -79,7 +104,7 @@ def _read_csv(path: Path) -> np.ndarray:
 
 
 def test_the_large_grids_outputs_are_complete_and_exact(runs):
-    out, grid = runs["large"], runs["grid"]
+    out, grid = runs["out"], runs["grid"]
     pts = grid.points(0, grid.size)
     want = fake.fields_at(pts)
     assert sorted(os.listdir(out)) == ["figures", "workspace.csv", "workspace.json", "workspace.vti"]
@@ -157,8 +182,18 @@ _CHILD = """
 import resource, sys
 sys.path.insert(0, {tests!r})
 from helpers import workspace_fake as fake
-from cdpm_plan.workspace import run
+from cdpm_plan.workspace import figures, run
 run.evaluate_block = fake.evaluate_block
+draw = figures.slice_figures
+after_blocks = []
+
+def probe(*args):
+    # the resident set when every block is computed and written (the figures come next)
+    status = open("/proc/self/status").read()
+    after_blocks.append(int(status.split("VmRSS:")[1].split()[0]))
+    return draw(*args)
+
+figures.slice_figures = probe
 from cdpm_plan.cli.main import main
 sys.argv = ["cdpm", "workspace", {robot!r}, "--step", {step!r}, "--workers", "1", "--block-points", "2048",
             "-o", {out!r}]
@@ -166,23 +201,27 @@ try:
     main()
 except SystemExit as end:
     assert not end.code, end.code
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+print(after_blocks[0], resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 """
 
 
+@pytest.mark.slow
 def test_the_commands_resident_memory_does_not_grow_with_the_grid(tmp_path):
-    """The whole process (Python, numpy, pyevtk, matplotlib, page mappings): its peak resident set."""
+    """The whole process (Python, numpy, pyevtk, matplotlib, mapped pages): its resident set when the blocks are
+    done, and its peak. Measured (load 10): 45.5 MB after the blocks and 98.9 MB peak for both grids (within
+    0.4 MB); a version holding every block's results until the end: +19.6 MB after the blocks, +20 MB peak."""
     robot_file = tmp_path / "fake4.yaml"
     robot_file.write_text(yaml.safe_dump(fake.robot_document()))
-    peaks = {}
+    rss = {}
     for step in ("0.2", "0.04"):                   # 5,376 and 583,376 points
         code = _CHILD.format(tests=str(TESTS), robot=str(robot_file), step=step, out=str(tmp_path / step))
         res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
                              env={**os.environ, "OPENBLAS_NUM_THREADS": "1"})
         assert res.returncode == 0, res.stderr
-        peaks[step] = int(res.stdout.split()[-1]) * 1024          # ru_maxrss is in KiB on Linux
+        rss[step] = [int(v) * 1024 for v in res.stdout.split()[-2:]]     # KiB on Linux
     n = Grid.for_robot(_robot(), 0.04).size
     assert n == 583_376
-    bound = 8 << 20
-    assert 2 * bound < n * FIELD_BYTES
-    assert peaks["0.04"] <= peaks["0.2"] + bound, peaks
+    bound = 4 << 20
+    assert 3 * bound < n * FIELD_BYTES
+    assert rss["0.04"][0] <= rss["0.2"][0] + bound, rss             # after the blocks
+    assert rss["0.04"][1] <= rss["0.2"][1] + bound, rss             # the peak

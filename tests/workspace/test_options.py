@@ -71,8 +71,8 @@ def test_the_region_is_honoured_and_the_grid_centred_in_it():
 @pytest.fixture(scope="module")
 def oriented(tmp_path_factory) -> dict:
     tmp = tmp_path_factory.mktemp("orient")
-    runs = {"a": ["--orientation", "0.25,0,0"], "b": ["--orientation", "0,-0.25,0.1"],
-            "ab": ["--orientation", "0.25,0,0", "--orientation", "0,-0.25,0.1"]}
+    runs = {"a": ["--orientation", "0,0.25,0"], "b": ["--orientation", "0,0,0.3"],
+            "ab": ["--orientation", "0,0.25,0", "--orientation", "0,0,0.3"]}
     out = {}
     for key, extra in runs.items():
         res = invoke("workspace", COGIRO, *SMALL, *extra, "-o", tmp / key)
@@ -90,7 +90,7 @@ def test_a_point_counts_only_if_every_orientation_holds(oriented):
     for j in (5, 6, 7):                                           # margin_N, kmin_Npm, f1_hz: the smaller
         np.testing.assert_allclose(ab[:, j], np.minimum(a[:, j], b[:, j]), rtol=1e-8, atol=1e-9)
     s = json.loads((oriented["ab"][1] / "workspace.json").read_text())
-    assert s["options"]["orientations"] == [[0.25, 0.0, 0.0], [0.0, -0.25, 0.1]]
+    assert s["options"]["orientations"] == [[0.0, 0.25, 0.0], [0.0, 0.0, 0.3]]
     assert s["counts"]["feasible"] == int((fa & fb).sum())
 
 
@@ -118,12 +118,11 @@ def test_the_cable_model_option_is_used_and_recorded(tmp_path):
     assert np.abs(par["margin_N"][ok] - exact["margin_N"][ok]).max() > 0.1      # the model matters
 
 
-def test_default_output_folder_is_named_after_the_robot(tmp_path):
-    runner = CliRunner()
-    with runner.isolated_filesystem(temp_dir=tmp_path):
-        res = runner.invoke(cli, ["workspace", COGIRO, "--step", "2.5", "--workers", "1"], catch_exceptions=False)
-        assert res.exit_code == 0, res.output
-        assert Path("outputs/workspace_cogiro_sim/workspace.json").is_file()
+def test_default_output_folder_is_named_after_the_robot(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    res = invoke("workspace", COGIRO, "--step", "2.5", "--workers", "1")
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "outputs" / "workspace_cogiro-sim" / "workspace.json").is_file()
 
 
 def test_the_summary_records_grid_counts_volume_options_versions_and_wall_time(tmp_path, monkeypatch):
@@ -169,3 +168,31 @@ def test_disk_space_is_checked_where_the_folder_will_be(tmp_path, monkeypatch):
     res = invoke("workspace", COGIRO, "--step", "0.002", "-o", tmp_path / "a" / "b" / "out")
     assert res.exit_code == 2 and "free" in res.output
     assert seen == [tmp_path]                  # the nearest existing folder, not the current one
+
+
+def test_without_a_scheduler_a_local_cluster_of_processes_uses_every_core(monkeypatch):
+    import os
+
+    import distributed
+
+    from cdpm_plan.workspace import schedule
+
+    made = {}
+
+    class Stop(Exception):
+        pass
+
+    def cluster(**kwargs):
+        made.update(kwargs)
+        raise Stop
+
+    monkeypatch.setattr(distributed, "LocalCluster", cluster)
+    monkeypatch.setattr(schedule, "local_workers", lambda: 2)       # as on a 2-core machine
+    with pytest.raises(Stop):
+        list(schedule.run_blocks(len, [("a",), ("b",)]))
+    assert made["n_workers"] == 2 and made["threads_per_worker"] == 1 and made["processes"] is True
+    assert made["host"] == "127.0.0.1"
+    monkeypatch.undo()
+    assert schedule.local_workers() == len(os.sched_getaffinity(0))
+    # one worker: this process alone, no cluster
+    assert list(schedule.run_blocks(len, [("a",), ("bc",)], workers=1)) == [(0, 1), (1, 2)]
