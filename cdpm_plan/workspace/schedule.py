@@ -1,17 +1,25 @@
 """Where the blocks run: in this process, on a local Dask cluster (processes, every core) or on an existing Dask
 distributed cluster (``scheduler`` address). Results come back in block order whatever the scheduler, with a
-bounded number of blocks in flight, so memory stays bounded and the outputs are identical."""
+bounded number of blocks in flight, so memory stays bounded and the outputs are identical.
+
+By default (no scheduler, no worker count) the first blocks run in this process, which also compiles or loads the
+compiled kernels once before any worker starts; the local cluster is started for the rest only when their
+estimated CPU time repays its start-up (seconds of wall time on a 2-core PC), so a grid of 10^5 points does not
+wait for a cluster it does not need."""
 from __future__ import annotations
 
 import contextlib
 import os
 import signal
 import threading
+import time
 from typing import Any, Callable, Iterator, Sequence
 
 from ..errors import InputError
 
 IN_FLIGHT_PER_WORKER = 3     # blocks submitted ahead per worker thread
+PROBE_BLOCKS = 2             # blocks run in this process before choosing; the first may include kernel compilation
+CLUSTER_MIN_CPU_S = 20.0     # estimated CPU s of the remaining blocks from which the local cluster pays for its start
 
 
 def local_workers() -> int:
@@ -23,14 +31,30 @@ def local_workers() -> int:
 
 
 def run_blocks(fn: Callable[..., Any], tasks: Sequence[tuple], scheduler: str | None = None,
-               workers: int | None = None) -> Iterator[tuple[int, Any]]:
-    """Yield (i, fn(*tasks[i])) in order of i. scheduler: a Dask scheduler address (tcp://host:port); else a local
-    cluster of `workers` processes (default: every core), or this process alone when workers == 1."""
-    if scheduler is None and (workers or local_workers()) == 1:
-        for i, task in enumerate(tasks):
-            yield i, fn(*task)
+               workers: int | None = None, cpu_clock: Callable[[], float] = time.process_time
+               ) -> Iterator[tuple[int, Any]]:
+    """Yield (i, fn(*tasks[i])) in order of i. scheduler: a Dask scheduler address (tcp://host:port); workers: a
+    local cluster of that many processes, or this process alone when 1; neither: this process for the first
+    PROBE_BLOCKS blocks, then a local cluster of every core when the last probe block's CPU time (``cpu_clock``, s)
+    times the blocks left is at least CLUSTER_MIN_CPU_S, else this process to the end."""
+    if scheduler is not None or (workers is not None and workers > 1):
+        yield from _run_dask(fn, tasks, scheduler, workers)
         return
-    yield from _run_dask(fn, tasks, scheduler, workers)
+    alone = workers == 1 or local_workers() == 1
+    start, cpu = 0, 0.0
+    while start < len(tasks) and (alone or start < PROBE_BLOCKS):
+        c0 = cpu_clock()
+        result = fn(*tasks[start])
+        cpu = cpu_clock() - c0
+        yield start, result
+        start += 1
+    if start == len(tasks):
+        return
+    if cpu * (len(tasks) - start) >= CLUSTER_MIN_CPU_S:
+        yield from _run_dask(fn, tasks, None, None, start)
+        return
+    for i in range(start, len(tasks)):
+        yield i, fn(*tasks[i])
 
 
 def _connect(scheduler: str | None, workers: int | None):
@@ -79,7 +103,7 @@ def _workers_ignore_terminal_signals() -> Iterator[None]:
             signal.signal(s, handler)
 
 
-def _run_dask(fn, tasks, scheduler, workers) -> Iterator[tuple[int, Any]]:
+def _run_dask(fn, tasks, scheduler, workers, start: int = 0) -> Iterator[tuple[int, Any]]:
     from distributed import as_completed
 
     client, cluster = _connect(scheduler, workers)
@@ -92,7 +116,7 @@ def _run_dask(fn, tasks, scheduler, workers) -> Iterator[tuple[int, Any]]:
         ready: dict[int, Any] = {}
         futures = as_completed()
         key_of = {}
-        nxt_submit, nxt_yield = 0, 0
+        nxt_submit, nxt_yield = start, start
         while nxt_yield < len(tasks):
             while nxt_submit < len(tasks) and len(pending) + len(ready) < window:
                 fut = client.submit(fn, shared, *tasks[nxt_submit][1:], pure=False)
