@@ -188,8 +188,10 @@ def test_without_a_scheduler_a_local_cluster_of_processes_uses_every_core(monkey
 
     monkeypatch.setattr(distributed, "LocalCluster", cluster)
     monkeypatch.setattr(schedule, "local_workers", lambda: 2)       # as on a 2-core machine
+    heavy = iter(range(0, 10**9, 10**6)).__next__        # every block "costs" 10^6 CPU s: the cluster pays
+    tasks = [("a",)] * (schedule.PROBE_BLOCKS + 1)        # the probe blocks here, then the cluster
     with pytest.raises(Stop):
-        list(schedule.run_blocks(len, [("a",), ("b",)]))
+        list(schedule.run_blocks(len, tasks, cpu_clock=heavy))
     assert made["n_workers"] == 2 and made["threads_per_worker"] == 1 and made["processes"] is True
     assert made["host"] == "127.0.0.1"
     monkeypatch.undo()
