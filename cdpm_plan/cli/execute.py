@@ -45,6 +45,11 @@ def _parse_faults(specs: tuple[str, ...]) -> dict:
 @click.option("--watchdog-ms", type=click.IntRange(30, 65535), default=250, show_default=True,
               help="The PLCs hold when the PC's heartbeat stops this long; the PC waits as long for a silent PLC "
                    "(at least 0.5 s).")
+@click.option("--slack-fraction", type=click.FloatRange(0.0, 1.0), default=None,
+              help="SLACK: a load cell below this fraction of the planned tension (or below --slack-floor) for "
+                   "5 samples stops the run [default: 0.5]. With --target sim the emulated PLCs use it too.")
+@click.option("--slack-floor", "slack_floor_N", type=click.FloatRange(0.0), default=None,
+              help="SLACK floor, N: a load cell below it counts as slack whatever the plan [default: 1].")
 @click.option("--sim-fault", "sim_faults", multiple=True, hidden=True,
               help="Inject a fault into an emulated PLC: PLC:FIELD=VALUE (emulator.PlcFaults).")
 @click.option("--planned-loadcell", is_flag=True, hidden=True,
@@ -57,8 +62,8 @@ def _parse_faults(specs: tuple[str, ...]) -> dict:
               help="Run the streamer and the emulated rig on virtual time (rig.clock.SteppedClock): timing that "
                    "does not depend on the machine's load, for tests.")
 def execute(plan_file: str, robot_file: str | None, target: str, log_file: str | None, buffer_s: float | None,
-            watchdog_ms: int, sim_faults: tuple[str, ...], planned_loadcell: bool, truth_file: str | None,
-            virtual_time: bool) -> None:
+            watchdog_ms: int, slack_fraction: float | None, slack_floor_N: float | None, sim_faults: tuple[str, ...],
+            planned_loadcell: bool, truth_file: str | None, virtual_time: bool) -> None:
     """Stream PLAN.mcap to the winch PLCs (or to an emulated rig) and log planned and measured values.
 
     Exit status 2 for an unusable plan or robot file or a setpoint beyond a winch's limits (nothing moved),
@@ -82,13 +87,19 @@ def execute(plan_file: str, robot_file: str | None, target: str, log_file: str |
         lookahead = fromplan.choose_buffer_s(sp.rate_hz, defaults.cycle_s, buffer_s)
         options = dataclasses.replace(defaults, lookahead_s=lookahead, watchdog_ms=watchdog_ms,
                                       plc_timeout_s=watchdog_ms * 1e-3)
+        slack = {k: v for k, v in (("slack_fraction", slack_fraction), ("slack_floor_N", slack_floor_N))
+                 if v is not None}
+        options = dataclasses.replace(options, **slack)
         faults = _parse_faults(sim_faults)
         if (faults or virtual_time or truth_file) and target != "sim":
             raise InputError("--sim-fault, --sim-truth and --virtual-time need --target sim: they act on the "
                              "emulated rig")
         if truth_file and planned_loadcell:
             raise InputError("--sim-truth and --planned-loadcell exclude each other")
-        sim = SimOptions(ring_slots=fromplan.ring_slots_for(lookahead, sp.rate_hz), faults=faults)
+        from ..rig.emulator import PlcProgramOptions
+
+        sim = SimOptions(ring_slots=fromplan.ring_slots_for(lookahead, sp.rate_hz), faults=faults,
+                         program=PlcProgramOptions(**slack))     # the emulated PLCs' own SLACK constants
         if target == "sim" and not planned_loadcell:
             from ..rig.loadcell import TruthLoadCell
 

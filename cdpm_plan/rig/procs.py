@@ -85,8 +85,13 @@ def _spawn(args: list[str], payload: bytes) -> subprocess.Popen:
     """A ``python -m cdpm_plan.rig.procs ARGS`` child with ``payload`` on its stdin, JSON lines on its stdout."""
     proc = subprocess.Popen([sys.executable, "-m", "cdpm_plan.rig.procs", *args], stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, close_fds=True)
-    proc.stdin.write(payload)
-    proc.stdin.close()
+    try:
+        proc.stdin.write(payload)
+        proc.stdin.close()
+    except BaseException:                 # e.g. Ctrl-C while writing: the child must not be left waiting
+        _end([proc], grace_s=1.0)
+        proc.stdout.close()
+        raise
     return proc
 
 
@@ -239,12 +244,13 @@ class ProcessRig:
 
     def start(self, timeout_s: float = START_TIMEOUT_S + 5.0) -> None:
         """Start the processes and wait until every PLC serves; RigError (everything stopped) otherwise."""
-        self._proc = _spawn(["supervise"], pickle.dumps(self._spec))
-        _reader(self._proc, self._out, "supervisor")
         try:
-            msg = self._out.get(timeout=timeout_s)
-        except queue.Empty:
-            msg = {"error": f"no answer within {timeout_s:g} s"}
+            self._proc = _spawn(["supervise"], pickle.dumps(self._spec))
+            _reader(self._proc, self._out, "supervisor")
+            try:
+                msg = self._out.get(timeout=timeout_s)
+            except queue.Empty:
+                msg = {"error": f"no answer within {timeout_s:g} s"}
         except BaseException:             # Ctrl-C while the processes start: none may be left behind
             self.stop()
             raise

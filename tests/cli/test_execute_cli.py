@@ -2,8 +2,6 @@
 a fault, Ctrl-C, and the input errors. Loopback only; every server is stopped; each run is bounded in time."""
 from __future__ import annotations
 
-import _thread
-import threading
 import time
 from pathlib import Path
 
@@ -149,29 +147,57 @@ def test_a_plc_that_disconnects_ends_in_exit_4_and_a_complete_log(planned, tmp_p
     check_fault(res, tmp_path / "f.mcap", "plc3 (127.0.0.1:")
 
 
-@pytest.mark.slow
 def test_ctrl_c_ends_in_exit_4_and_a_complete_log(planned, tmp_path, monkeypatch):
-    """Ctrl-C 0.3 s of real time after START was written (the 2.4 s plan then runs for seconds of real time on
-    virtual time): exit 4, the log complete and named as a run's. A timer from the start of the command instead
-    lands before START or after it depending on the machine's load."""
+    """A real SIGINT once every PLC executes sample 20 or later (the monitor's reading, on virtual time: the same
+    point whatever the machine's load; a timer lands before START or after the end depending on it): exit 4, one
+    line, the log complete and named as a run's, every PLC holds."""
+    from cdpm_plan.rig import protocol as p
     from cdpm_plan.rig.stream import Streamer
+    from helpers.rigproc import ctrl_c
 
-    timers: list[threading.Timer] = []
-    start = Streamer.start
+    monitor_once = Streamer.monitor_once
+    sent: list[int] = []
 
-    def start_then_interrupt(self) -> None:
-        start(self)
-        timers.append(threading.Timer(0.3, _thread.interrupt_main))
-        timers[-1].start()
+    def monitor_then_interrupt(self) -> bool:
+        done = monitor_once(self)
+        if not sent and all(f.status.state == p.PlcState.RUNNING and f.status.current_sample >= 20
+                            for f in self.feeds):
+            sent.append(min(f.status.current_sample for f in self.feeds))
+            ctrl_c()                            # this is the main thread: the signal is handled right here
+        return done
 
-    monkeypatch.setattr(Streamer, "start", start_then_interrupt)
-    try:
-        res = invoke("execute", planned, "-o", tmp_path / "c.mcap", "--virtual-time", *TIMEOUTS)
-    finally:
-        for t in timers:
-            t.cancel()
+    monkeypatch.setattr(Streamer, "monitor_once", monitor_then_interrupt)
+    res = invoke("execute", planned, "-o", tmp_path / "c.mcap", "--virtual-time", *TIMEOUTS)
+    assert sent
     check_fault(res, tmp_path / "c.mcap", "aborted by Ctrl-C")
-    assert read_execution_log(tmp_path / "c.mcap").summary["outcome"] == "aborted"
+    log = read_execution_log(tmp_path / "c.mcap")
+    assert log.summary["outcome"] == "aborted" and log.summary["moved"] is True
+    assert sent[0] <= log.plc_sample[-1].min() and log.plc_sample[-1].max() < read_plan_mcap(planned).n_samples - 1
+    held = {e["plc"] for e in log.events if "stop written; PLC in HOLD" in e["text"]}
+    assert held == {"plc1", "plc2", "plc3", "plc4"}
+
+
+@pytest.mark.parametrize("flags, faults", [([], False), (["--slack-fraction", "0.8"], True),
+                                          (["--slack-fraction", "0", "--slack-floor", "FLOOR"], True)])
+def test_the_slack_rule_is_set_on_the_command_line(planned, tmp_path, flags, faults):
+    """A load cell (plc2 axis 1, cable c4) that reads 65 % of its smallest planned tension from sample 40 on: no
+    fault with the default 50 %, SLACK with --slack-fraction 0.8, and SLACK below a --slack-floor above it."""
+    plan = read_plan_mcap(planned)
+    tension = plan.tension_anchor_N[:, 3]
+    reading = 0.65 * tension.min()
+    assert 0.5 * tension.max() < reading < 0.8 * tension.min()       # the three cases mean what they say
+    flags = [f if f != "FLOOR" else f"{reading + 1:.3f}" for f in flags]
+    log_path = tmp_path / "s.mcap"
+    res = invoke("execute", planned, "-o", log_path, "--virtual-time", "--planned-loadcell", *TIMEOUTS, *flags,
+                 "--sim-fault", "plc2:slack_axis=1", "--sim-fault", "plc2:slack_at_sample=40",
+                 "--sim-fault", f"plc2:slack_tension_N={reading:.3f}")
+    if not faults:
+        assert res.exit_code == 0, res.output
+        assert np.isclose(read_execution_log(log_path).tension_measured_N[-1, 3], reading, atol=1e-3)
+        return
+    check_fault(res, log_path, "SLACK")
+    assert "plc2 (127.0.0.1:" in res.stderr
+    assert read_execution_log(log_path).plc_sample[-1].max() >= 45           # after 5 slack samples
 
 
 def test_a_robot_file_with_other_geometry_is_refused(planned, tmp_path):

@@ -1,6 +1,7 @@
 """Rig fixtures: the prototype robot, short synthetic plans, fast timeouts, free loopback ports."""
 from __future__ import annotations
 
+import signal
 import socket
 
 import pytest
@@ -41,3 +42,16 @@ def free_port():
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+@pytest.fixture
+def default_sigint():
+    """SIGINT raises KeyboardInterrupt in this process during the test, whatever it inherited: a background job of a
+    non-interactive shell (`pytest ... &`, a script's job) starts with SIGINT ignored, Python then installs no
+    handler, and neither a real SIGINT nor ``_thread.interrupt_main`` does anything (the tests' "DID NOT RAISE")."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+

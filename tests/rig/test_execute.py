@@ -7,11 +7,12 @@ socket timeouts) are marked slow.
 """
 from __future__ import annotations
 
-import _thread
 import dataclasses
+import signal
 import socket
 import threading
 import time
+import uuid
 
 import numpy as np
 import pytest
@@ -20,15 +21,19 @@ from cdpm_plan.description.robot import Plc
 from cdpm_plan.errors import RigError
 from cdpm_plan.rig import PlannedLoadCell, PlcFaults, SimOptions, execute, read_execution_log
 from cdpm_plan.rig.clock import SteppedClock
+from cdpm_plan.rig.setpoints import synthetic_setpoints
+from helpers.rigproc import ctrl_c, tagged, wait_until
 
 
-def run_fault(robot, plan, tmp_path, fast, *, target="sim", sim=SimOptions(), bound_s=8.0, match="", clock=None):
-    """Run, expect a RigError matching ``match`` within ``bound_s``; returns (message, log)."""
+def run_fault(robot, plan, tmp_path, fast, *, target="sim", sim=SimOptions(), bound_s=8.0, match="", clock=None,
+              status=None, processes=False):
+    """Run, expect a RigError matching ``match`` within ``bound_s``; returns (message, log). The emulated PLCs
+    run as a thread of this process (virtual time, test callables) unless ``processes``."""
     log_path = tmp_path / "execute.mcap"
-    sim = dataclasses.replace(sim, processes=False)       # the emulator as a thread: virtual time, test callables
+    sim = dataclasses.replace(sim, processes=processes)
     t0 = time.monotonic()
     with pytest.raises(RigError, match=match) as info:
-        execute(robot, plan, target, log_path, options=fast, sim=sim, clock=clock)
+        execute(robot, plan, target, log_path, options=fast, sim=sim, clock=clock, status=status)
     assert time.monotonic() - t0 < bound_s
     message = str(info.value)
     assert "\n" not in message and "Traceback" not in message
@@ -77,17 +82,32 @@ def test_normal_run_follows_the_plan(robot, plan_1s, tmp_path, fast):
 
 
 @pytest.mark.slow
-def test_ctrl_c_stops_everything(robot, plan_1s, tmp_path, fast):
-    """Real time: the interrupt comes from a timer thread."""
-    timer = threading.Timer(0.4, _thread.interrupt_main)
-    timer.start()
-    try:
-        message, log = run_fault(robot, plan_1s, tmp_path, fast, match="aborted by Ctrl-C")
-    finally:
-        timer.cancel()
-    assert log.summary["outcome"] == "aborted"
+def test_ctrl_c_stops_everything(robot, tmp_path, fast, monkeypatch, default_sigint):
+    """Real time, the emulated PLCs in their own processes (as `cdpm execute` runs them): a real SIGINT to the main
+    thread, sent by another thread once the status callback has seen every PLC execute the plan, 10 s long, so the
+    signal provably lands while it runs. Exit 4, one line, every PLC holds, no emulator process left."""
+    tag = uuid.uuid4().hex
+    monkeypatch.setenv("CDPM_TEST_TAG", tag)
+    plan = synthetic_setpoints(robot, 10.0, 100.0, amplitude_m=0.02)
+    running = threading.Event()
+
+    def status(figures: dict) -> None:
+        if figures["sample"] >= 5:              # the slowest PLC executes sample 5 or later
+            running.set()
+
+    def interrupt() -> None:
+        if running.wait(120):               # set only while streaming: never a signal after the test
+            ctrl_c()
+
+    threading.Thread(target=interrupt, daemon=True).start()
+    message, log = run_fault(robot, plan, tmp_path, fast, processes=True, status=status, bound_s=90.0,
+                             match=r"^execution aborted by Ctrl-C after \d+\.\d\d s; all PLCs told to hold$")
+    assert log.summary["outcome"] == "aborted" and log.summary["moved"] is True
+    assert 5 <= log.plc_sample[-1].min() and log.plc_sample[-1].max() < plan.n_samples - 100    # stopped mid-plan
     held = [e for e in log.events if "stop written; PLC in HOLD" in e["text"]]
     assert {e["plc"] for e in held} == {"plc1", "plc2", "plc3", "plc4"}
+    wait_until(lambda: not tagged(tag), 10, "every emulator process to end")
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
 def test_plc_that_disconnects_midway(robot, plan_1s, tmp_path, fast):
@@ -378,7 +398,8 @@ def test_a_silent_plc_stops_every_other_plc_at_once(robot, plan_1s, tmp_path, fa
 @pytest.mark.slow
 def test_a_blackholed_plc_stops_every_other_plc_within_100_ms(robot, plan_1s, tmp_path, fast):
     """Real time and real sockets: plc2 is reached through a proxy that stops forwarding (its socket stays open)
-    0.4 s into the run. The PC notices within plc_timeout_s; every other PLC has STOP within 100 ms of that."""
+    once every PLC executes sample 20 or later (the status callback; a timer from the call could land before
+    START on a loaded machine). The PC notices within plc_timeout_s; every other PLC has STOP within 100 ms."""
     from cdpm_plan.rig import emulator as em
     from cdpm_plan.rig.setpoints import synthetic_setpoints
     from helpers.blackhole import Blackhole
@@ -390,13 +411,13 @@ def test_a_blackholed_plc_stops_every_other_plc_within_100_ms(robot, plan_1s, tm
         with Blackhole(plc2.transport.port) as hole:
             plcs = tuple(Plc(q.name, dataclasses.replace(q.transport, port=hole.port)) if q.name == "plc2" else q
                          for q in rig.plcs)
-            timer = threading.Timer(0.4 + 0.3, hole.mute)         # + connecting and arming
-            timer.start()
-            try:
-                message, log = run_fault(dataclasses.replace(robot, plcs=plcs), plan, tmp_path, fast,
-                                         target="plc", match=r"^plc2 .*: PLC does not answer: no status for")
-            finally:
-                timer.cancel()
+            def status(figures: dict) -> None:
+                if figures["sample"] >= 20 and hole.muted_at is None:
+                    hole.mute()
+
+            message, log = run_fault(dataclasses.replace(robot, plcs=plcs), plan, tmp_path, fast, target="plc",
+                                     status=status, match=r"^plc2 .*: PLC does not answer: no status for")
+            assert hole.muted_at is not None
         states = rig.states()
         assert {states[n] for n in ("plc1", "plc3", "plc4")} == {em.p.PlcState.HOLD}
     t_detect = next(e["wall_s"] for e in log.events if "stopping all PLCs" in e["text"])

@@ -26,36 +26,11 @@ from cdpm_plan.rig.procs import ProcessRig, RigSpec
 from cdpm_plan.rig.setpoints import synthetic_setpoints
 from cdpm_plan.rig.transports import link_for
 from helpers import PROTO
+from helpers.rigproc import ctrl_c, tagged, wait_until
 
 pytestmark = pytest.mark.slow
 S7 = TRANSPORTS.get("s7")
 CDPM = [str(Path(sys.executable).parent / "cdpm")]
-
-
-def tagged(tag: str) -> list[int]:
-    """Processes whose environment carries CDPM_TEST_TAG=tag (this test's children, grandchildren ...)."""
-    want = f"CDPM_TEST_TAG={tag}".encode()
-    out = []
-    for d in os.listdir("/proc"):
-        if d.isdigit() and int(d) != os.getpid():
-            try:
-                env = Path(f"/proc/{d}/environ").read_bytes()
-                state = Path(f"/proc/{d}/stat").read_text().split(") ")[1][0]
-            except OSError:
-                continue
-            if want in env.split(b"\0") and state != "Z":
-                out.append(int(d))
-    return out
-
-
-def wait_until(pred, timeout_s: float, what: str):
-    t_end = time.monotonic() + timeout_s
-    while True:
-        value = pred()
-        if value:
-            return value
-        assert time.monotonic() < t_end, f"timed out waiting for {what}"
-        time.sleep(0.05)
 
 
 def lines_of(proc) -> queue.Queue:
@@ -68,11 +43,32 @@ def lines_of(proc) -> queue.Queue:
     return q
 
 
-def test_cdpm_emulate_serves_each_plc_from_its_own_process_until_sigterm():
+def listening(port: int) -> list[str]:
+    """The local addresses (hex, as /proc/net/tcp{,6} writes them) of the sockets listening on ``port``."""
+    out = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            if state == "0A" and int(local.split(":")[1], 16) == port:
+                out.append(local.split(":")[0])
+    return out
+
+
+def _default_signals() -> None:
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, signal.SIG_DFL)
+
+
+@pytest.mark.parametrize("how", ["SIGTERM", "Ctrl-C"])
+def test_cdpm_emulate_serves_each_plc_from_its_own_process_until_stopped(how):
+    """`cdpm emulate` (default signal handlers, its own session): one line per PLC, each served from its own
+    process on 127.0.0.1 only; SIGTERM to it, or SIGINT to its whole process group as a terminal's Ctrl-C, stops
+    every process (exit 0, "stopped") and frees every port."""
     tag = uuid.uuid4().hex
     env = {**os.environ, "CDPM_TEST_TAG": tag}
     proc = subprocess.Popen([*CDPM, "emulate", str(PROTO), "--ports", "0,0,0,0"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env)
+                            stderr=subprocess.PIPE, text=True, env=env, preexec_fn=_default_signals,
+                            start_new_session=True)
     try:
         out = lines_of(proc)
         lines = [out.get(timeout=90) for _ in range(4)]
@@ -80,6 +76,8 @@ def test_cdpm_emulate_serves_each_plc_from_its_own_process_until_sigterm():
         assert names == ["plc1", "plc2", "plc3", "plc4"]
         endpoints = {line.split()[0]: line.split()[1] for line in lines}
         assert all(e.startswith("127.0.0.1:") for e in endpoints.values()) and all(ln.endswith(" DB10") for ln in lines)
+        ports = [int(e.split(":")[1]) for e in endpoints.values()]
+        assert all(listening(port) == ["0100007F"] for port in ports)      # 127.0.0.1, and no other address
         assert len(tagged(tag)) == 5                       # cdpm emulate + one process per PLC
         for name, endpoint in endpoints.items():
             lk = link_for(Plc(name, S7.loopback(int(endpoint.split(":")[1]))), connect_timeout_s=2.0,
@@ -89,10 +87,15 @@ def test_cdpm_emulate_serves_each_plc_from_its_own_process_until_sigterm():
                 assert lk.handshake().n_axes == 2 and lk.read_status().state == p.PlcState.IDLE
             finally:
                 lk.close()
-        proc.send_signal(signal.SIGTERM)
+        if how == "SIGTERM":
+            proc.send_signal(signal.SIGTERM)
+        else:
+            os.killpg(proc.pid, signal.SIGINT)             # the PLC processes get it too, and ignore it
         assert proc.wait(timeout=15) == 0
-        assert "stopped" in proc.stderr.read()
+        err = proc.stderr.read()
+        assert err.strip().splitlines()[-1] == "stopped" and "Traceback" not in err
         wait_until(lambda: not tagged(tag), 10, "every emulator process to end")
+        assert not any(listening(port) for port in ports)
         for endpoint in endpoints.values():
             lk = link_for(Plc("x", S7.loopback(int(endpoint.split(":")[1]))), connect_timeout_s=1.0,
                           io_timeout_s=1.0)
@@ -100,8 +103,10 @@ def test_cdpm_emulate_serves_each_plc_from_its_own_process_until_sigterm():
                 lk.connect()
     finally:
         if proc.poll() is None:
-            proc.kill()
+            os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
+        for pid in tagged(tag):
+            os.kill(pid, signal.SIGKILL)
 
 
 def test_a_killed_plc_process_stops_the_other_plcs(robot, tmp_path, monkeypatch, fast):
@@ -111,13 +116,17 @@ def test_a_killed_plc_process_stops_the_other_plcs(robot, tmp_path, monkeypatch,
     spec = RigSpec(robot, plan.length_m[0], PlannedLoadCell(plan.length_m, plan.tension_N))
     with ProcessRig(spec) as rig:
         assert len(set(rig.pids.values()) | {os.getpid(), rig.supervisor_pid}) == 6
-        timer = threading.Timer(1.0, os.kill, (rig.pids["plc2"], signal.SIGKILL))
-        timer.start()
-        try:
-            with pytest.raises(RigError, match=r"^plc2 \(127\.0\.0\.1:\d+ DB10\): .*failed") as info:
-                execute(dataclasses.replace(robot, plcs=rig.plcs), plan, "plc", tmp_path / "x.mcap", options=fast)
-        finally:
-            timer.cancel()
+        killed: list[int] = []
+
+        def status(figures: dict) -> None:          # once every PLC executes sample 20: provably mid-run
+            if figures["sample"] >= 20 and not killed:
+                killed.append(figures["sample"])
+                os.kill(rig.pids["plc2"], signal.SIGKILL)
+
+        with pytest.raises(RigError, match=r"^plc2 \(127\.0\.0\.1:\d+ DB10\): .*failed") as info:
+            execute(dataclasses.replace(robot, plcs=rig.plcs), plan, "plc", tmp_path / "x.mcap", options=fast,
+                    status=status)
+        assert killed
         assert info.value.exit_code == 4
     wait_until(lambda: not tagged(tag), 10, "every emulator process to end")
     log = read_execution_log(tmp_path / "x.mcap")
@@ -179,20 +188,48 @@ def test_killing_the_executor_leaves_no_emulator(tmp_path):
             os.kill(pid, signal.SIGKILL)
 
 
-def test_ctrl_c_while_the_plc_processes_start(robot, tmp_path, monkeypatch):
-    import _thread
+def test_ctrl_c_while_the_plc_processes_start(robot, tmp_path, monkeypatch, default_sigint):
+    """A real SIGINT while `execute` waits for its emulated PLC processes: the supervisor's "ready" is held back
+    until the signal is pending, so the signal provably lands during start-up, whatever the machine's load (a
+    timer from the call could land before the processes exist or after streaming began)."""
+    from cdpm_plan.rig import procs
 
     tag = uuid.uuid4().hex
     monkeypatch.setenv("CDPM_TEST_TAG", tag)
     plan = synthetic_setpoints(robot, 1.0, 100.0, amplitude_m=0.02)
-    timer = threading.Timer(0.3, _thread.interrupt_main)
-    timer.start()
+    sent = threading.Event()
+    reader = procs._reader
+
+    def held_reader(proc, out, name):
+        if name != "supervisor":
+            return reader(proc, out, name)
+        inner: queue.Queue = queue.Queue()
+
+        def relay():
+            while True:
+                msg = inner.get()
+                sent.wait(120)                  # nothing reaches the executor before the Ctrl-C is pending
+                out.put(msg)
+                if "eof" in msg:
+                    return
+        threading.Thread(target=relay, daemon=True).start()
+        return reader(proc, inner, name)
+
+    def interrupt():
+        wait_until(lambda: len(tagged(tag)) >= 2, 90, "the supervisor and a PLC process")   # starting
+        ctrl_c()
+        sent.set()
+
+    monkeypatch.setattr(procs, "_reader", held_reader)
+    threading.Thread(target=interrupt, daemon=True).start()
     try:
         with pytest.raises(RigError, match=r"^execution aborted by Ctrl-C before streaming; nothing moved$") as info:
             execute(robot, plan, "sim", tmp_path / "x.mcap")
     finally:
-        timer.cancel()
+        sent.set()
+    assert sent.is_set() and info.value.exit_code == 4
     assert info.value.log_path == str(tmp_path / "x-nothing-moved.mcap") and not (tmp_path / "x.mcap").exists()
     log = read_execution_log(info.value.log_path)
     assert log.complete and log.summary["outcome"] == "aborted" and log.wall_s.size == 0
     wait_until(lambda: not tagged(tag), 10, "every emulator process to end")
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
