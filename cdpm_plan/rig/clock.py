@@ -67,9 +67,11 @@ class SteppedClock:
     def __init__(self, start: float = 0.0, poll_s: float = 0.05) -> None:
         self._t = float(start)
         self._poll_s = float(poll_s)
-        self._cond = threading.Condition()
+        self._lock = threading.Lock()
         self._running: dict[int, int] = {}        # participant thread -> nesting depth
-        self._sleeping: dict[int, tuple[float, int]] = {}   # sleeping thread -> (wake-up time, its depth)
+        # sleeping thread -> (wake-up time, its depth, its own condition on the clock's lock): a jump wakes only
+        # the threads that are due (waking every sleeper at every jump cost ~20 % of a run's interpreter time)
+        self._sleeping: dict[int, tuple[float, int, threading.Condition]] = {}
         self._followers: dict[int, int] = {}      # follower thread -> nesting depth of its follower contexts
 
     def now(self) -> float:
@@ -78,14 +80,14 @@ class SteppedClock:
     @contextmanager
     def participant(self, follower: bool = False) -> Iterator[None]:
         me = threading.get_ident()
-        with self._cond:
+        with self._lock:
             self._running[me] = self._running.get(me, 0) + 1
             if follower:
                 self._followers[me] = self._followers.get(me, 0) + 1
         try:
             yield
         finally:
-            with self._cond:
+            with self._lock:
                 depth = self._running.pop(me) - 1
                 if depth:
                     self._running[me] = depth
@@ -97,17 +99,18 @@ class SteppedClock:
 
     def sleep_until(self, t: float, wake: threading.Event | None = None) -> None:
         me = threading.get_ident()
-        with self._cond:
+        with self._lock:
             if t <= self._t:
                 return
             depth = self._running.pop(me, 0)
-            self._sleeping[me] = (t, depth)
+            mine = threading.Condition(self._lock)
+            self._sleeping[me] = (t, depth, mine)
             try:
                 self._advance()
                 while me in self._sleeping:
                     if wake is not None and wake.is_set():
                         break
-                    self._cond.wait(self._poll_s if wake is not None else None)
+                    mine.wait(self._poll_s if wake is not None else None)
             finally:                   # woken early (wake, or an exception such as Ctrl-C): running again
                 if self._sleeping.pop(me, None) is not None and depth:
                     self._running[me] = depth
@@ -119,10 +122,10 @@ class SteppedClock:
         before it has run. Followers alone leave time where it is."""
         if self._running or not self._sleeping or all(ident in self._followers for ident in self._sleeping):
             return
-        self._t = max(self._t, min(t for t, _ in self._sleeping.values()))
-        for ident, (t, depth) in list(self._sleeping.items()):
+        self._t = max(self._t, min(t for t, _, _ in self._sleeping.values()))
+        for ident, (t, depth, cond) in list(self._sleeping.items()):
             if t <= self._t:
                 del self._sleeping[ident]
                 if depth:
                     self._running[ident] = depth
-        self._cond.notify_all()
+                cond.notify()

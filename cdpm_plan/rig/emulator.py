@@ -251,8 +251,12 @@ class EmulatedRig:
         if self._thread is not None:
             self._thread.join(timeout=5.0)
             self._thread = None
-        for prog in self._programs:
-            prog.server.stop()
+        # all servers at once: each waits up to 0.1 s for its accept loop to notice (snap7's poll), 0.4 s in a row
+        stopping = [threading.Thread(target=prog.server.stop, daemon=True) for prog in self._programs]
+        for t in stopping:
+            t.start()
+        for t in stopping:
+            t.join(timeout=10.0)
 
     # views for the PC side and for tests ---------------------------------------------------------------------
     @property

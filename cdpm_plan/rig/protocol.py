@@ -34,6 +34,8 @@ DB layout (offsets in bytes, S7 types)::
 """
 from __future__ import annotations
 
+import functools
+
 import struct
 from dataclasses import dataclass
 from enum import IntEnum, IntFlag
@@ -124,8 +126,14 @@ class Layout:
         return self.ring_offset
 
     def slot_dtype(self) -> np.dtype:
-        return np.dtype([("seq", ">i4"), ("axes", [("counts", ">i4"), ("tension_ff_N", ">f4")], (self.n_axes,)),
-                         ("seq_end", ">i4")])
+        return _slot_dtype(self.n_axes)
+
+
+@functools.lru_cache(maxsize=None)
+def _slot_dtype(n_axes: int) -> np.dtype:
+    """One ring slot (built once per axis count: every emulated PLC scan decodes its ring)."""
+    return np.dtype([("seq", ">i4"), ("axes", [("counts", ">i4"), ("tension_ff_N", ">f4")], (n_axes,)),
+                     ("seq_end", ">i4")])
 
 
 @dataclass(frozen=True)
