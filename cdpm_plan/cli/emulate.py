@@ -68,6 +68,6 @@ def _ports(robot, spec: str | None) -> dict[str, int]:
         return {p.name: (s7_settings(p).port if s7_settings(p).host in local else 0) for p in robot.plcs}
     parts = [x.strip() for x in spec.split(",")]
     if len(parts) != len(robot.plcs) or not all(x.isdigit() and int(x) <= 65535 for x in parts):
-        raise InputError(f"--ports {spec!r}: give {len(robot.plcs)} TCP ports (0-65535), one per PLC "
+        raise InputError(f"ports {spec!r}: give {len(robot.plcs)} TCP port numbers (0-65535), one per PLC "
                          f"({', '.join(p.name for p in robot.plcs)})", key="ports")
     return {p.name: int(x) for p, x in zip(robot.plcs, parts)}

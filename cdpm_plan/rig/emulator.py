@@ -8,6 +8,7 @@ pulls). The PC talks to it with exactly the client code it uses for real PLCs.
 from __future__ import annotations
 
 import logging
+import socket
 import threading
 import time
 from dataclasses import dataclass, field, replace
@@ -48,6 +49,19 @@ def winch_step(position: np.ndarray, target: np.ndarray, dt_s: float, tau_s: flo
     """
     step = (target - position) * (-np.expm1(-dt_s / tau_s))
     return position + np.clip(step, -vmax * dt_s, vmax * dt_s)
+
+
+def _refuse_taken(port: int) -> None:
+    """OSError if something already listens on 127.0.0.1:``port``. snap7's server binds with
+    SO_REUSEPORT, so a second emulator on the same port would otherwise start too and share the connections."""
+    probe = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)    # past connections in TIME_WAIT are no conflict;
+    try:                                                           # without SO_REUSEPORT a listener is
+        probe.bind((LOOPBACK, port))
+    except OSError as err:
+        raise OSError(err.errno, f"port {port} is taken ({err.strerror})") from None
+    finally:
+        probe.close()
 
 
 class PlannedLoadCell:
@@ -231,17 +245,23 @@ class EmulatedRig:
 
     def start(self) -> None:
         """Bind every server to 127.0.0.1 and start the PLC programs."""
+        name = ""
         try:
             for prog in self._programs:
+                name = prog.plc.name
                 prog.server.register_area(SrvArea.DB, prog.db_number, prog.db)
                 prog.server.set_events_callback(self._make_event_callback(prog))
-                prog.server.start_to(LOOPBACK, self._ports.get(prog.plc.name, 0))
+                port = self._ports.get(name, 0)
+                if port:
+                    _refuse_taken(port)
+                prog.server.start_to(LOOPBACK, port)
                 prog.port = prog.server.server_socket.getsockname()[1]
                 if len(prog.db) >= p.HEADER_SIZE:
                     self._write_status(prog, self._loads_for(prog, self._loads()))
         except Exception as err:   # noqa: BLE001 -- any failure to bind becomes one RigError; servers are stopped
             self.stop()
-            raise RigError(f"emulated rig: cannot start the PLC servers on {LOOPBACK}: {err}") from err
+            why = err.strerror if isinstance(err, OSError) and err.strerror else err
+            raise RigError(f"emulated rig: cannot start the PLC servers on {LOOPBACK}: {name}: {why}") from err
         self._thread = threading.Thread(target=self._run, name="cdpm-emulated-rig", daemon=True)
         self._thread.start()
 

@@ -141,7 +141,7 @@ def _plc_main(name: str, shared_path: str) -> None:
     try:
         rig.start()
     except RigError as err:
-        _say({"error": f"{name}: {err}"})
+        _say({"error": str(err).removeprefix("emulated rig: ")})       # it names the PLC
         return
     _say({"ready": name, "port": rig.plcs[0].transport.port, "pid": os.getpid()})
     try:

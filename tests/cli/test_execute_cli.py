@@ -102,13 +102,19 @@ def test_execute_streams_the_plan_to_the_emulated_rig(planned):
     assert len(out.splitlines()) <= 24
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("form", ["s7 keys in the entry", "transport mapping"])
-def test_execute_to_plcs_named_by_a_robot_file(planned, tmp_path, form):
+def test_execute_to_plcs_named_by_a_robot_file(planned, tmp_path, form, monkeypatch):
     """--target plc with a robot file that points the PLCs at servers this test runs on free loopback ports, in
-    the older form (host/port in the plcs entry) and as a `transport:` mapping."""
+    the older form (host/port in the plcs entry) and as a `transport:` mapping. The test's emulated PLCs and the
+    command share one virtual clock (the command's clock is injected where `execute` takes its default), so
+    that the run does not depend on the machine's load (at load 13 it faulted on skew in real time)."""
+    from cdpm_plan.rig import run
+    from cdpm_plan.rig.clock import SteppedClock
+
+    clock = SteppedClock()
+    monkeypatch.setattr(run, "RealClock", lambda: clock)
     plan = read_plan_mcap(planned)
-    rig = EmulatedRig(plan.robot, TruthLoadCell(plan.robot, plan.pose, plan.length_m), plan.length_m[0])
+    rig = EmulatedRig(plan.robot, TruthLoadCell(plan.robot, plan.pose, plan.length_m), plan.length_m[0], clock=clock)
     with rig:
         doc = yaml.safe_load(PROTO.read_text())
         ports = {p.name: p.transport.port for p in rig.plcs}

@@ -109,6 +109,32 @@ def test_cdpm_emulate_serves_each_plc_from_its_own_process_until_stopped(how):
             os.kill(pid, signal.SIGKILL)
 
 
+def test_cdpm_emulate_refuses_a_port_another_emulator_serves(robot, free_port):
+    """Exit 4, one line naming the PLC and the port, nothing left running, when plc1's port is served already (by
+    another emulated rig: snap7 binds with SO_REUSEPORT, so without a check the two would share the port); a bad
+    --ports is exit 2."""
+    from cdpm_plan.rig import emulator as em
+    from helpers.cli import assert_no_traceback
+
+    tag = uuid.uuid4().hex
+    env = {**os.environ, "CDPM_TEST_TAG": tag}
+    other = em.EmulatedRig(robot, em.ConstantLoadCell(robot.tension_min_N), robot.length_offset_m * 0 + 3.0,
+                           ports={"plc1": free_port}, only=("plc1",))
+    with other:
+        assert other.plcs[0].transport.port == free_port
+        res = subprocess.run([*CDPM, "emulate", str(PROTO), "--ports", f"{free_port},0,0,0"], capture_output=True,
+                             text=True, env=env, timeout=120)
+    assert res.returncode == 4 and res.stdout == ""
+    line, = res.stderr.strip().splitlines()
+    assert line.startswith("error: emulated rig: ") and f"plc1: port {free_port} is taken" in line
+    assert_no_traceback(res.stderr)
+    wait_until(lambda: not tagged(tag), 10, "every emulator process to end")
+    res = subprocess.run([*CDPM, "emulate", str(PROTO), "--ports", "1,2"], capture_output=True, text=True,
+                         timeout=60)
+    assert res.returncode == 2 and res.stderr == ("error: --ports '1,2': give 4 TCP port numbers (0-65535), one per PLC "
+                                                 "(plc1, plc2, plc3, plc4)\n")
+
+
 def test_a_killed_plc_process_stops_the_other_plcs(robot, tmp_path, monkeypatch, fast):
     tag = uuid.uuid4().hex
     monkeypatch.setenv("CDPM_TEST_TAG", tag)
