@@ -399,12 +399,15 @@ class Streamer:
                                f"{self.opt.plc_timeout_s:g} s)", plc=feed.name)
         self.cycles += 1
         latency = self.take_latency()
+        # DONE is final: judged before the record is taken (the workers update the readings meanwhile in real
+        # time), the last record of a finished run shows every PLC DONE
+        done = all(f.status.state == p.PlcState.DONE for f in self.feeds)
         self.log_cycle(latency, 0.0, now, [f.buffer for f in self.feeds])
         if self.status is not None and now - self._status_t >= self.opt.status_every_s:
             self._status_t = now
             self.status(self.live(latency))
         self.log.maybe_flush(self.clock.now())
-        return all(f.status.state == p.PlcState.DONE for f in self.feeds)
+        return done
 
     def live(self, latency_s: float) -> dict:
         """What the operator's status line shows: the executing sample (the slowest PLC's) and its plan time (s),
