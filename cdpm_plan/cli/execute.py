@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from ..rig import defaults as rig_defaults
 from ..rig.targets import TARGETS
 
 
@@ -41,10 +42,10 @@ def _parse_faults(specs: tuple[str, ...]) -> dict:
               help="Execution log [default: execute-<UTC time>.mcap beside the plan, a new one per run]. A run that "
                    "moved nothing is written as <name>-nothing-moved.mcap instead and replaces no log.")
 @click.option("--buffer-s", type=float, default=None,
-              help="Setpoints kept ahead in every PLC's ring, s [default: 0.25, at least 4 samples].")
-@click.option("--watchdog-ms", type=click.IntRange(30, 65535), default=250, show_default=True,
-              help="The PLCs hold when the PC's heartbeat stops this long; the PC waits as long for a silent PLC "
-                   "(at least 0.5 s).")
+              help=f"Setpoints kept ahead in every PLC's ring, s [default: {rig_defaults.BUFFER_S:g}, at least 4 "
+                   "samples].")
+@click.option("--watchdog-ms", type=click.IntRange(30, 65535), default=rig_defaults.WATCHDOG_MS, show_default=True,
+              help="The PLCs hold when the PC's heartbeat stops this long; the PC waits as long for a silent PLC.")
 @click.option("--slack-fraction", type=click.FloatRange(0.0, 1.0), default=None,
               help="SLACK: a load cell below this fraction of the planned tension (or below --slack-floor) for "
                    "5 samples stops the run [default: 0.5]. With --target sim the emulated PLCs use it too.")
